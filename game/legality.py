@@ -1,0 +1,71 @@
+"""Placement legality, as in the original game: an illegal placement is a status with a reason.
+
+A placement is legal when the click lies strictly inside the world and no polygon of the tool
+overlaps or touches anything in the initial scene: solid objects, walls, goal regions, container
+interiors and forbidden regions alike.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import pymunk
+
+from game.level import Level
+from game.settings import ORIGINAL
+from game.world import World, build_world, tool_polygons
+
+_CACHE: OrderedDict[str, World] = OrderedDict()
+_CACHE_SIZE = 64
+
+
+@dataclass(frozen=True)
+class Legality:
+    legal: bool
+    reason: str | None = None
+    hits: tuple[str, ...] = ()
+
+
+def _scene(level: Level) -> World:
+    """The level's initial scene for shape queries, built once per level version."""
+    key = level.content_hash
+    world = _CACHE.get(key)
+    if world is None:
+        world = build_world(level, ORIGINAL)
+        _CACHE[key] = world
+        if len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    else:
+        _CACHE.move_to_end(key)
+    return world
+
+
+def check_placement(level: Level, tool: str, x: float, y: float) -> Legality:
+    """Whether ``tool`` may be placed with its origin at (x, y); never raises for bad input."""
+    if not isinstance(tool, str) or tool not in level.tools:
+        return Legality(False, f"unknown tool {tool!r}; this level's tools are {', '.join(level.tools)}")
+    try:
+        fx, fy = float(x), float(y)
+    except (TypeError, ValueError):
+        return Legality(False, "the position must be two numbers")
+    if not (math.isfinite(fx) and math.isfinite(fy)):
+        return Legality(False, "the position must be finite numbers")
+    w, h = level.world.width, level.world.height
+    if not (0 < fx < w and 0 < fy < h):
+        return Legality(False, f"the click ({fx:g}, {fy:g}) is outside the world (0..{w:g}, 0..{h:g})")
+    world = _scene(level)
+    hits: list[str] = []
+    probe_body = pymunk.Body(body_type=pymunk.Body.STATIC)
+    for poly in tool_polygons(level, tool, fx, fy):
+        probe = pymunk.Poly(probe_body, poly)
+        probe.sensor = True
+        probe.cache_bb()
+        for info in world.space.shape_query(probe):
+            name = world.owner.get(info.shape)
+            if name is not None and name not in hits:
+                hits.append(name)
+    if hits:
+        return Legality(False, f"the tool would overlap or touch {', '.join(hits)}", tuple(hits))
+    return Legality(True)

@@ -1,0 +1,82 @@
+"""Engine settings: the stepping, clocks and solver parameters of a run, as a frozen value.
+
+The defaults are the semantics of the original browser game (chipmunk-js 6.1), in which the
+published human data were recorded. Every attempt stored by vtlab carries ``as_dict()`` of the
+settings it was simulated with, so any row can be re-simulated later.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import pymunk
+
+ENGINE_VERSION = f"vtlab-engine/1 pymunk-{pymunk.version}"
+
+
+@dataclass(frozen=True)
+class WorldSettings:
+    """How a level is simulated.
+
+    frame:        the observation frame of the game clock (s). Goal timers, the time of success and
+                  the time limit are all counted on this clock.
+    substep:      one physics step (s).
+    substeps_per_frame: physics steps per frame. The original game computes the remainder as
+                  ``substep % frame`` instead of ``frame % substep`` and so takes one extra step:
+                  11 steps of 0.01 s per 0.1 s frame (physics runs 1.1x the reported clock).
+                  ``None`` means ``round(frame / substep)`` (the intended, bug-free stepping).
+    max_time:     time limit of a run on the frame clock (s).
+    stop_on_success: end the run at the frame the goal condition is met (a run never stops early
+                  otherwise; there is no at-rest detection, as in the original).
+    gravity:      overrides the level's gravity when set (units/s^2, pointing down).
+    iterations, collision_slop, collision_bias, collision_persistence: Chipmunk's solver defaults.
+    sleep_time_threshold: bodies never sleep by default (the browser engine had no sleeping).
+    """
+
+    frame: float = 0.1
+    substep: float = 0.01
+    substeps_per_frame: int | None = 11
+    max_time: float = 20.0
+    stop_on_success: bool = True
+    gravity: float | None = None
+    iterations: int = 10
+    collision_slop: float = 0.1
+    collision_bias: float = field(default=(1.0 - 0.1) ** 60)
+    collision_persistence: int = 3
+    sleep_time_threshold: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not (self.frame > 0 and self.substep > 0 and self.max_time > 0):
+            raise ValueError("frame, substep and max_time must be positive")
+        if self.substeps_per_frame is not None and self.substeps_per_frame < 1:
+            raise ValueError("substeps_per_frame must be at least 1")
+        if self.iterations < 1:
+            raise ValueError("iterations must be at least 1")
+
+    @property
+    def steps_per_frame(self) -> int:
+        if self.substeps_per_frame is not None:
+            return self.substeps_per_frame
+        return max(1, round(self.frame / self.substep))
+
+    def with_(self, **changes: Any) -> WorldSettings:
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if math.isinf(d["sleep_time_threshold"]):
+            d["sleep_time_threshold"] = None  # JSON has no infinity; None = never sleep
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> WorldSettings:
+        d = dict(data)
+        if d.get("sleep_time_threshold") is None:
+            d["sleep_time_threshold"] = math.inf
+        return cls(**d)
+
+
+ORIGINAL = WorldSettings()
+"""The original browser game's semantics (the default everywhere)."""

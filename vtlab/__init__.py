@@ -1,0 +1,1 @@
+"""vtlab's command line: ``vtlab --help`` lists the commands."""

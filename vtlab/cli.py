@@ -1,0 +1,50 @@
+"""The ``vtlab`` command. Each command group lives in its own module with a ``register`` function.
+
+A command module only parses arguments, calls into ``game``/``server``/``analysis`` and formats the
+result; it never holds domain logic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# Command modules, each with register(subparsers). Add new groups here.
+COMMAND_MODULES = (
+    "vtlab.commands.simulate",
+    "vtlab.commands.levels",
+)
+
+
+class CommandError(Exception):
+    """An error to show the user as one line (exit status 2), never as a traceback."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vtlab", description="The Virtual Tools experiment platform and model.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from game.level import LevelError
+
+    try:
+        code = args.func(args)
+    except (CommandError, LevelError) as exc:
+        print(f"vtlab: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return int(code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
