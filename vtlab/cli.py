@@ -8,14 +8,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 from collections.abc import Sequence
 
-# Command modules, each with register(subparsers). Add new groups here.
-COMMAND_MODULES = (
-    "vtlab.commands.simulate",
-    "vtlab.commands.levels",
-)
+import vtlab.commands
 
 
 class CommandError(Exception):
@@ -26,8 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vtlab", description="The Virtual Tools experiment platform and model.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    # every module in vtlab/commands/ defines register(subparsers); they are added in name order
+    for info in sorted(pkgutil.iter_modules(vtlab.commands.__path__), key=lambda m: m.name):
+        importlib.import_module(f"vtlab.commands.{info.name}").register(sub)
     return parser
 
 
