@@ -1,0 +1,38 @@
+# vtlab tasks. `make help` lists them. Everything runs inside .venv, created on first use.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+EXTRAS ?= test,dask,rl
+
+.PHONY: help setup run test test-python test-js lint services clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 16
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[$(EXTRAS)]'
+	touch $@
+
+setup: $(VENV)/.installed  ## create .venv and install vtlab with all extras
+
+run: setup  ## serve the demo experiment on SQLite (var/vtlab.db) at http://127.0.0.1:8000
+	$(VENV)/bin/vtlab serve
+
+services:  ## make sure PostgreSQL runs and Chromium + node are installed (used by the tests)
+	bash scripts/ensure-services.sh
+
+test-python: setup services  ## the Python test suite (game, server, analysis, browser)
+	$(VENV)/bin/python -m pytest
+
+test-js: services  ## the JavaScript unit tests (node's built-in runner)
+	node --test static/tests/
+
+test: test-python test-js  ## everything CI runs
+
+lint: setup  ## ruff and mypy (strict on game/)
+	$(VENV)/bin/ruff check game server analysis vtlab tests benchmarks
+	$(VENV)/bin/mypy
+
+clean:  ## remove the venv and caches
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
