@@ -231,17 +231,19 @@ def simulate(
     noise: NoiseParams = NO_NOISE,
     rng: np.random.Generator | None = None,
     record_every: int = 1,
+    check_legality: bool = True,
 ) -> Result:
     """Simulate ``placement`` (or no action when None) on ``level``.
 
     record_every: keep the trajectory every n-th frame (1 = every 0.1 s frame; 0 = no trajectory).
     An illegal placement returns ``Outcome.ILLEGAL`` with a reason; nothing is simulated.
     Noisy runs need ``rng``; the same level, placement, settings, noise and generator state give
-    bit-identical results.
+    bit-identical results. ``check_legality=False`` simulates whatever the placement overlaps (for
+    replaying recorded placements that the browser accepted, e.g. exact touching ties).
     """
     if noise.any and rng is None:
         raise ValueError("a noisy simulation needs rng=numpy.random.Generator")
-    if placement is not None:
+    if placement is not None and check_legality:
         legality = check_placement(level, placement.tool, placement.x, placement.y)
         if not legality.legal:
             return Result(Outcome.ILLEGAL, reason=legality.reason)

@@ -1,0 +1,45 @@
+"""``vtlab analysis replay --attempts FILE.csv --levels DIR [--levels DIR ...] [--json] [--workers N]``.
+
+Re-simulates recorded placements and prints how often the outcome agrees with the recording.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from analysis.replay import default_workers, format_table, load_level_dirs, read_attempts, replay
+from vtlab.cli import CommandError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("replay", help="re-simulate recorded placements and measure agreement with their outcomes")
+    p.add_argument("--attempts", type=Path, required=True, help="attempt CSV in the published layout")
+    p.add_argument("--levels", type=Path, action="append", required=True,
+                   help="folder of level files, vtlab or original format (may be given several times)")
+    p.add_argument("--workers", type=int, default=None, help="processes to use (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        attempts, malformed = read_attempts(args.attempts)
+    except ValueError as exc:
+        raise CommandError(str(exc)) from None
+    levels, problems = load_level_dirs(args.levels)
+    if not levels:
+        raise CommandError("no usable level in " + ", ".join(map(str, args.levels))
+                           + (": " + "; ".join(problems) if problems else ""))
+    workers = args.workers if args.workers is not None else default_workers()
+    if workers < 1:
+        raise CommandError("--workers must be at least 1")
+    report = replay(attempts, levels, workers=workers)
+    report.malformed = malformed
+    report.level_problems = problems
+    if args.json:
+        print(json.dumps(report.to_json()))
+    else:
+        print(format_table(report))
+    return 0
