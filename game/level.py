@@ -111,7 +111,7 @@ class Goal(_Body):
 
 
 
-LevelObject = Annotated[Union[Ball, Poly, Compound, Segment, Container, Goal], Field(discriminator="type")]
+LevelObject = Annotated[Ball | Poly | Compound | Segment | Container | Goal, Field(discriminator="type")]
 
 
 class Forbidden(_Strict):
@@ -161,7 +161,7 @@ class SpecificTouch(_Strict):
 
 
 GoalCondition = Annotated[
-    Union[SpecificInGoal, ManyInGoal, AnyInGoal, SpecificTouch], Field(discriminator="type")
+    SpecificInGoal | ManyInGoal | AnyInGoal | SpecificTouch, Field(discriminator="type")
 ]
 
 
@@ -194,7 +194,7 @@ ToolShape = Annotated[list[ConvexPolygon], Field(min_length=1, max_length=32)]
 class Level(_Strict):
     """One level of the game. See ``docs/level-format.md`` and ``level.schema.json``."""
 
-    format: Literal["vtlab-level/1"] = FORMAT
+    format: Literal["vtlab-level/1"] = "vtlab-level/1"
     id: Annotated[str, Field(pattern=LEVEL_ID_PATTERN)]
     instruction: str = "Get the red object into the green goal"
     concept: str = ""
