@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
@@ -30,7 +30,7 @@ LEVEL_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$"
 Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1e4, le=1e4)]
 Vec = tuple[Coordinate, Coordinate]
 PolygonIn = Annotated[list[Vec], Field(min_length=3, max_length=64)]
-Color = Union[str, tuple[int, int, int, int], tuple[int, int, int]]
+Color = str | tuple[int, int, int, int] | tuple[int, int, int]
 Material = Annotated[float, Field(allow_inf_nan=False, ge=0, le=1e6)]
 
 
