@@ -1,0 +1,58 @@
+"""Server settings: one pydantic-settings class, read from ``VTLAB_*`` environment variables.
+
+Every field is documented in ``docs/server.md`` (a test checks that).
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_DATABASE = "sqlite:///var/vtlab.db"
+_PLACEHOLDERS = {"changeme", "change-me", "secret", "admin", "password", "token", "test"}
+
+
+class Settings(BaseSettings):
+    """How the server runs. Environment variables are the field names in capitals with prefix ``VTLAB_``."""
+
+    model_config = SettingsConfigDict(env_prefix="VTLAB_", extra="ignore")
+
+    environment: Literal["development", "production"] = "production"
+    database_url: str = DEFAULT_DATABASE
+    experiment: Path = REPO / "levels" / "experiments" / "demo.yaml"
+    levels_dir: Path = REPO / "levels"
+    static_dir: Path = REPO / "static"
+    admin_token: SecretStr | None = None
+    workers: int = Field(default_factory=lambda: max(1, os.cpu_count() or 1), ge=1, le=64)
+    placement_rate: float = Field(default=2.0, gt=0, description="placements per second a session may sustain")
+    placement_burst: int = Field(default=5, ge=1, description="placements a session may send at once")
+    max_body_bytes: int = Field(default=64 * 1024, ge=1024)
+
+    @field_validator("admin_token")
+    @classmethod
+    def _empty_is_unset(cls, v: SecretStr | None) -> SecretStr | None:
+        return None if v is None or v.get_secret_value() == "" else v
+
+    @model_validator(mode="after")
+    def _no_placeholder(self) -> Settings:
+        # a guessable experimenter token would expose every participant's data
+        if self.admin_token is not None and self.environment != "development":
+            secret = self.admin_token.get_secret_value()
+            if secret.lower() in _PLACEHOLDERS or len(secret) < 16:
+                raise ValueError(
+                    "VTLAB_ADMIN_TOKEN is a placeholder or shorter than 16 characters; "
+                    "use a long random token (or unset it and vtlab serve generates one)"
+                )
+        return self
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The process's settings, read once."""
+    return Settings()

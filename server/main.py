@@ -1,0 +1,70 @@
+"""The FastAPI app: wiring only (settings, database, simulator, routers, error handlers, static files)."""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from server.config import Settings, get_settings
+from server.context import AppContext, Clock, RateLimiter, SystemClock
+from server.db import make_engine, read_sessionmaker, write_sessionmaker
+from server.errors import BodyLimit, install_error_handlers
+from server.experiment import Experiment, load_experiment
+from server.routes import admin, events, export, pages, placements, sessions
+from server.routes import experiment as experiment_routes
+from server.simulator import Simulator
+
+
+def create_app(
+    settings: Settings | None = None,
+    *,
+    experiment: Experiment | None = None,
+    simulator: Simulator | None = None,
+    clock: Clock | None = None,
+) -> FastAPI:
+    """Build the app. The database must already be migrated (``vtlab serve`` does that first).
+
+    A simulator passed in is shared and not closed by the app (tests reuse one pool); otherwise the app
+    starts its own pool of ``settings.workers`` processes and stops it on shutdown.
+    """
+    settings = settings or get_settings()
+    exp = experiment or load_experiment(settings.experiment, settings.levels_dir)
+    engine = make_engine(settings.database_url)
+    token = settings.admin_token.get_secret_value() if settings.admin_token else secrets.token_urlsafe(32)
+    owned = simulator is None
+    ctx = AppContext(
+        settings=settings,
+        experiment=exp,
+        engine=engine,
+        write=write_sessionmaker(engine),
+        read=read_sessionmaker(engine),
+        simulator=simulator or Simulator(exp.levels.values(), settings.workers),
+        admin_token=token,
+        clock=clock or SystemClock(),
+        limiter=RateLimiter(settings.placement_rate, settings.placement_burst),
+    )
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        try:
+            yield
+        finally:
+            if owned:
+                ctx.simulator.close()
+            engine.dispose()
+
+    app = FastAPI(title="vtlab experiment server", version="1", lifespan=lifespan,
+                  description="Participant sessions, authoritative simulation of placements, experimenter exports. "
+                  "See docs/api.md.")
+    app.state.ctx = ctx
+    install_error_handlers(app)
+    app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
+    for module in (experiment_routes, sessions, placements, events, admin, export, pages):
+        app.include_router(module.router)
+    if settings.static_dir.is_dir():
+        app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
+    return app

@@ -1,0 +1,78 @@
+"""Participant session endpoints: create, read, resume, consent, instructions, next."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Path
+
+from server.db import transaction
+from server.deps import CtxDep
+from server.errors import ErrorOut
+from server.schemas import ConsentIn, CreatedOut, CreateSessionIn, EmptyIn, NextIn, ResumeIn, StateOut
+from server.services import sessions as svc
+from server.services.views import state_out
+
+router = APIRouter(prefix="/api/sessions", tags=["participant"], responses={
+    404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}})
+
+Token = Path(max_length=200, description="the session token returned by POST /api/sessions")
+
+
+@router.post("", response_model=CreatedOut, status_code=201)
+def create(body: CreateSessionIn, ctx: CtxDep) -> CreatedOut:
+    now = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        client = body.client.model_dump(exclude_none=True) if body.client else {}
+        token, row = svc.create_session(db, experiment=ctx.experiment, params=body.params, client=client,
+                                        kind=body.kind, now=now)
+        state = state_out(row, ctx.experiment, now)
+    return CreatedOut(token=token, state=state)
+
+
+@router.get("/{token}", response_model=StateOut)
+def get_state(ctx: CtxDep, token: str = Token) -> StateOut:
+    now = ctx.clock.now()
+    with transaction(ctx.read) as db:
+        return state_out(svc.get_session(db, token), ctx.experiment, now)
+
+
+@router.post("/{token}/resume", response_model=StateOut)
+def resume(ctx: CtxDep, body: ResumeIn | None = None, token: str = Token) -> StateOut:
+    now = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        s = svc.get_session(db, token)
+        client = body.client.model_dump(exclude_none=True) if (body and body.client) else None
+        svc.resume(db, s, client, now)
+        return state_out(s, ctx.experiment, now)
+
+
+@router.post("/{token}/consent", response_model=StateOut)
+def consent(body: ConsentIn, ctx: CtxDep, token: str = Token) -> StateOut:
+    now = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        s = svc.get_session(db, token, lock=True)
+        svc.consent(db, s, body.agree, ctx.experiment, now)
+        db.flush()
+        state = state_out(s, ctx.experiment, now)
+    return state  # answered only after the commit
+
+
+@router.post("/{token}/instructions", response_model=StateOut)
+def instructions(body: EmptyIn, ctx: CtxDep, token: str = Token) -> StateOut:
+    now = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        s = svc.get_session(db, token, lock=True)
+        svc.instructions_done(db, s, now)
+        db.flush()
+        state = state_out(s, ctx.experiment, now)
+    return state
+
+
+@router.post("/{token}/next", response_model=StateOut)
+def next_level(body: NextIn, ctx: CtxDep, token: str = Token) -> StateOut:
+    now = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        s = svc.get_session(db, token, lock=True)
+        svc.advance(db, s, body.trial_index, ctx.experiment, now)
+        db.flush()
+        state = state_out(s, ctx.experiment, now)
+    return state  # the completion code leaves the server only after this commit

@@ -1,0 +1,213 @@
+"""Request and response bodies of the HTTP API (pydantic). Requests forbid extra fields and non-finite
+numbers, so bad input is refused with 422 before any service runs."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+LEVEL_ID = r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$"
+Kind = Literal["live", "test", "pilot"]
+Phase = Literal["consent", "instructions", "practice", "trials", "done", "declined"]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Pixels = Annotated[int, Field(ge=0, le=100_000)]
+ShortText = Annotated[str, Field(max_length=500)]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ClientInfo(_In):
+    """Browser paradata; every field optional."""
+
+    user_agent: Annotated[str, Field(max_length=1000)] | None = None
+    screen_width: Pixels | None = None
+    screen_height: Pixels | None = None
+    window_width: Pixels | None = None
+    window_height: Pixels | None = None
+    device_pixel_ratio: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] | None = None
+    language: Annotated[str, Field(max_length=100)] | None = None
+    timezone: Annotated[str, Field(max_length=100)] | None = None
+
+
+class CreateSessionIn(_In):
+    params: Annotated[dict[Annotated[str, Field(max_length=100)], ShortText], Field(max_length=50)] = {}
+    client: ClientInfo | None = None
+    kind: Kind = "live"
+
+
+class ResumeIn(_In):
+    client: ClientInfo | None = None
+
+
+class ConsentIn(_In):
+    agree: bool
+
+
+class EmptyIn(_In):
+    pass
+
+
+class PlacementIn(_In):
+    trial_index: Annotated[int, Field(ge=0, le=10_000)]
+    level_id: Annotated[str, Field(pattern=LEVEL_ID)]
+    tool: Annotated[str, Field(min_length=1, max_length=64)]
+    x: Annotated[float, Field(ge=-10_000, le=10_000, allow_inf_nan=False)]
+    y: Annotated[float, Field(ge=-10_000, le=10_000, allow_inf_nan=False)]
+    client_time_ms: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)]
+    attempt_id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-]{8,64}$")]
+
+
+class NextIn(_In):
+    trial_index: Annotated[int, Field(ge=0, le=10_000)]
+
+
+EventType = Literal["focus", "blur", "visibility", "resize", "reset", "reload", "paradata", "tool_select", "drag",
+                    "other"]
+
+
+class EventIn(_In):
+    type: EventType
+    client_time_ms: Annotated[float, Field(ge=0, le=1e14, allow_inf_nan=False)] | None = None
+    level_time_ms: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)] | None = None
+    data: Annotated[dict[Annotated[str, Field(max_length=100)], Any], Field(max_length=50)] = {}
+
+
+class EventsIn(_In):
+    events: Annotated[list[EventIn], Field(min_length=1, max_length=100)]
+
+
+class KindIn(_In):
+    kind: Kind
+
+
+# -- responses ---------------------------------------------------------------------------------------------
+
+
+class ExperimentOut(BaseModel):
+    id: str
+    title: str
+    consent: str
+    instructions: str
+    time_limit_s: float
+    n_trials: int
+    has_practice: bool
+
+
+class AttemptOut(BaseModel):
+    attempt_num: int
+    tool: str
+    x: float
+    y: float
+    client_time_ms: float
+    outcome: str
+    success_time: float | None
+    server_time: str
+    remaining_ms: int
+
+
+class TrialOut(BaseModel):
+    index: int
+    practice: bool
+    trial_order: int | None
+    n_trials: int
+    level_id: str
+    level: dict[str, Any] | None
+    time_limit_ms: int
+    started_at: str | None
+    remaining_ms: int
+    solved: bool
+    can_advance: bool
+    attempts: list[AttemptOut]
+
+
+class MTurkSubmit(BaseModel):
+    submit_url: str
+    assignment_id: str
+
+
+class CompletionOut(BaseModel):
+    code: str | None
+    redirect_url: str | None
+    mturk: MTurkSubmit | None
+
+
+class ExperimentRef(BaseModel):
+    id: str
+    title: str
+
+
+class StateOut(BaseModel):
+    session_id: str
+    phase: Phase
+    experiment: ExperimentRef
+    trial: TrialOut | None
+    completion: CompletionOut | None
+
+
+class CreatedOut(BaseModel):
+    token: str
+    state: StateOut
+
+
+class PlacementOut(BaseModel):
+    attempt: AttemptOut
+    result: dict[str, Any]
+    trial: TrialOut
+    replayed: bool
+
+
+class RecordedOut(BaseModel):
+    recorded: int
+
+
+class SessionSummary(BaseModel):
+    session_id: str
+    kind: Kind
+    status: str
+    phase: Phase
+    recruiter: str | None
+    recruiter_id: str | None
+    created_at: str
+    completed_at: str | None
+    current_index: int
+    n_trials: int
+    attempts: int
+    solved: int
+
+
+class AdminTrial(BaseModel):
+    index: int
+    level_id: str
+    practice: bool
+    trial_order: int | None
+    pair: str | None
+    started_at: str | None
+    solved_at: str | None
+    left_at: str | None
+    attempts: list[AttemptOut]
+
+
+class SessionDetail(SessionSummary):
+    params: dict[str, str]
+    client: dict[str, Any]
+    seed: int
+    trials: list[AdminTrial]
+
+
+class LevelStats(BaseModel):
+    level_id: str
+    participants: int
+    attempts: int
+    solved: int
+    solve_rate: float | None
+    median_solve_time_ms: float | None
+    median_attempts_to_solve: float | None
+
+
+class HealthOut(BaseModel):
+    status: Literal["ok"]
+    experiment: str
+    database: str

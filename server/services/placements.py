@@ -1,0 +1,156 @@
+"""A placement: check, simulate (in the worker pool, outside any transaction), commit, answer.
+
+The two transactions are deliberate: the simulation takes tens of milliseconds and must not hold SQLite's
+write lock (or a PostgreSQL row lock) meanwhile. The deadline is judged at the moment the request arrived;
+the attempt number is assigned in the second transaction under the session's row lock, and the
+(session, attempt_id) unique constraint makes a retried request a replay instead of a second row.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from datetime import datetime
+
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from server.context import AppContext
+from server.db import transaction
+from server.errors import ApiError
+from server.models import AttemptRow, SessionRow, TrialRow
+from server.schemas import PlacementIn, PlacementOut
+from server.services.sessions import get_session, log_event
+from server.services.views import attempt_out, current_trial, remaining_ms, trial_out
+from server.simulator import SimulationUnavailable
+
+
+@dataclass(frozen=True)
+class _Checked:
+    session_id: int
+    trial_id: int
+    level_hash: str
+    started_at: datetime
+    deadline_at: datetime
+
+
+def _find_attempt(db: Session, session_id: int, attempt_id: str) -> AttemptRow | None:
+    return db.scalar(
+        select(AttemptRow).where(AttemptRow.session_id == session_id, AttemptRow.client_attempt_id == attempt_id)
+    )
+
+
+def _same(a: AttemptRow, body: PlacementIn) -> bool:
+    return a.tool == body.tool and a.x == body.x and a.y == body.y
+
+
+def _check(session: SessionRow, body: PlacementIn, received: datetime) -> TrialRow:
+    if session.phase not in ("practice", "trials"):
+        raise ApiError(409, "wrong_phase", f"placements are only accepted during the levels (phase is {session.phase!r})",
+                       {"phase": session.phase})
+    trial = current_trial(session)
+    assert trial is not None and trial.deadline_at is not None
+    if body.trial_index != trial.index or body.level_id != trial.level_id:
+        raise ApiError(409, "wrong_trial",
+                       f"trial {body.trial_index} ({body.level_id}) is not the current trial "
+                       f"({trial.index}, {trial.level_id})",
+                       {"current_index": trial.index, "current_level": trial.level_id})
+    if trial.solved_at is not None:
+        raise ApiError(409, "already_solved", "this level is already solved: move on to the next one")
+    if received >= trial.deadline_at:
+        raise ApiError(409, "time_up", "the time for this level is up: move on to the next one", {"remaining_ms": 0})
+    return trial
+
+
+def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
+    """Handle one placement request end to end (runs in a worker thread)."""
+    received = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        session = get_session(db, token)
+        prior = _find_attempt(db, session.id, body.attempt_id)
+        if prior is not None:
+            return _replay(ctx, db, session, prior, body)
+        trial = _check(session, body, received)
+        wait = ctx.limiter.take(session.id, time.monotonic())
+        if wait > 0:
+            raise ApiError(429, "rate_limited", f"too many placements: wait {wait:.1f} s",
+                           {"retry_after_ms": int(wait * 1000) + 1})
+        assert trial.started_at is not None and trial.deadline_at is not None
+        checked = _Checked(session.id, trial.id, trial.level_hash, trial.started_at, trial.deadline_at)
+    try:
+        sim = ctx.simulator.run(checked.level_hash, body.tool, body.x, body.y)
+    except SimulationUnavailable as exc:
+        raise ApiError(503, "simulation_unavailable", str(exc)) from None
+    now = ctx.clock.now()
+    if not sim.legal:
+        with transaction(ctx.write) as db:
+            session = get_session(db, token)
+            log_event(db, session, "illegal_placement", now,
+                      {"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason, "attempt_id": body.attempt_id,
+                       "trial_index": body.trial_index, "level_id": body.level_id},
+                      level_time_ms=body.client_time_ms)
+        raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
+    try:
+        with transaction(ctx.write) as db:
+            session = get_session(db, token, lock=True)
+            prior = _find_attempt(db, session.id, body.attempt_id)
+            if prior is not None:  # the same request, retried while we simulated, won the race
+                return _replay(ctx, db, session, prior, body, result=sim.result_json)
+            trial = next(t for t in session.trials if t.id == checked.trial_id)
+            attempt = AttemptRow(
+                session_id=session.id,
+                trial_id=trial.id,
+                attempt_num=trial.n_attempts,
+                client_attempt_id=body.attempt_id,
+                tool=body.tool,
+                x=body.x,
+                y=body.y,
+                client_time_ms=body.client_time_ms,
+                server_time=received,
+                elapsed_ms=int((received - checked.started_at).total_seconds() * 1000),
+                remaining_ms=max(0, int((checked.deadline_at - received).total_seconds() * 1000)),
+                outcome=sim.outcome,
+                success_time=sim.success_time,
+                reward=sim.reward,
+                level_hash=checked.level_hash,
+                engine_version=ctx.simulator.engine_version,
+                settings=ctx.simulator.settings.as_dict(),
+            )
+            trial.n_attempts += 1
+            if sim.outcome == "solved" and trial.solved_at is None:
+                trial.solved_at = now
+            trial.attempts.append(attempt)
+            db.flush()
+            out = PlacementOut(
+                attempt=attempt_out(attempt),
+                result=sim.result_json,
+                trial=trial_out(trial, session, ctx.experiment, now, with_level=False),
+                replayed=False,
+            )
+    except IntegrityError:
+        # a concurrent duplicate committed first (possible on SQLite without row locks): answer as a replay
+        with transaction(ctx.write) as db:
+            session = get_session(db, token)
+            prior = _find_attempt(db, session.id, body.attempt_id)
+            if prior is None:
+                raise
+            return _replay(ctx, db, session, prior, body, result=sim.result_json)
+    return out
+
+
+def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow, body: PlacementIn,
+            result: dict[str, object] | None = None) -> PlacementOut:
+    """The first answer to an attempt id again (the simulation is deterministic, so it is re-run if needed)."""
+    if not _same(prior, body):
+        raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
+                       "generate a new id for every placement", {"attempt_num": prior.attempt_num})
+    if result is None:
+        result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y).result_json
+    trial = next(t for t in session.trials if t.id == prior.trial_id)
+    return PlacementOut(attempt=attempt_out(prior), result=result,
+                        trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False),
+                        replayed=True)
+
+
+__all__ = ["place", "remaining_ms"]

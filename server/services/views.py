@@ -1,0 +1,102 @@
+"""Rows to response bodies: the session state, trials and attempts as the participant sees them."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from urllib.parse import quote, urlsplit
+
+from server.experiment import Experiment
+from server.models import AttemptRow, SessionRow, TrialRow
+from server.schemas import (
+    AttemptOut,
+    CompletionOut,
+    ExperimentRef,
+    MTurkSubmit,
+    StateOut,
+    TrialOut,
+)
+
+
+def iso(t: datetime | None) -> str | None:
+    return None if t is None else t.isoformat()
+
+
+def remaining_ms(trial: TrialRow, now: datetime) -> int:
+    """Time left on the server's clock (the full limit before the level has started)."""
+    if trial.deadline_at is None:
+        return trial.time_limit_ms
+    return max(0, int((trial.deadline_at - now).total_seconds() * 1000))
+
+
+def attempt_out(a: AttemptRow) -> AttemptOut:
+    return AttemptOut(
+        attempt_num=a.attempt_num,
+        tool=a.tool,
+        x=a.x,
+        y=a.y,
+        client_time_ms=a.client_time_ms,
+        outcome=a.outcome,
+        success_time=a.success_time,
+        server_time=a.server_time.isoformat(),
+        remaining_ms=a.remaining_ms,
+    )
+
+
+def trial_out(
+    trial: TrialRow, session: SessionRow, experiment: Experiment, now: datetime, *, with_level: bool = True
+) -> TrialOut:
+    left = remaining_ms(trial, now)
+    solved = trial.solved_at is not None
+    level = experiment.levels.get(trial.level_id)
+    return TrialOut(
+        index=trial.index,
+        practice=trial.practice,
+        trial_order=trial.trial_order,
+        n_trials=session.n_trials,
+        level_id=trial.level_id,
+        level=level.public_dict() if (with_level and level is not None) else None,
+        time_limit_ms=trial.time_limit_ms,
+        started_at=iso(trial.started_at),
+        remaining_ms=left,
+        solved=solved,
+        can_advance=solved or (trial.deadline_at is not None and left == 0),
+        attempts=[attempt_out(a) for a in trial.attempts],
+    )
+
+
+def current_trial(session: SessionRow) -> TrialRow | None:
+    if session.phase not in ("practice", "trials"):
+        return None
+    for t in session.trials:
+        if t.index == session.current_index:
+            return t
+    return None
+
+
+def completion_out(session: SessionRow, experiment: Experiment) -> CompletionOut | None:
+    if session.phase not in ("done", "declined"):
+        return None
+    code = session.completion_code
+    template = experiment.definition.redirect_url
+    redirect = template.replace("{code}", quote(code, safe="")) if (template and code) else None
+    mturk = None
+    params = session.params or {}
+    submit_to = params.get("turkSubmitTo", "")
+    # only MTurk's own hosts: a participant-supplied URL must not become a place we send people to
+    host = urlsplit(submit_to).hostname or ""
+    if session.recruiter == "mturk" and host.endswith("mturk.com") and params.get("assignmentId"):
+        base = submit_to.rstrip("/")
+        mturk = MTurkSubmit(submit_url=f"{base}/mturk/externalSubmit", assignment_id=params["assignmentId"])
+        redirect = None
+    return CompletionOut(code=code, redirect_url=redirect, mturk=mturk)
+
+
+def state_out(session: SessionRow, experiment: Experiment, now: datetime) -> StateOut:
+    trial = current_trial(session)
+    return StateOut(
+        session_id=session.public_id,
+        phase=session.phase,  # type: ignore[arg-type]
+        experiment=ExperimentRef(id=experiment.id, title=experiment.definition.title),
+        trial=None if trial is None else trial_out(trial, session, experiment, now),
+        completion=completion_out(session, experiment),
+    )

@@ -1,0 +1,82 @@
+"""``vtlab serve``: migrate the database, then run the experiment server.
+
+    vtlab serve [--database URL] [--experiment FILE] [--levels DIR] [--host H] [--port P] [--workers N]
+
+When ``VTLAB_ADMIN_TOKEN`` is unset a random experimenter token is generated and printed once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import secrets
+import sys
+from pathlib import Path
+from typing import Any
+
+from vtlab.cli import CommandError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("serve", help="run the experiment server (applies database migrations first)")
+    p.add_argument("--database", help="database URL (default: $VTLAB_DATABASE_URL or sqlite:///var/vtlab.db)")
+    p.add_argument("--experiment", type=Path, help="experiment file (default: levels/experiments/demo.yaml)")
+    p.add_argument("--levels", type=Path, help="folder of level files (default: levels)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--workers", type=int, help="simulation processes (default: one per CPU)")
+    p.add_argument("--access-log", action="store_true", help="log every request")
+    p.set_defaults(func=run)
+
+
+def settings_from(args: argparse.Namespace) -> Any:
+    """Settings from the environment, overridden by the command line."""
+    from pydantic import ValidationError
+
+    from server.config import Settings
+
+    overrides: dict[str, Any] = {}
+    for arg, field in (("database", "database_url"), ("experiment", "experiment"), ("levels", "levels_dir"),
+                       ("workers", "workers")):
+        value = getattr(args, arg, None)
+        if value is not None:
+            overrides[field] = value
+    try:
+        return Settings(**overrides)
+    except ValidationError as exc:
+        raise CommandError("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())) from None
+
+
+def migrate(url: str) -> None:
+    from sqlalchemy.exc import OperationalError
+
+    from server.db import upgrade
+
+    try:
+        upgrade(url)
+    except OperationalError as exc:
+        raise CommandError(f"cannot migrate {url}: {str(exc.orig).strip()}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    import uvicorn
+    from pydantic import SecretStr
+
+    from server.experiment import ExperimentError, load_experiment
+    from server.main import create_app
+
+    settings = settings_from(args)
+    try:
+        experiment = load_experiment(settings.experiment, settings.levels_dir)
+    except ExperimentError as exc:
+        raise CommandError(str(exc)) from None
+    migrate(settings.database_url)
+    if settings.admin_token is None:
+        settings.admin_token = SecretStr(secrets.token_urlsafe(32))
+        print(f"vtlab: experimenter token (shown once; set VTLAB_ADMIN_TOKEN to choose your own): "
+              f"{settings.admin_token.get_secret_value()}", file=sys.stderr, flush=True)
+    app = create_app(settings, experiment=experiment)
+    app.state.ctx.simulator.warm_up()
+    print(f"vtlab: serving experiment {experiment.id!r} ({len(experiment.levels)} levels) on "
+          f"http://{args.host}:{args.port} with {settings.workers} simulation workers", file=sys.stderr, flush=True)
+    uvicorn.run(app, host=args.host, port=args.port, access_log=args.access_log, log_level="warning")
+    return 0
