@@ -77,9 +77,13 @@ def _draw_shape(canvas: _Canvas, shape: pymunk.Shape, fill: RGB | None, outline:
 
 def _draw_world(canvas: _Canvas, level: Level, world: World, ghost: bool = False) -> None:
     """Regions first (goals, cup interiors, forbidden areas), then solids on top, in file order."""
-    for name, region in level.forbidden.items():
-        colour = rgb(region.color, FORBIDDEN)
-        canvas.polygon(region.vertices, None if ghost else colour, colour if ghost else None)
+    if not ghost:
+        background = rgb(level.world.background, "white")
+        for region in level.forbidden.values():
+            # a light tint of the region's colour, so that what lies inside it stays visible
+            colour = rgb(region.color, FORBIDDEN)
+            tint = tuple((c + b) // 2 for c, b in zip(colour, background))
+            canvas.polygon(region.vertices, (tint[0], tint[1], tint[2]))
     for name, obj in level.objects.items():
         if ghost:
             break
