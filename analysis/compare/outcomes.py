@@ -1,0 +1,143 @@
+"""From attempt rows to per-level outcomes: how many placements each participant or model run used,
+and whether (and when) it solved the level. Definitions follow ssr-model.md §3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.compare.tables import MAX_ATTEMPTS, HumanAttempt, ModelAttempt
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """One level's players (participants or model runs), one entry each, in a fixed order.
+
+    attempts: placements counted for the attempts statistic.
+    solved: whether the player solved the level (people: SuccessTrial; models: within 10).
+    solved_at: 1-based number of the solving placement, ``inf`` when never solved.
+    """
+
+    players: tuple[str, ...]
+    attempts: np.ndarray
+    solved: np.ndarray
+    solved_at: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.players)
+
+    @property
+    def mean_attempts(self) -> float:
+        return float(self.attempts.mean())
+
+    @property
+    def accuracy(self) -> float:
+        return float(self.solved.mean())
+
+    @property
+    def accuracy_within(self) -> float:
+        """Share solved within 10 placements (the stricter definition for people)."""
+        return float((self.solved_at <= MAX_ATTEMPTS).mean())
+
+    def solved_within(self, k: int) -> float:
+        """Share of players whose solving placement was among their first ``k``."""
+        return float((self.solved_at <= k).mean())
+
+
+def _outcomes(players: list[str], attempts: list[float], solved: list[bool], solved_at: list[float]) -> Outcomes:
+    return Outcomes(
+        players=tuple(players),
+        attempts=np.asarray(attempts, dtype=float),
+        solved=np.asarray(solved, dtype=bool),
+        solved_at=np.asarray(solved_at, dtype=float),
+    )
+
+
+def human_outcomes(rows: Iterable[HumanAttempt]) -> dict[str, Outcomes]:
+    """Per level: each participant's placements up to and including the first success (all if never solved).
+
+    Accuracy uses SuccessTrial ("eventually solved"); a participant with a successful placement
+    counts as solved even if SuccessTrial says otherwise, because the placement is the evidence.
+    """
+    by_player: dict[tuple[str, str], list[HumanAttempt]] = {}
+    for r in rows:
+        by_player.setdefault((r.Trial, r.ID), []).append(r)
+    grouped: dict[str, tuple[list[str], list[float], list[bool], list[float]]] = {}
+    for (level, pid), placements in sorted(by_player.items()):
+        placements.sort(key=lambda r: r.AttemptNum)
+        first = next((i for i, r in enumerate(placements) if r.SuccessPlace), None)
+        n = len(placements) if first is None else first + 1
+        solved = first is not None or any(r.SuccessTrial for r in placements)
+        g = grouped.setdefault(level, ([], [], [], []))
+        g[0].append(pid)
+        g[1].append(float(n))
+        g[2].append(solved)
+        g[3].append(float("inf") if first is None else float(first + 1))
+    return {level: _outcomes(*g) for level, g in grouped.items()}
+
+
+def model_outcomes(rows: Iterable[ModelAttempt]) -> dict[str, Outcomes]:
+    """Per level: each run's attempts = min(TotalAttempts, 10); solved when TotalAttempts <= 10."""
+    totals: dict[tuple[str, int], int] = {}
+    for r in rows:
+        totals[(r.Trial, r.Idx)] = r.TotalAttempts
+    grouped: dict[str, tuple[list[str], list[float], list[bool], list[float]]] = {}
+    for (level, run), total in sorted(totals.items()):
+        solved = total <= MAX_ATTEMPTS
+        g = grouped.setdefault(level, ([], [], [], []))
+        g[0].append(str(run))
+        g[1].append(float(min(total, MAX_ATTEMPTS)))
+        g[2].append(solved)
+        g[3].append(float(total) if solved else float("inf"))
+    return {level: _outcomes(*g) for level, g in grouped.items()}
+
+
+def first_actions(rows: Iterable[ModelAttempt]) -> dict[str, list[ModelAttempt]]:
+    """Per level: each run's first real attempt."""
+    first: dict[tuple[str, int], ModelAttempt] = {}
+    for r in rows:
+        key = (r.Trial, r.Idx)
+        if key not in first or r.AttemptNum < first[key].AttemptNum:
+            first[key] = r
+    out: dict[str, list[ModelAttempt]] = {}
+    for (level, _), r in sorted(first.items()):
+        out.setdefault(level, []).append(r)
+    return out
+
+
+def solving_actions(rows: Iterable[ModelAttempt]) -> dict[str, list[ModelAttempt]]:
+    """Per level: the last attempt of each run that solved the level (that attempt is its success)."""
+    last: dict[tuple[str, int], ModelAttempt] = {}
+    for r in rows:
+        if not r.solved_run:
+            continue
+        key = (r.Trial, r.Idx)
+        if key not in last or r.AttemptNum > last[key].AttemptNum:
+            last[key] = r
+    out: dict[str, list[ModelAttempt]] = {}
+    for (level, _), r in sorted(last.items()):
+        out.setdefault(level, []).append(r)
+    return out
+
+
+def human_first_and_solving(rows: Iterable[HumanAttempt]) -> tuple[dict[str, list[HumanAttempt]],
+                                                                   dict[str, list[HumanAttempt]]]:
+    """Per level: each participant's first placement, and their first successful placement."""
+    first: dict[tuple[str, str], HumanAttempt] = {}
+    solving: dict[tuple[str, str], HumanAttempt] = {}
+    for r in rows:
+        key = (r.Trial, r.ID)
+        if key not in first or r.AttemptNum < first[key].AttemptNum:
+            first[key] = r
+        if r.SuccessPlace and (key not in solving or r.AttemptNum < solving[key].AttemptNum):
+            solving[key] = r
+    a: dict[str, list[HumanAttempt]] = {}
+    b: dict[str, list[HumanAttempt]] = {}
+    for (level, _), r in sorted(first.items()):
+        a.setdefault(level, []).append(r)
+    for (level, _), r in sorted(solving.items()):
+        b.setdefault(level, []).append(r)
+    return a, b

@@ -1,0 +1,211 @@
+"""Readers for the two attempt tables the comparison works on, validated row by row.
+
+Human attempts (the published Virtual Tools release; vtlab's export has these ten columns first,
+then more, which are ignored here):
+
+    ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace
+
+Model attempts (the published model layout; ``vtlab model run`` adds variant, seed, success, reward):
+
+    Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY[,variant,seed,success,reward]
+
+Every problem is reported as ``file:line: column: problem`` so that it can be fixed in an editor.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+
+HUMAN_COLUMNS = ("ID", "Trial", "AttemptNum", "Tool", "PosX", "PosY", "Time", "SuccessTrial", "TrialOrder",
+                 "SuccessPlace")
+MODEL_COLUMNS = ("Trial", "Idx", "AttemptNum", "TotalAttempts", "Tool", "PosX", "PosY")
+MODEL_OPTIONAL = ("variant", "seed", "success", "reward")
+# a model run stops after 10 real attempts; TotalAttempts = 11 marks a run that never solved the level
+MAX_ATTEMPTS = 10
+UNSOLVED_TOTAL = MAX_ATTEMPTS + 1
+MAX_ERRORS = 20  # stop listing problems after this many; the first ones are what needs fixing
+
+
+class TableError(ValueError):
+    """An attempt table that cannot be used; the message names the file, line and column."""
+
+
+def _blank_to_none(value: Any) -> Any:
+    return None if isinstance(value, str) and value.strip() == "" else value
+
+
+def _float_int(value: Any) -> Any:
+    # pandas writes integer columns with NaNs as floats ("3.0"); accept those, refuse "3.5"
+    if isinstance(value, str):
+        s = value.strip()
+        try:
+            f = float(s)
+        except ValueError:
+            return s
+        if math.isfinite(f) and f.is_integer():
+            return int(f)
+        return s
+    return value
+
+
+Int = Annotated[int, BeforeValidator(_float_int)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Name = Annotated[str, Field(min_length=1)]
+
+
+class _Row(BaseModel):
+    model_config = ConfigDict(extra="ignore", frozen=True, str_strip_whitespace=True)
+
+
+class HumanAttempt(_Row):
+    """One participant placement."""
+
+    ID: Name
+    Trial: Name
+    AttemptNum: Annotated[Int, Field(ge=0)]
+    Tool: Name
+    PosX: Finite
+    PosY: Finite
+    Time: Annotated[Finite | None, BeforeValidator(_blank_to_none)] = None
+    SuccessTrial: bool
+    TrialOrder: Annotated[Int | None, BeforeValidator(_blank_to_none)] = None
+    SuccessPlace: bool
+
+
+class ModelAttempt(_Row):
+    """One real attempt of one model run."""
+
+    Trial: Name
+    Idx: Int
+    AttemptNum: Annotated[Int, Field(ge=0)]
+    TotalAttempts: Annotated[Int, Field(ge=1, le=UNSOLVED_TOTAL)]
+    Tool: Name
+    PosX: Finite
+    PosY: Finite
+    variant: Annotated[str | None, BeforeValidator(_blank_to_none)] = None
+    seed: Annotated[Int | None, BeforeValidator(_blank_to_none)] = None
+    success: Annotated[bool | None, BeforeValidator(_blank_to_none)] = None
+    reward: Annotated[Finite | None, BeforeValidator(_blank_to_none)] = None
+
+    @property
+    def solved_run(self) -> bool:
+        """Whether the run this attempt belongs to solved the level."""
+        return self.TotalAttempts <= MAX_ATTEMPTS
+
+
+_HINTS = {
+    "int_parsing": "must be a whole number",
+    "int_from_float": "must be a whole number",
+    "float_parsing": "must be a number",
+    "finite_number": "must be a finite number (not nan or inf)",
+    "bool_parsing": "must be True/False (or 1/0)",
+    "string_too_short": "must not be empty",
+}
+
+
+def _describe(err: Any) -> str:
+    col = ".".join(str(p) for p in err["loc"]) or "row"
+    value = err.get("input")
+    msg = _HINTS.get(err["type"], str(err["msg"]))
+    if err["type"] == "missing":
+        return f"{col}: is required"
+    shown = "" if isinstance(value, dict) else f" (got {value!r})"
+    return f"{col}: {msg}{shown}"
+
+
+def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str, str]]]:
+    """(line number, row) for each non-empty data row; checks the header first."""
+    try:
+        handle = path.open(newline="", encoding="utf-8-sig")
+    except OSError as exc:
+        raise TableError(f"{path}: cannot read: {exc.strerror}") from None
+    with handle:
+        reader = csv.DictReader(handle)
+        header = reader.fieldnames
+        if not header:
+            raise TableError(f"{path}: the file is empty; expected a header line {','.join(required)}")
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise TableError(f"{path}:1: missing column(s) {', '.join(missing)}; expected a header with "
+                             f"{','.join(required)} (found {','.join(h or '?' for h in header)})")
+        try:
+            for row in reader:
+                if None in row:  # more cells than header columns
+                    raise TableError(f"{path}:{reader.line_num}: {len(header) + len(row[None])} cells for "
+                                     f"{len(header)} columns; check for an unquoted comma")
+                if all((v or "").strip() == "" for v in row.values()):
+                    continue
+                yield reader.line_num, row
+        except csv.Error as exc:
+            raise TableError(f"{path}:{reader.line_num}: not valid CSV: {exc}") from None
+        except UnicodeDecodeError:
+            raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
+
+
+def _read(path: str | Path, model: type[_Row], required: tuple[str, ...]) -> list[Any]:
+    p = Path(path)
+    out: list[Any] = []
+    errors: list[str] = []
+    for line, row in _rows(p, required):
+        if any(v is None for v in row.values()):
+            errors.append(f"{p}:{line}: {sum(v is None for v in row.values())} cell(s) missing at the end of the row")
+        else:
+            try:
+                out.append(model.model_validate(row))
+            except ValidationError as exc:
+                errors.extend(f"{p}:{line}: {_describe(e)}" for e in exc.errors())
+        if len(errors) >= MAX_ERRORS:
+            errors.append(f"{p}: stopped after {MAX_ERRORS} problems")
+            break
+    if errors:
+        raise TableError("\n".join(errors))
+    if not out:
+        raise TableError(f"{p}: no data rows after the header")
+    return out
+
+
+def read_human(path: str | Path) -> list[HumanAttempt]:
+    """All placements of a human attempt table (published layout or vtlab's export)."""
+    rows: list[HumanAttempt] = _read(path, HumanAttempt, HUMAN_COLUMNS)
+    seen: dict[tuple[str, str, int], int] = {}
+    for i, r in enumerate(rows):
+        key = (r.ID, r.Trial, r.AttemptNum)
+        if key in seen:
+            raise TableError(f"{path}: participant {r.ID!r} has attempt {r.AttemptNum} on {r.Trial!r} twice "
+                             f"(rows {seen[key] + 1} and {i + 1} after the header)")
+        seen[key] = i
+    return rows
+
+
+def read_model(path: str | Path) -> list[ModelAttempt]:
+    """All attempts of a model attempt table; checks that each run's rows agree on TotalAttempts."""
+    rows: list[ModelAttempt] = _read(path, ModelAttempt, MODEL_COLUMNS)
+    totals: dict[tuple[str | None, str, int], int] = {}
+    counts: dict[tuple[str | None, str, int], int] = {}
+    for r in rows:
+        key = (r.variant, r.Trial, r.Idx)
+        if totals.setdefault(key, r.TotalAttempts) != r.TotalAttempts:
+            raise TableError(f"{path}: run {r.Idx} on {r.Trial!r} has rows with TotalAttempts {totals[key]} and "
+                             f"{r.TotalAttempts}; every row of a run must carry the same total")
+        counts[key] = counts.get(key, 0) + 1
+    for key, n in counts.items():
+        expected = min(totals[key], MAX_ATTEMPTS)
+        if n > expected:
+            raise TableError(f"{path}: run {key[2]} on {key[1]!r} has {n} rows but TotalAttempts {totals[key]} "
+                             f"allows at most {expected}")
+    return rows
+
+
+def split_variants(path: str | Path, rows: list[ModelAttempt]) -> dict[str, list[ModelAttempt]]:
+    """Rows by model variant: the ``variant`` column when present, else the file's name."""
+    stem = Path(path).stem
+    out: dict[str, list[ModelAttempt]] = {}
+    for r in rows:
+        out.setdefault(r.variant or stem, []).append(r)
+    return out

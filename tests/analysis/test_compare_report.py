@@ -1,0 +1,112 @@
+"""``build_report`` and ``vtlab analysis compare``: the report folder, its tables and the CLI errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import compare_data as data
+import pytest
+
+from analysis.compare.report import build_report
+from vtlab.cli import main
+
+
+def _level(level_id: str) -> dict[str, object]:
+    """A ball above a goal on the floor, walls around (built here, no level library needed)."""
+    wall = {"type": "Poly", "density": 0}
+    return {
+        "id": level_id,
+        "objects": {
+            "Floor": {**wall, "vertices": [[0, 0], [0, 10], [600, 10], [600, 0]]},
+            "Left": {**wall, "vertices": [[0, 0], [0, 600], [10, 600], [10, 0]]},
+            "Ball": {"type": "Ball", "color": "red", "position": [300, 400], "radius": 20},
+            "Shelf": {**wall, "vertices": [[250, 360], [250, 370], [350, 370], [350, 360]]},
+            "Goal": {"type": "Goal", "color": "green", "vertices": [[450, 10], [450, 60], [550, 60], [550, 10]]},
+        },
+        "tools": {"obj1": [[[-10, -10], [-10, 10], [10, 10], [10, -10]]],
+                  "obj2": [[[-30, -5], [-30, 5], [30, 5], [30, -5]]],
+                  "obj3": [[[-10, 0], [10, 0], [0, 15]]]},
+        "goal": {"type": "SpecificInGoal", "goal": "Goal", "object": "Ball", "duration": 1},
+    }
+
+
+@pytest.fixture
+def inputs(tmp_path: Path) -> tuple[Path, list[Path], Path]:
+    levels = tmp_path / "levels"
+    levels.mkdir()
+    for lv in ("A", "B"):
+        (levels / f"{lv}.json").write_text(json.dumps(_level(lv)), encoding="utf-8")
+    human = data.write_human(tmp_path / "human.csv", extra=True)
+    models = [data.write_model(tmp_path / "full.csv"), data.write_model(tmp_path / "runs.csv", variant="guess")]
+    return human, models, levels
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def test_report_folder_holds_pictures_and_tables(tmp_path: Path, inputs: tuple[Path, list[Path], Path]) -> None:
+    human, models, levels = inputs
+    out = tmp_path / "out"
+    report = build_report(human, models, out, levels_dirs=[levels], heatmap_levels=["A", "C"], reps=30, seed=3)
+    names = {p.name for p in out.iterdir()}
+    assert {"report.md", "levels.csv", "summary.csv", "cumulative.csv", "cumulative.png",
+            "scatter_full.png", "scatter_guess.png", "heatmap_A_full.png", "heatmap_C_guess.png"} <= names
+    for p in report.files:
+        assert p.exists() and p.stat().st_size > 0
+        if p.suffix == ".png":
+            assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = _read(out / "summary.csv")
+    assert [r["variant"] for r in summary] == ["Human", "full", "guess"]
+    full = summary[1]
+    assert float(full["mean_attempts"]) == pytest.approx(sum(float(v) for v in data.MODEL_ATTEMPTS.values()) / 3)
+    assert float(full["rmse_attempts_low"]) <= float(full["rmse_attempts"]) <= float(full["rmse_attempts_high"])
+    per_level = _read(out / "levels.csv")
+    row = next(r for r in per_level if r["level"] == "B" and r["variant"] == "full")
+    assert float(row["human_attempts"]) == pytest.approx(16 / 3) and row["runs"] == "2"
+    curve = [r for r in _read(out / "cumulative.csv") if r["group"] == "Human"]
+    assert [int(r["k"]) for r in curve] == list(range(1, 11))
+    text = (out / "report.md").read_text(encoding="utf-8")
+    assert "![scatter_full](scatter_full.png)" in text and "| Human |" in text
+    # C has no level file: the heat map is drawn without a scene, and the report says so
+    assert any("C" in n and "without the scene" in n for n in report.notes)
+
+
+def test_same_seed_same_summary(tmp_path: Path, inputs: tuple[Path, list[Path], Path]) -> None:
+    human, models, _ = inputs
+    a = build_report(human, models, tmp_path / "a", reps=40, seed=5, pictures=False)
+    b = build_report(human, models, tmp_path / "b", reps=40, seed=5, pictures=False)
+    assert not list((tmp_path / "a").glob("*.png"))
+    assert (tmp_path / "a" / "summary.csv").read_text() == (tmp_path / "b" / "summary.csv").read_text()
+    for m in ("attempts", "accuracy"):
+        assert a.comparisons[0].r[m] == b.comparisons[0].r[m]
+        assert a.comparisons[0].rmse[m] == b.comparisons[0].rmse[m]
+
+
+def test_cli_compare(tmp_path: Path, inputs: tuple[Path, list[Path], Path], capsys: pytest.CaptureFixture[str]) -> None:
+    human, models, levels = inputs
+    out = tmp_path / "cli"
+    argv = ["analysis", "compare", "--human", str(human), "--out", str(out), "--reps", "20", "--levels", str(levels),
+            "--heatmap", "A"]
+    for m in models:
+        argv += ["--model", str(m)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "full:" in printed and "report:" in printed
+    assert (out / "report.md").exists() and (out / "heatmap_A_full.png").exists()
+
+
+def test_cli_reports_bad_rows_without_traceback(tmp_path: Path, inputs: tuple[Path, list[Path], Path],
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    _, models, _ = inputs
+    bad = tmp_path / "bad.csv"
+    bad.write_text(",".join(data.HUMAN_HEADER) + "\np,A,0,obj1,1,2,0,yes,0,nope\n", encoding="utf-8")
+    code = main(["analysis", "compare", "--human", str(bad), "--model", str(models[0]), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and f"{bad}:2: SuccessPlace" in err and "Traceback" not in err
+    code = main(["analysis", "compare", "--human", str(tmp_path / "missing.csv"), "--model", str(models[0]),
+                 "--out", str(tmp_path / "o")])
+    assert code == 2 and "no such file" in capsys.readouterr().err

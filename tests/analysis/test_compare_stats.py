@@ -1,0 +1,141 @@
+"""Per-level values, RMSE, Pearson r, bootstrap intervals and AUCCESS against hand-computed numbers."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from pathlib import Path
+
+import compare_data as data
+import numpy as np
+import pytest
+
+from analysis.compare.outcomes import Outcomes, human_outcomes, model_outcomes
+from analysis.compare.stats import ablation_rows, auccess, compare, mean_curve, pearson, rmse
+from analysis.compare.tables import read_human, read_model
+
+LEVELS = ["A", "B", "C"]
+
+
+@pytest.fixture
+def groups(tmp_path: Path) -> tuple[dict[str, Outcomes], dict[str, Outcomes]]:
+    human = human_outcomes(read_human(data.write_human(tmp_path / "h.csv")))
+    model = model_outcomes(read_model(data.write_model(tmp_path / "m.csv")))
+    return human, model
+
+
+def test_level_values_match_hand_computation(groups: tuple[dict[str, Outcomes], dict[str, Outcomes]]) -> None:
+    human, model = groups
+    for lv in LEVELS:
+        assert human[lv].mean_attempts == pytest.approx(float(data.HUMAN_ATTEMPTS[lv]))
+        assert human[lv].accuracy == pytest.approx(float(data.HUMAN_ACCURACY[lv]))
+        assert human[lv].accuracy_within == pytest.approx(float(data.HUMAN_WITHIN10[lv]))
+        assert model[lv].mean_attempts == pytest.approx(float(data.MODEL_ATTEMPTS[lv]))
+        assert model[lv].accuracy == pytest.approx(float(data.MODEL_ACCURACY[lv]))
+    # participant p1 on B solved on placement 13, which counts as attempts and as solved
+    b = human["B"]
+    assert dict(zip(b.players, b.attempts.tolist(), strict=True)) == {"p1": 13.0, "p2": 2.0, "p3": 1.0}
+    assert dict(zip(b.players, b.solved_at.tolist(), strict=True))["p1"] == 13.0
+    # an unsolved model run counts 10 attempts and never enters the solved-within-k curve
+    assert model["C"].attempts.tolist() == [4.0, 10.0, 10.0, 1.0]
+    assert model["C"].solved_within(10) == 0.5 and model["C"].solved_within(3) == 0.25
+
+
+def test_rmse_and_r_across_levels(groups: tuple[dict[str, Outcomes], dict[str, Outcomes]]) -> None:
+    human, model = groups
+    cmp = compare(human, model, "full", reps=0)
+    h = [float(data.HUMAN_ATTEMPTS[lv]) for lv in LEVELS]
+    m = [float(data.MODEL_ATTEMPTS[lv]) for lv in LEVELS]
+    # by hand: differences 3, -10/3, 23/12
+    diffs = [3.0, -10 / 3, 25 / 4 - 13 / 3]
+    assert [b - a for a, b in zip(h, m, strict=True)] == pytest.approx(diffs)
+    assert cmp.rmse["attempts"].value == pytest.approx(math.sqrt(sum(d * d for d in diffs) / 3))
+    assert cmp.r["attempts"].value == pytest.approx(statistics.correlation(h, m))
+    ha = [float(data.HUMAN_ACCURACY[lv]) for lv in LEVELS]
+    ma = [float(data.MODEL_ACCURACY[lv]) for lv in LEVELS]
+    assert cmp.r["accuracy"].value == pytest.approx(statistics.correlation(ha, ma))
+    assert cmp.rmse["accuracy"].value == pytest.approx(math.sqrt((1 / 6) ** 2 / 3))
+    # people's solved-within-10 is constant over these levels: no correlation is defined
+    assert math.isnan(cmp.r["accuracy10"].value)
+    assert cmp.mean_attempts is not None and cmp.mean_attempts.value == pytest.approx(sum(m) / 3)
+    assert cmp.human_mean_attempts is not None and cmp.human_mean_attempts.value == pytest.approx(sum(h) / 3)
+
+
+def test_pearson_and_rmse_edge_cases() -> None:
+    assert float(pearson(np.array([1.0, 2.0, 3.0]), np.array([2.0, 4.0, 6.0]))) == pytest.approx(1.0)
+    assert math.isnan(float(pearson(np.array([0.1, 0.1, 0.1]), np.array([1.0, 2.0, 3.0]))))
+    assert math.isnan(float(pearson(np.array([1.0]), np.array([2.0]))))
+    assert float(rmse(np.array([1.0, 2.0]), np.array([2.0, 4.0]))) == pytest.approx(math.sqrt(2.5))
+    rows = pearson(np.array([[1.0, 2.0, 3.0], [1.0, 1.0, 1.0]]), np.array([[3.0, 2.0, 1.0], [1.0, 2.0, 3.0]]))
+    assert rows[0] == pytest.approx(-1.0) and math.isnan(rows[1])
+
+
+def _random_groups(seed: int, levels: int = 6, people: int = 40, runs: int = 30) -> tuple[dict[str, Outcomes], ...]:
+    rng = np.random.default_rng(seed)
+
+    def make(n: int, p_solve: float) -> Outcomes:
+        at = rng.integers(1, 11, size=n).astype(float)
+        solved = rng.random(n) < p_solve
+        at = np.where(solved, at, 10.0)
+        return Outcomes(tuple(map(str, range(n))), at, solved, np.where(solved, at, np.inf))
+
+    difficulty = np.linspace(0.2, 0.95, levels)
+    human = {f"L{i}": make(people, p) for i, p in enumerate(difficulty)}
+    model = {f"L{i}": make(runs, min(1.0, p + 0.05)) for i, p in enumerate(difficulty)}
+    return human, model
+
+
+def test_bootstrap_interval_contains_estimate_and_is_reproducible() -> None:
+    human, model = _random_groups(1)
+    a = compare(human, model, "full", reps=400, seed=11)
+    b = compare(human, model, "full", reps=400, seed=11)
+    c = compare(human, model, "full", reps=400, seed=12)
+    for stat in (a.rmse["attempts"], a.r["attempts"], a.r["accuracy"], a.mean_attempts):
+        assert stat is not None
+        assert stat.low <= stat.value <= stat.high
+        assert stat.low < stat.high
+    assert a.rmse == b.rmse and a.r == b.r
+    assert a.rmse["attempts"] != c.rmse["attempts"]
+    # per-level intervals bracket the level values too
+    lo, hi = a.human_level_ci["attempts"]
+    assert np.all(lo <= a.human["attempts"]) and np.all(a.human["attempts"] <= hi)
+
+
+def test_bootstrap_of_identical_players_collapses_to_the_estimate() -> None:
+    def same(n: int, at: float) -> Outcomes:
+        return Outcomes(tuple(map(str, range(n))), np.full(n, at), np.ones(n, bool), np.full(n, at))
+
+    human = {"A": same(5, 2.0), "B": same(4, 6.0)}
+    model = {"A": same(3, 3.0), "B": same(7, 4.0)}
+    cmp = compare(human, model, reps=50, seed=0)
+    e = cmp.rmse["attempts"]
+    assert e.value == pytest.approx(math.sqrt((1 + 4) / 2)) and e.low == pytest.approx(e.value)
+    assert e.high == pytest.approx(e.value)
+
+
+def test_auccess_by_hand() -> None:
+    def at(values: list[float]) -> Outcomes:
+        arr = np.array(values)
+        return Outcomes(tuple(map(str, range(len(arr)))), np.minimum(arr, 10), np.isfinite(arr), arr)
+
+    assert auccess(at([1, 1])) == pytest.approx(1.0)
+    assert auccess(at([math.inf])) == 0.0
+    # everyone solves on the 2nd attempt: weights log(k+1)-log(k) from k=2 sum to log(101)-log(2)
+    assert auccess(at([2, 2, 2])) == pytest.approx((math.log(101) - math.log(2)) / math.log(101))
+    # half solve at once, half never
+    assert auccess(at([1, math.inf])) == pytest.approx(0.5)
+
+
+def test_cumulative_curve_and_ablation_rows(groups: tuple[dict[str, Outcomes], dict[str, Outcomes]]) -> None:
+    human, model = groups
+    curve = mean_curve(human, LEVELS)
+    # after one placement: A 1/3 (p2), B 1/3 (p3), C 1/3 (p3)
+    assert curve[0] == pytest.approx(1 / 3)
+    # after ten: A 2/3, B 2/3, C 2/3
+    assert curve[-1] == pytest.approx(2 / 3)
+    assert np.all(np.diff(curve) >= 0)
+    rows = ablation_rows([compare(human, model, "full", reps=20), compare(human, human, "copy", reps=20)])
+    assert [r["variant"] for r in rows] == ["Human", "full", "copy"]
+    copy = rows[2]
+    assert copy["rmse_attempts"].value == 0.0  # type: ignore[union-attr]
+    assert copy["r_accuracy"].value == pytest.approx(1.0)  # type: ignore[union-attr]

@@ -1,0 +1,123 @@
+"""Reading the human and model attempt tables: both layouts, and clear errors for bad rows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from compare_data import HUMAN_HEADER, MODEL_HEADER, human_rows, write_human, write_model
+
+from analysis.compare.tables import TableError, read_human, read_model, split_variants
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_reads_published_human_layout(tmp_path: Path) -> None:
+    rows = read_human(write_human(tmp_path / "h.csv"))
+    assert len(rows) == len(human_rows())
+    first = rows[0]
+    assert (first.ID, first.Trial, first.AttemptNum, first.SuccessPlace) == ("p1", "A", 2, True)
+    assert isinstance(first.PosX, float) and first.SuccessTrial is True
+
+
+def test_reads_vtlab_export_with_extra_columns(tmp_path: Path) -> None:
+    rows = read_human(write_human(tmp_path / "h.csv", extra=True))
+    assert len(rows) == len(human_rows())
+
+
+def test_booleans_and_integers_in_common_spellings(tmp_path: Path) -> None:
+    text = ",".join(HUMAN_HEADER) + "\n" + "\n".join([
+        "p,L,0.0,obj1,1.5,2,,FALSE,3.0,0",
+        "p,L,1,obj2,1.5,2,100,true,,1",
+    ]) + "\n\n"
+    rows = read_human(_write(tmp_path / "h.csv", text))
+    assert [r.SuccessPlace for r in rows] == [False, True]
+    assert rows[0].AttemptNum == 0 and rows[0].TrialOrder == 3 and rows[0].Time is None
+    assert rows[1].TrialOrder is None
+
+
+def test_bad_number_names_file_line_and_column(tmp_path: Path) -> None:
+    text = ",".join(HUMAN_HEADER) + "\np,L,0,obj1,1,2,0,True,0,False\np,L,1,obj1,left,2,0,True,0,False\n"
+    path = _write(tmp_path / "h.csv", text)
+    with pytest.raises(TableError) as err:
+        read_human(path)
+    msg = str(err.value)
+    assert f"{path}:3:" in msg and "PosX" in msg and "'left'" in msg
+
+
+def test_missing_column_is_named(tmp_path: Path) -> None:
+    header = [c for c in HUMAN_HEADER if c != "SuccessPlace"]
+    path = _write(tmp_path / "h.csv", ",".join(header) + "\np,L,0,obj1,1,2,0,True,0\n")
+    with pytest.raises(TableError, match=r"h\.csv:1: missing column\(s\) SuccessPlace"):
+        read_human(path)
+
+
+@pytest.mark.parametrize(
+    ("row", "problem"),
+    [
+        ("p,L,-1,obj1,1,2,0,True,0,False", "AttemptNum"),
+        ("p,L,0,obj1,1,nan,0,True,0,False", "PosY"),
+        ("p,L,0,obj1,1,2,0,maybe,0,False", "SuccessTrial"),
+        ("p,L,0.5,obj1,1,2,0,True,0,False", "AttemptNum"),
+        (",L,0,obj1,1,2,0,True,0,False", "ID"),
+        ("p,L,0,obj1,1,2", "missing"),
+        ("p,L,0,obj1,1,2,0,True,0,False,extra", "unquoted comma"),
+    ],
+)
+def test_malformed_human_rows(tmp_path: Path, row: str, problem: str) -> None:
+    path = _write(tmp_path / "h.csv", ",".join(HUMAN_HEADER) + "\n" + row + "\n")
+    with pytest.raises(TableError) as err:
+        read_human(path)
+    assert f"{path}:2:" in str(err.value) and problem in str(err.value)
+
+
+def test_duplicate_attempt_is_refused(tmp_path: Path) -> None:
+    text = ",".join(HUMAN_HEADER) + "\np,L,0,obj1,1,2,0,True,0,False\np,L,0,obj1,1,2,0,True,0,True\n"
+    with pytest.raises(TableError, match="attempt 0 on 'L' twice"):
+        read_human(_write(tmp_path / "h.csv", text))
+
+
+def test_empty_and_missing_files(tmp_path: Path) -> None:
+    with pytest.raises(TableError, match="empty"):
+        read_human(_write(tmp_path / "e.csv", ""))
+    with pytest.raises(TableError, match="no data rows"):
+        read_human(_write(tmp_path / "h.csv", ",".join(HUMAN_HEADER) + "\n"))
+    with pytest.raises(TableError, match="cannot read"):
+        read_model(tmp_path / "nope.csv")
+
+
+def test_reads_model_layout_and_vtlab_columns(tmp_path: Path) -> None:
+    plain = read_model(write_model(tmp_path / "full.csv"))
+    assert plain[0].variant is None and plain[0].TotalAttempts == 2
+    assert list(split_variants(tmp_path / "full.csv", plain)) == ["full"]
+    tagged = read_model(write_model(tmp_path / "runs.csv", variant="guess"))
+    assert tagged[0].variant == "guess" and tagged[0].seed == 7
+    assert list(split_variants(tmp_path / "runs.csv", tagged)) == ["guess"]
+
+
+@pytest.mark.parametrize(
+    ("rows", "problem"),
+    [
+        (["L,0,0,12,obj1,1,2"], "TotalAttempts"),
+        (["L,0,0,0,obj1,1,2"], "TotalAttempts"),
+        (["L,x,0,3,obj1,1,2"], "Idx"),
+        (["L,0,0,3,obj1,1,2", "L,0,1,4,obj1,1,2"], "same total"),
+        (["L,0,0,1,obj1,1,2", "L,0,1,1,obj1,1,2"], "at most 1"),
+    ],
+)
+def test_malformed_model_rows(tmp_path: Path, rows: list[str], problem: str) -> None:
+    path = _write(tmp_path / "m.csv", ",".join(MODEL_HEADER) + "\n" + "\n".join(rows) + "\n")
+    with pytest.raises(TableError) as err:
+        read_model(path)
+    assert str(path) in str(err.value) and problem in str(err.value)
+
+
+def test_many_errors_are_capped(tmp_path: Path) -> None:
+    bad = "\n".join(f"p,L,{i},obj1,x,2,0,True,0,False" for i in range(50))
+    with pytest.raises(TableError) as err:
+        read_human(_write(tmp_path / "h.csv", ",".join(HUMAN_HEADER) + "\n" + bad + "\n"))
+    assert "stopped after 20 problems" in str(err.value)
+    assert len(str(err.value).splitlines()) == 21
