@@ -84,3 +84,22 @@ def write_human(path: Path, extra: bool = False) -> Path:
 
 def write_model(path: Path, variant: str | None = None) -> Path:
     return write_csv(path, model_rows(variant))
+
+
+def ball_level(level_id: str) -> dict[str, object]:
+    """A ball on a shelf above a goal on the floor, walls around (built here, no level library needed)."""
+    wall = {"type": "Poly", "density": 0}
+    return {
+        "id": level_id,
+        "objects": {
+            "Floor": {**wall, "vertices": [[0, 0], [0, 10], [600, 10], [600, 0]]},
+            "Left": {**wall, "vertices": [[0, 0], [0, 600], [10, 600], [10, 0]]},
+            "Ball": {"type": "Ball", "color": "red", "position": [300, 400], "radius": 20},
+            "Shelf": {**wall, "vertices": [[250, 360], [250, 370], [350, 370], [350, 360]]},
+            "Goal": {"type": "Goal", "color": "green", "vertices": [[450, 10], [450, 60], [550, 60], [550, 10]]},
+        },
+        "tools": {"obj1": [[[-10, -10], [-10, 10], [10, 10], [10, -10]]],
+                  "obj2": [[[-30, -5], [-30, 5], [30, 5], [30, -5]]],
+                  "obj3": [[[-10, 0], [10, 0], [0, 15]]]},
+        "goal": {"type": "SpecificInGoal", "goal": "Goal", "object": "Ball", "duration": 1},
+    }

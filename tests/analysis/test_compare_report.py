@@ -13,31 +13,12 @@ from analysis.compare.report import build_report
 from vtlab.cli import main
 
 
-def _level(level_id: str) -> dict[str, object]:
-    """A ball above a goal on the floor, walls around (built here, no level library needed)."""
-    wall = {"type": "Poly", "density": 0}
-    return {
-        "id": level_id,
-        "objects": {
-            "Floor": {**wall, "vertices": [[0, 0], [0, 10], [600, 10], [600, 0]]},
-            "Left": {**wall, "vertices": [[0, 0], [0, 600], [10, 600], [10, 0]]},
-            "Ball": {"type": "Ball", "color": "red", "position": [300, 400], "radius": 20},
-            "Shelf": {**wall, "vertices": [[250, 360], [250, 370], [350, 370], [350, 360]]},
-            "Goal": {"type": "Goal", "color": "green", "vertices": [[450, 10], [450, 60], [550, 60], [550, 10]]},
-        },
-        "tools": {"obj1": [[[-10, -10], [-10, 10], [10, 10], [10, -10]]],
-                  "obj2": [[[-30, -5], [-30, 5], [30, 5], [30, -5]]],
-                  "obj3": [[[-10, 0], [10, 0], [0, 15]]]},
-        "goal": {"type": "SpecificInGoal", "goal": "Goal", "object": "Ball", "duration": 1},
-    }
-
-
 @pytest.fixture
 def inputs(tmp_path: Path) -> tuple[Path, list[Path], Path]:
     levels = tmp_path / "levels"
     levels.mkdir()
     for lv in ("A", "B"):
-        (levels / f"{lv}.json").write_text(json.dumps(_level(lv)), encoding="utf-8")
+        (levels / f"{lv}.json").write_text(json.dumps(data.ball_level(lv)), encoding="utf-8")
     human = data.write_human(tmp_path / "human.csv", extra=True)
     models = [data.write_model(tmp_path / "full.csv"), data.write_model(tmp_path / "runs.csv", variant="guess")]
     return human, models, levels

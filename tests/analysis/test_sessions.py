@@ -1,0 +1,166 @@
+"""Trial-by-trial replay: the density, the memory contract, scores, summaries and the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import compare_data as data
+import numpy as np
+import pytest
+
+from analysis.compare.tables import HumanAttempt
+from analysis.model.agent import ModelState
+from analysis.model.params import ModelParams
+from analysis.sessions.density import DensitySettings, PlacementDensity
+from analysis.sessions.run import replay_sessions
+from analysis.sessions.session import real_outcome, score_session
+from analysis.sessions.summary import best_variants, by_level, by_participant
+from game.level import Level, parse_level
+from vtlab.cli import main
+
+# tiny model settings so that a "full" sample costs a couple of short rollouts
+FAST = ModelParams().with_(n_rollouts=1, n_proposals=2, n_candidates=30, act_threshold=2.0)
+
+
+@pytest.fixture(scope="module")
+def level() -> Level:
+    return parse_level(data.ball_level("Shelf"))
+
+
+def _session(pid: str = "p1", level_id: str = "Shelf") -> list[HumanAttempt]:
+    spots = [("obj1", 300.0, 450.0), ("obj2", 150.0, 200.0), ("obj3", 400.0, 500.0), ("obj1", 320.0, 440.0)]
+    return [HumanAttempt(ID=pid, Trial=level_id, AttemptNum=k, Tool=t, PosX=x, PosY=y, Time=1000.0 * k,
+                         SuccessTrial=False, TrialOrder=0, SuccessPlace=False) for k, (t, x, y) in enumerate(spots)]
+
+
+def test_density_is_a_density_and_never_minus_infinity() -> None:
+    rng = np.random.default_rng(0)
+    n = 200
+    samples = np.column_stack([np.zeros(n), rng.normal(300, 20, n), rng.normal(200, 20, n)])
+    d = PlacementDensity(samples, 3, (600.0, 600.0))
+    # integrate p(tool 0, x, y) over the scene on a grid: about P(tool 0)
+    xs = np.linspace(0, 600, 241)
+    grid = np.array([[d.log_density(0, x, y) for x in xs[::4]] for y in xs[::4]])
+    cell = (xs[4] - xs[0]) ** 2
+    assert float(np.exp(grid).sum() * cell) == pytest.approx(d._p_tool(0), rel=0.05)
+    assert sum(d._p_tool(t) for t in range(3)) == pytest.approx(1.0)
+    # far from every sample, and with a tool never sampled: finite, and lower
+    near, far, other = d.score(0, 300, 200), d.score(0, 590, 590), d.score(2, 300, 200)
+    assert all(math.isfinite(s.log_lik) for s in (near, far, other))
+    assert near.log_lik > far.log_lik and near.log_lik > other.log_lik
+    assert near.percentile > 90 and far.percentile == 0.0
+    for s in (near, far, other):
+        assert 0.0 <= s.percentile <= 100.0
+
+
+def test_density_copes_with_identical_samples() -> None:
+    samples = np.tile([1.0, 100.0, 100.0], (10, 1))
+    d = PlacementDensity(samples, 3, (600.0, 600.0))
+    assert d.bandwidths[1] == DensitySettings().min_bandwidth
+    at, away = d.score(1, 100.0, 100.0), d.score(1, 130.0, 100.0)
+    assert math.isfinite(at.log_lik) and at.percentile == 100.0 and away.percentile == 0.0
+    with pytest.raises(ValueError):
+        DensitySettings(floor=0.0)
+
+
+class RecordingState:
+    """A fake model state: samples like Guess, and records what the replay tells it."""
+
+    def __init__(self, level: Level, variant: str, params: ModelParams) -> None:
+        self.inner = ModelState(level, "guess", params)
+        self.tools = self.inner.tools
+        self.observed: list[tuple[str, float, float, float]] = []
+        self.memory_at_sample: list[list[tuple[str, float, float, float]]] = []
+
+    @property
+    def n_real(self) -> int:
+        return len(self.observed)
+
+    def tool_index(self, tool: str | int | float) -> int:
+        return self.inner.tool_index(tool)
+
+    def observe_real(self, tool: str | int, x: float, y: float, reward: float) -> None:
+        self.observed.append((str(tool), x, y, reward))
+
+    def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        self.memory_at_sample.append(list(self.observed))
+        return self.inner.sample_next(n, rng)
+
+
+def test_memory_before_attempt_k_holds_exactly_the_k_earlier_outcomes(level: Level) -> None:
+    states: list[RecordingState] = []
+
+    def factory(lv: Level, variant: str, params: ModelParams) -> RecordingState:
+        states.append(RecordingState(lv, variant, params))
+        return states[-1]
+
+    rows = _session()
+    scores = score_session(level, rows, "guess", params=FAST, n_samples=8, rng=np.random.default_rng(1),
+                           state_factory=factory)
+    (state,) = states
+    assert len(scores) == len(rows) == len(state.memory_at_sample)
+    for k, memory in enumerate(state.memory_at_sample):
+        assert scores[k].memory == k
+        expected = [(r.Tool, r.PosX, r.PosY, real_outcome(level, r, FAST)[0]) for r in rows[:k]]
+        assert memory == expected
+
+
+def test_session_stops_at_the_first_success(level: Level) -> None:
+    rows = _session()
+    rows[1] = rows[1].model_copy(update={"SuccessPlace": True, "SuccessTrial": True})
+    scores = score_session(level, rows, "guess", params=FAST, n_samples=4, rng=np.random.default_rng(0))
+    assert [s.attempt for s in scores] == [0, 1] and scores[1].recorded_success
+
+
+@pytest.mark.parametrize("variant", ["full", "pm", "guess"])
+def test_scores_are_finite_percentiles_in_range(level: Level, variant: str) -> None:
+    scores = score_session(level, _session()[:3], variant, params=FAST, n_samples=6, rng=np.random.default_rng(2))
+    assert [s.memory for s in scores] == [0, 1, 2]
+    for s in scores:
+        assert math.isfinite(s.log_lik) and 0.0 <= s.percentile <= 100.0 and 0.0 < s.p_tool < 1.0
+        assert s.variant == variant and math.isfinite(s.reward)
+
+
+def test_unknown_tool_is_a_clear_error(level: Level) -> None:
+    rows = [_session()[0].model_copy(update={"Tool": "hammer"})]
+    with pytest.raises(ValueError, match="tool 'hammer' is not one of the level's tools"):
+        score_session(level, rows, "guess", params=FAST, n_samples=4, rng=np.random.default_rng(0))
+
+
+def test_replay_sessions_reproducible_and_summarised(level: Level) -> None:
+    rows = _session("p1") + _session("p2")[:2] + _session("p3", level_id="Elsewhere")
+    kw = {"params": FAST, "n_samples": 5, "seed": 4}
+    a = replay_sessions(rows, {"Shelf": level}, ["guess", "prior"], **kw)  # type: ignore[arg-type]
+    b = replay_sessions(list(reversed(rows)), {"Shelf": level}, ["guess", "prior"], workers=2, **kw)  # type: ignore[arg-type]
+    assert a.scores == b.scores
+    assert any("Elsewhere" in n for n in a.notes)
+    assert len(a.scores) == 2 * (4 + 2)
+    parts = by_participant(a.scores)
+    p1_guess = next(r for r in parts if r["participant"] == "p1" and r["variant"] == "guess")
+    assert p1_guess["attempts"] == 4
+    assert p1_guess["total_log_lik"] == pytest.approx(sum(s.log_lik for s in a.scores
+                                                         if s.participant == "p1" and s.variant == "guess"))
+    assert {r["level"] for r in by_level(a.scores)} == {"Shelf"}
+    best = best_variants(a.scores, ["guess", "prior"])
+    for r in best:
+        totals = {v: r[f"log_lik_{v}"] for v in ("guess", "prior")}
+        assert r["best"] == max(totals, key=lambda v: totals[v])  # type: ignore[arg-type,return-value]
+        assert r["margin_log_lik"] == pytest.approx(abs(totals["guess"] - totals["prior"]))  # type: ignore[operator]
+
+
+def test_cli_sessions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    levels = tmp_path / "levels"
+    levels.mkdir()
+    (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
+    attempts = data.write_csv(tmp_path / "h.csv", [r.model_dump() for r in _session()[:2]], data.HUMAN_HEADER)
+    out = tmp_path / "out"
+    code = main(["analysis", "sessions", "--attempts", str(attempts), "--levels", str(levels), "--variant", "guess",
+                 "--variant", "prior", "--samples", "4", "--workers", "1", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0 and "participants best explained" in printed
+    assert {p.name for p in out.iterdir()} == {"attempts.csv", "participants.csv", "levels.csv", "by_attempt.csv",
+                                               "best_variant.csv"}
+    code = main(["analysis", "sessions", "--attempts", str(attempts), "--levels", str(levels), "--param", "sigma_x"])
+    assert code == 2 and "name=value" in capsys.readouterr().err

@@ -1,0 +1,84 @@
+"""``vtlab analysis sessions --attempts FILE.csv --levels DIR [--variant V ...] [--out DIR]``.
+
+Replays each participant's session against the model, placement by placement: log-likelihood and
+percentile of every human placement under the model's predictive distribution, summaries per
+participant and level, and which variant explains each participant best.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from analysis.compare.tables import TableError, read_human
+from analysis.model.params import ModelParams
+from analysis.model.variants import VARIANTS
+from analysis.replay import load_level_dirs
+from analysis.sessions.density import DensitySettings
+from analysis.sessions.pool import default_workers
+from analysis.sessions.run import replay_sessions
+from analysis.sessions.summary import format_summary, write_outputs
+from vtlab.cli import CommandError
+
+
+def parse_params(pairs: list[str] | None) -> ModelParams:
+    """``--param name=value`` options as model parameters (CommandError on a bad one)."""
+    values: dict[str, str] = {}
+    for item in pairs or []:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise CommandError(f"--param {item!r}: write it as name=value, e.g. --param sigma_x=30")
+        values[name.strip()] = value.strip()
+    try:
+        return ModelParams.from_strings(values)
+    except ValueError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("sessions", help="replay participants' sessions against the model, attempt by attempt")
+    p.add_argument("--attempts", type=Path, required=True, help="human attempts CSV (published layout or export)")
+    p.add_argument("--levels", type=Path, action="append", required=True,
+                   help="folder of level files, vtlab or original format (may be repeated)")
+    p.add_argument("--variant", action="append", choices=list(VARIANTS), default=None,
+                   help="model variant to test (repeatable; default: full). Give several to see which "
+                        "explains each participant best")
+    p.add_argument("--samples", type=int, default=50,
+                   help="model samples per predicted placement (default 50; each runs the full proposal loop)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--participant", action="append", default=None, metavar="ID", help="only these participants")
+    p.add_argument("--level", action="append", default=None, metavar="ID", help="only these levels")
+    p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE", help="model parameter")
+    p.add_argument("--bandwidth", type=float, default=None, help="fixed KDE bandwidth (default: Scott's rule)")
+    p.add_argument("--out", type=Path, default=None, help="folder for attempts.csv and the summary CSVs")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    variants = args.variant or ["full"]
+    params = parse_params(args.param)
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1 or args.samples < 2:
+        raise CommandError("--workers must be >= 1 and --samples >= 2")
+    try:
+        rows = read_human(args.attempts)
+        density = DensitySettings(bandwidth=args.bandwidth)
+    except (TableError, ValueError) as exc:
+        raise CommandError(str(exc)) from None
+    levels, problems = load_level_dirs(args.levels)
+    if not levels:
+        raise CommandError("no usable level in " + ", ".join(map(str, args.levels))
+                           + (": " + "; ".join(problems) if problems else ""))
+    result = replay_sessions(rows, levels, variants, params=params, n_samples=args.samples, seed=args.seed,
+                             workers=workers, participants=args.participant, level_ids=args.level, density=density,
+                             progress=True)
+    for note in problems + result.notes:
+        print(f"note: {note}")
+    if not result.scores:
+        raise CommandError("no session could be replayed (check that the levels match the attempts' Trial column)")
+    print(format_summary(result.scores, variants))
+    if args.out is not None:
+        for path in write_outputs(result.scores, variants, args.out):
+            print(f"wrote {path}")
+    return 0
