@@ -10,7 +10,10 @@ from __future__ import annotations
 
 from typing import Callable
 
-from game.level import AnyInGoal, GoalCondition, ManyInGoal, SpecificInGoal, SpecificTouch
+import pymunk
+
+from game.level import AnyInGoal, GoalCondition, Level, ManyInGoal, SpecificInGoal, SpecificTouch
+from game.world import World
 
 NOT_IN = -1.0
 CentreInside = Callable[[str, str], bool]
@@ -121,3 +124,37 @@ def make_tracker(cond: GoalCondition) -> Tracker:
     if isinstance(cond, AnyInGoal):
         return AnyInGoalTracker(cond)
     return SpecificTouchTracker(cond)
+
+
+def distance_functions(level: Level, world: World) -> list[tuple[str, Callable[[], float]]]:
+    """Per target: a function giving its centre's current distance to the goal (0 inside).
+
+    For a touch goal, the distance from the second object's centre to the first object's shapes.
+    """
+    g = level.goal
+    if isinstance(g, SpecificTouch):
+        a, b = g.objects
+        shapes_a = world.shapes[a]
+        body_b = world.bodies.get(b)
+
+        def touch_distance() -> float:
+            p = body_b.position if body_b is not None else world.position(b)
+            return max(0.0, min(s.point_query(p).distance for s in shapes_a))
+
+        return [(b, touch_distance)]
+    region = world.regions[g.goal]
+    funcs: list[tuple[str, Callable[[], float]]] = []
+    for name in level.target_names():
+        if name not in world.shapes:
+            continue
+        body = world.bodies.get(name)
+        if body is None:
+            d = max(0.0, region.point_query(world.position(name)).distance)
+            funcs.append((name, lambda d=d: d))
+            continue
+
+        def region_distance(body: pymunk.Body = body) -> float:
+            return max(0.0, region.point_query(body.position).distance)
+
+        funcs.append((name, region_distance))
+    return funcs

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from game.world import World
+
 
 @dataclass(frozen=True)
 class NoiseParams:
@@ -61,3 +63,39 @@ def truncated_normal(rng: np.random.Generator, mean: float, sd: float, lower: fl
         if x >= lower:
             return x
     return lower
+
+
+def perturb_positions(world: World, sd: float, rng: np.random.Generator, tries: int = 20) -> None:
+    """Displace each dynamic body by N(0, sd) per axis, keeping which objects it touches.
+
+    A displacement that changes the set of touching objects is undone and redrawn (up to
+    ``tries`` rounds); bodies that never find one stay where they were.
+    """
+    space = world.space
+
+    def touching(name: str) -> frozenset[str]:
+        hit: set[str] = set()
+        for s in world.shapes[name]:
+            if s.sensor:
+                continue
+            for info in space.shape_query(s):
+                other = world.owner.get(info.shape)
+                if other is not None and other != name and not info.shape.sensor:
+                    hit.add(other)
+        return frozenset(hit)
+
+    pending = list(world.dynamic)
+    original = {n: world.bodies[n].position for n in pending}
+    contacts = {n: touching(n) for n in pending}
+    for _ in range(tries):
+        if not pending:
+            break
+        for n in pending:
+            dx, dy = rng.normal(0.0, sd, size=2)
+            world.bodies[n].position = original[n] + (float(dx), float(dy))
+            space.reindex_shapes_for_body(world.bodies[n])
+        rejected = [n for n in pending if touching(n) != contacts[n]]
+        for n in rejected:
+            world.bodies[n].position = original[n]
+            space.reindex_shapes_for_body(world.bodies[n])
+        pending = rejected

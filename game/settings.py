@@ -33,6 +33,9 @@ class WorldSettings:
     gravity:      overrides the level's gravity when set (units/s^2, pointing down).
     iterations, collision_slop, collision_bias, collision_persistence: Chipmunk's solver defaults.
     sleep_time_threshold: bodies never sleep by default (the browser engine had no sleeping).
+    late_static_contacts: reproduce the original engine's late contacts (game.broadphase): a ball
+                  or polygon that starts at rest does not touch some of the static shapes under
+                  it until it first moves. False = Chipmunk 7's behaviour (touch from the start).
     """
 
     frame: float = 0.1
@@ -46,6 +49,7 @@ class WorldSettings:
     collision_bias: float = field(default=(1.0 - 0.1) ** 60)
     collision_persistence: int = 3
     sleep_time_threshold: float = math.inf
+    late_static_contacts: bool = True
 
     def __post_init__(self) -> None:
         if not (self.frame > 0 and self.substep > 0 and self.max_time > 0):

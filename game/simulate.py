@@ -6,7 +6,6 @@ are the same call with ``noise=`` and ``rng=``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -14,12 +13,19 @@ from typing import Any
 import numpy as np
 import pymunk
 
-from game.goals import make_tracker
+from game.contacts import RunState
+from game.goals import distance_functions
 from game.legality import check_placement
-from game.level import Level, SpecificTouch
-from game.noise import NO_NOISE, NoiseParams, truncated_normal
+from game.level import Level
+from game.noise import NO_NOISE, NoiseParams, perturb_positions, truncated_normal
 from game.settings import ORIGINAL, WorldSettings
-from game.world import PLACED, SENSOR, SOLID, TOOL_NAME, World, add_tool, build_world
+from game.world import World, build_world
+
+try:  # Space.step's Python bookkeeping (deferred adds/removes, post-step callbacks) is unused
+    # here; stepping the Chipmunk space directly gives the same results with less overhead
+    from pymunk._chipmunk import lib as _cp
+except ImportError:  # pragma: no cover
+    _cp = None
 
 
 class Outcome(str, Enum):
@@ -90,127 +96,6 @@ class Result:
         }
 
 
-class _Run:
-    """One run's mutable state, shared with the collision callbacks."""
-
-    def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None):
-        self.level = level
-        self.world = world
-        self.time = 0.0
-        self.tracker = make_tracker(level.goal)
-        self.noise = noise
-        self.rng = rng
-        space = world.space
-        if self.tracker.uses_regions:
-            for a in (SOLID, PLACED):
-                space.on_collision(a, SENSOR, begin=self._region_begin, separate=self._region_separate)
-        touch = not self.tracker.uses_regions
-        if touch or noise.collision:
-            begin = self._solid_begin if (touch or noise.collision) else None
-            separate = self._solid_separate if touch else None
-            space.on_collision(SOLID, SOLID, begin=begin, separate=separate)
-            space.on_collision(PLACED, SOLID, begin=begin, separate=separate)
-
-    def _centre_inside(self, obj: str, region: str) -> bool:
-        shape = self.world.regions[region]
-        return shape.point_query(self.world.position(obj)).distance < 0
-
-    def _region_begin(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        a, b = arb.shapes
-        self.tracker.entered(self.world.owner[a], self.world.owner[b], self.time)
-
-    def _region_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        a, b = arb.shapes
-        if a in self.world.owner and b in self.world.owner:
-            self.tracker.left(self.world.owner[a], self.world.owner[b], self._centre_inside)
-
-    def _solid_begin(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        if not self.tracker.uses_regions:
-            a, b = arb.shapes
-            self.tracker.entered(self.world.owner[a], self.world.owner[b], self.time)
-        if self.noise.collision and self.rng is not None:
-            _perturb_contact(arb, self.noise, self.rng)
-
-    def _solid_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        a, b = arb.shapes
-        if a in self.world.owner and b in self.world.owner:
-            self.tracker.left(self.world.owner[a], self.world.owner[b], self._centre_inside)
-
-
-def _perturb_contact(arb: pymunk.Arbiter, noise: NoiseParams, rng: np.random.Generator) -> None:
-    """Noise on a new contact: restitution += TruncNormal(0, sd, lower=-e); normal rotated."""
-    if noise.collision_elasticity > 0:
-        e = arb.restitution
-        arb.restitution = e + truncated_normal(rng, 0.0, noise.collision_elasticity, -e)
-    if noise.collision_direction > 0:
-        cps = arb.contact_point_set
-        angle = float(rng.normal(0.0, noise.collision_direction)) % (2 * math.pi)
-        n = cps.normal.rotated(angle)
-        arb.contact_point_set = pymunk.ContactPointSet(n, cps.points)
-
-
-def _distance_functions(level: Level, world: World) -> dict[str, Any]:
-    """Per target: a function giving its current distance to the goal (0 inside)."""
-    g = level.goal
-    funcs: dict[str, Any] = {}
-    if isinstance(g, SpecificTouch):
-        a, b = g.objects
-        shapes_a = world.shapes[a]
-
-        def touch_distance() -> float:
-            p = world.position(b)
-            return max(0.0, min(s.point_query(p).distance for s in shapes_a))
-
-        funcs[b] = touch_distance
-        return funcs
-    region = world.regions[g.goal]
-    for name in level.target_names():
-        if name not in world.shapes:
-            continue
-
-        def region_distance(name: str = name) -> float:
-            return max(0.0, region.point_query(world.position(name)).distance)
-
-        funcs[name] = region_distance
-    return funcs
-
-
-def _perturb_positions(world: World, sd: float, rng: np.random.Generator, tries: int = 20) -> None:
-    """Displace each dynamic body by N(0, sd) per axis, keeping which objects it touches.
-
-    A displacement that changes the set of touching objects is undone and redrawn (up to
-    ``tries`` rounds); bodies that never find one stay where they were.
-    """
-    space = world.space
-
-    def touching(name: str) -> frozenset[str]:
-        hit: set[str] = set()
-        for s in world.shapes[name]:
-            if s.sensor:
-                continue
-            for info in space.shape_query(s):
-                other = world.owner.get(info.shape)
-                if other is not None and other != name and not info.shape.sensor:
-                    hit.add(other)
-        return frozenset(hit)
-
-    pending = list(world.dynamic)
-    original = {n: world.bodies[n].position for n in pending}
-    contacts = {n: touching(n) for n in pending}
-    for _ in range(tries):
-        if not pending:
-            break
-        for n in pending:
-            dx, dy = rng.normal(0.0, sd, size=2)
-            world.bodies[n].position = original[n] + (float(dx), float(dy))
-            space.reindex_shapes_for_body(world.bodies[n])
-        rejected = [n for n in pending if touching(n) != contacts[n]]
-        for n in rejected:
-            world.bodies[n].position = original[n]
-            space.reindex_shapes_for_body(world.bodies[n])
-        pending = rejected
-
-
 _BASELINES: dict[tuple[str, WorldSettings], float] = {}
 
 
@@ -232,6 +117,7 @@ def simulate(
     rng: np.random.Generator | None = None,
     record_every: int = 1,
     check_legality: bool = True,
+    stop_at_rest: float = 0.0,
 ) -> Result:
     """Simulate ``placement`` (or no action when None) on ``level``.
 
@@ -240,6 +126,9 @@ def simulate(
     Noisy runs need ``rng``; the same level, placement, settings, noise and generator state give
     bit-identical results. ``check_legality=False`` simulates whatever the placement overlaps (for
     replaying recorded placements that the browser accepted, e.g. exact touching ties).
+    ``stop_at_rest`` ends the run early (not solved) once every dynamic body has been still for this
+    many seconds of game time with no goal timer running (0 = never; authoritative runs never do):
+    a cheap shortcut for the model's imagined rollouts, as a scene at rest stays at rest.
     """
     if noise.any and rng is None:
         raise ValueError("a noisy simulation needs rng=numpy.random.Generator")
@@ -248,7 +137,41 @@ def simulate(
         if not legality.legal:
             return Result(Outcome.ILLEGAL, reason=legality.reason)
     baseline = no_action_distance(level, settings)
-    return _run(level, placement, settings, noise, rng, record_every, baseline)
+    return _run(level, placement, settings, noise, rng, record_every, baseline, stop_at_rest)
+
+
+# Below these speeds (units/s, rad/s) a body counts as still for ``stop_at_rest``.
+REST_SPEED = 0.5
+REST_SPIN = 0.02
+
+
+def _still(bodies: list[pymunk.Body]) -> bool:
+    for b in bodies:
+        v = b.velocity
+        if abs(v.x) > REST_SPEED or abs(v.y) > REST_SPEED or abs(b.angular_velocity) > REST_SPIN:
+            return False
+    return True
+
+
+def _stepper(space: pymunk.Space, dt: float) -> Any:
+    """A no-argument function doing one physics step of ``dt`` on ``space``."""
+    space.step(dt)  # the first step through pymunk: it validates the bodies' mass and moment
+    if _cp is None:  # pragma: no cover
+        return lambda: space.step(dt)
+    handle, step = space._space, _cp.cpSpaceStep
+    return lambda: step(handle, dt)
+
+
+def _build(level: Level, placement: Placement | None, settings: WorldSettings, noise: NoiseParams,
+           rng: np.random.Generator | None) -> World:
+    gravity_factor = 1.0
+    if noise.gravity > 0 and rng is not None:
+        gravity_factor = truncated_normal(rng, 1.0, noise.gravity, 0.0)
+    tool = None if placement is None else (placement.tool, float(placement.x), float(placement.y))
+    world = build_world(level, settings, gravity_factor, tool=tool)
+    if noise.position > 0 and rng is not None:
+        perturb_positions(world, noise.position, rng)
+    return world
 
 
 def _run(
@@ -259,56 +182,65 @@ def _run(
     rng: np.random.Generator | None,
     record_every: int,
     baseline: float | None,
+    stop_at_rest: float = 0.0,
 ) -> Result:
-    gravity_factor = 1.0
-    if noise.gravity > 0 and rng is not None:
-        gravity_factor = truncated_normal(rng, 1.0, noise.gravity, 0.0)
-    world = build_world(level, settings, gravity_factor)
-    if placement is not None:
-        add_tool(world, level, placement.tool, float(placement.x), float(placement.y))
-    if noise.position > 0 and rng is not None:
-        _perturb_positions(world, noise.position, rng)
-    run = _Run(level, world, noise, rng)
-    space = world.space
-    step = space.step
+    world = _build(level, placement, settings, noise, rng)
+    run = RunState(level, world, noise, rng, late_contacts=settings.late_static_contacts)
     dt = settings.substep
     n_sub = settings.steps_per_frame
     frame = settings.frame
     max_time = settings.max_time
-    dist_funcs = list(_distance_functions(level, world).items())
+    stop_on_success = settings.stop_on_success
+    tracker = run.tracker
+    dist_funcs = distance_functions(level, world)
     dmin = {name: f() for name, f in dist_funcs}
     names = list(world.dynamic)
     bodies = [world.bodies[n] for n in names]
     times: list[float] = []
     poses: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
+    tracks = [(poses[n], b) for n, b in zip(names, bodies)]
 
     def record(t: float) -> None:
         times.append(t)
-        for n, b in zip(names, bodies):
-            p = b.position
-            poses[n].append((p.x, p.y, b.angle))
+        for track, b in tracks:
+            x, y = b.position
+            track.append((x, y, b.angle))
 
     if record_every:
         record(0.0)
     t = 0.0
     k = 0
     success_time: float | None = None
+    still_since: float | None = None
+    step: Any = None
     while True:
         run.time += frame  # the original advances its clock before the frame's physics
         for _ in range(n_sub):
-            step(dt)
+            if step is None:
+                step = _stepper(world.space, dt)
+            else:
+                step()
+        if run.late:
+            run.settle_late_contacts()
         t += frame
         k += 1
         for name, f in dist_funcs:
             d = f()
             if d < dmin[name]:
                 dmin[name] = d
-        if success_time is None and run.tracker.met(run.time):
+        if success_time is None and tracker.met(run.time):
             success_time = t
         if record_every and (k % record_every == 0 or success_time is not None):
             record(t)
-        if (success_time is not None and settings.stop_on_success) or t >= max_time:
+        if (success_time is not None and stop_on_success) or t >= max_time:
             break
+        if stop_at_rest > 0:
+            if _still(bodies) and tracker.time_in(run.time) < 0:
+                still_since = t if still_since is None else still_since
+                if t - still_since >= stop_at_rest - 1e-9:
+                    break
+            else:
+                still_since = None
     outcome = Outcome.SOLVED if success_time is not None else Outcome.NOT_SOLVED
     reward: float | None = None
     if baseline is not None:

@@ -37,6 +37,9 @@ class World:
     owner: dict[pymunk.Shape, str] = field(default_factory=dict)
     regions: dict[str, pymunk.Shape] = field(default_factory=dict)
     dynamic: list[str] = field(default_factory=list)
+    # every shape in the order it entered the space (owner name, shape); the original engine's
+    # spatial index depends on this order (see game.broadphase)
+    inserted: list[tuple[str, pymunk.Shape]] = field(default_factory=list)
 
     def add(self, name: str, body: pymunk.Body | None, shapes: list[pymunk.Shape]) -> None:
         if body is not None:
@@ -48,6 +51,7 @@ class World:
         self.shapes[name] = shapes
         for s in shapes:
             self.owner[s] = name
+            self.inserted.append((name, s))
 
     def position(self, name: str) -> tuple[float, float]:
         body = self.bodies.get(name)
@@ -83,8 +87,17 @@ def _material(shape: pymunk.Shape, friction: float, elasticity: float, ctype: in
     return shape
 
 
-def build_world(level: Level, settings: WorldSettings, gravity_factor: float = 1.0) -> World:
-    """The level's initial scene, without a tool."""
+def build_world(
+    level: Level,
+    settings: WorldSettings,
+    gravity_factor: float = 1.0,
+    tool: tuple[str, float, float] | None = None,
+) -> World:
+    """The level's initial scene; with ``tool=(name, x, y)`` the placed tool too.
+
+    Insertion order is the original's: the level's objects in file order, then the tool, then the
+    forbidden regions (the original added the tool to the object list before building the world).
+    """
     world = World(space=new_space(level, settings, gravity_factor))
     d = level.defaults
     static = world.space.static_body
@@ -110,6 +123,8 @@ def build_world(level: Level, settings: WorldSettings, gravity_factor: float = 1
         if body is not None:
             body.velocity = obj.velocity
         world.add(name, body, shapes)
+    if tool is not None:
+        add_tool(world, level, *tool)
     for name, region in level.forbidden.items():
         shape = pymunk.Poly(static, region.vertices)
         shape.sensor = True
@@ -144,7 +159,9 @@ def _make_object(
         a = (x1 - c[0], y1 - c[1])
         b = (x2 - c[0], y2 - c[1])
         m = rho * r * (math.pi * r + 2.0 * math.dist(obj.p1, obj.p2))
-        body = pymunk.Body(m, pymunk.moment_for_segment(m, a, b, r))
+        # the original evaluates Chipmunk 6's thin-segment moment on the absolute end points
+        # (before re-centring), so its moment is too large; reproduced as it was
+        body = pymunk.Body(m, pymunk.moment_for_segment(m, obj.p1, obj.p2, 0.0))
         body.position = c
         return body, [pymunk.Segment(body, a, b, r)], None
     return _container(obj, rho, static)
@@ -178,8 +195,10 @@ def _container(
     pts = [(p[0] - cx, p[1] - cy) for p in obj.points]
     seg_lengths = [math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1)]
     mass = rho * (math.pi * r * r + sum(2.0 * r * ln for ln in seg_lengths))
+    # The original sums Chipmunk 6's moment of a thin segment (no radius term) about the body
+    # origin; Chipmunk 7's moment_for_segment adds the radius, so pass 0 to match.
     moment = sum(
-        pymunk.moment_for_segment(rho * 2.0 * r * ln, pts[i], pts[i + 1], r)
+        pymunk.moment_for_segment(rho * 2.0 * r * ln, pts[i], pts[i + 1], 0.0)
         for i, ln in enumerate(seg_lengths)
     )
     body = pymunk.Body(mass, moment)

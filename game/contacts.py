@@ -1,0 +1,143 @@
+"""The collision callbacks of one run: goal timers, collision noise and the original's late contacts.
+
+``RunState`` holds a run's mutable state (game clock, goal tracker, noise generator) and installs
+only the callbacks the run needs, because every Python callback costs time on every contact.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from game.broadphase import missing_static_pairs
+from game.goals import make_tracker
+from game.level import Level
+from game.noise import NoiseParams, truncated_normal
+from game.world import PLACED, SENSOR, SOLID, World
+
+try:  # pymunk's ContactPointSet setter copies point 0 into every point; set the normal directly
+    from pymunk._chipmunk import ffi as _ffi
+    from pymunk._chipmunk import lib as _lib
+except ImportError:  # pragma: no cover - a pymunk without the cffi module
+    _ffi = _lib = None
+
+
+class RunState:
+    """One run's clock, goal tracker and noise source, shared with the collision callbacks."""
+
+    def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None,
+                 late_contacts: bool = True):
+        self.level = level
+        self.world = world
+        self.time = 0.0
+        self.tracker = make_tracker(level.goal)
+        self.noise = noise
+        self.rng = rng if noise.collision else None
+        space = world.space
+        if self.tracker.uses_regions:
+            for a in (SOLID, PLACED):
+                space.on_collision(a, SENSOR, begin=self._region_begin, separate=self._region_separate)
+        self.touch = not self.tracker.uses_regions
+        if self.touch or self.rng is not None:
+            separate = self._solid_separate if self.touch else None
+            for a in (SOLID, PLACED):
+                space.on_collision(a, SOLID, begin=self._solid_begin, separate=separate)
+        # (body, static shape) contacts the original engine does not see until the body moves
+        self.late: dict[str, set[pymunk.Shape]] = missing_static_pairs(level, world) if late_contacts else {}
+        self._start = {n: (world.bodies[n].position, world.bodies[n].angle) for n in self.late}
+        self._held: set[tuple[pymunk.Shape, pymunk.Shape]] = set()
+        if self.late:
+            space.on_collision(SOLID, SOLID, pre_solve=self._late_pre_solve)
+
+    # --- goal regions ----------------------------------------------------------------------
+    def centre_inside(self, obj: str, region: str) -> bool:
+        shape = self.world.regions[region]
+        return bool(shape.point_query(self.world.position(obj)).distance < 0)
+
+    def _region_begin(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        a, b = arb.shapes
+        self.tracker.entered(self.world.owner[a], self.world.owner[b], self.time)
+
+    def _region_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        a, b = arb.shapes
+        if a in self.world.owner and b in self.world.owner:
+            self.tracker.left(self.world.owner[a], self.world.owner[b], self.centre_inside)
+
+    # --- solid contacts --------------------------------------------------------------------
+    def _solid_begin(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        if self.late and self._is_late(arb):
+            return  # begins when the original first sees it (see _late_pre_solve)
+        self._contact_begins(arb)
+
+    def _contact_begins(self, arb: pymunk.Arbiter) -> None:
+        if self.touch:
+            a, b = arb.shapes
+            self.tracker.entered(self.world.owner[a], self.world.owner[b], self.time)
+        if self.rng is not None:
+            perturb_contact(arb, self.noise, self.rng)
+
+    def _solid_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        a, b = arb.shapes
+        if (a, b) in self._held or (b, a) in self._held:
+            self._held.discard((a, b))
+            self._held.discard((b, a))
+            return  # never began as far as the original is concerned
+        if a in self.world.owner and b in self.world.owner:
+            self.tracker.left(self.world.owner[a], self.world.owner[b], self.centre_inside)
+
+    # --- the original's late contacts (game.broadphase) ------------------------------------
+    def _unmoved(self, name: str) -> bool:
+        body = self.world.bodies[name]
+        p0, a0 = self._start[name]
+        return body.position == p0 and body.angle == a0
+
+    def _is_late(self, arb: pymunk.Arbiter) -> bool:
+        a, b = arb.shapes
+        for dyn, other in ((a, b), (b, a)):
+            name = self.world.owner.get(dyn)
+            if name in self.late and other in self.late[name] and self._unmoved(name):
+                return True
+        return False
+
+    def _late_pre_solve(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        a, b = arb.shapes
+        if self._is_late(arb):
+            arb.process_collision = False
+            self._held.add((a, b))
+            return
+        if (a, b) in self._held:
+            self._held.discard((a, b))
+            arb.process_collision = True
+            self._contact_begins(arb)
+
+    def settle_late_contacts(self) -> None:
+        """Forget bodies that have moved; drop the pre-solve callback once none is left."""
+        if not self.late:
+            return
+        for name in [n for n in self.late if not self._unmoved(n)]:
+            del self.late[name]
+        if not self.late and not self._held:
+            self.world.space.on_collision(SOLID, SOLID, pre_solve=pymunk.empty_callback)
+
+
+def set_normal(arb: pymunk.Arbiter, normal: pymunk.Vec2d) -> None:
+    """Replace an arbiter's contact normal, keeping its points."""
+    if _lib is not None:
+        cps = _lib.cpArbiterGetContactPointSet(arb._arbiter)
+        cps.normal = (normal.x, normal.y)
+        _lib.cpArbiterSetContactPointSet(arb._arbiter, _ffi.addressof(cps))
+    else:  # pragma: no cover
+        arb.contact_point_set = pymunk.ContactPointSet(normal, arb.contact_point_set.points)
+
+
+def perturb_contact(arb: pymunk.Arbiter, noise: NoiseParams, rng: np.random.Generator) -> None:
+    """Noise on a new contact: restitution += TruncNormal(0, sd, lower=-e); normal rotated."""
+    if noise.collision_elasticity > 0:
+        e = arb.restitution
+        arb.restitution = e + truncated_normal(rng, 0.0, noise.collision_elasticity, -e)
+    if noise.collision_direction > 0:
+        angle = float(rng.normal(0.0, noise.collision_direction)) % (2 * math.pi)
+        set_normal(arb, arb.normal.rotated(angle))
