@@ -1,0 +1,204 @@
+"""The Sample-Simulate-Remember loop: one model run playing one level like a participant.
+
+Per real attempt the model considers up to T proposals. Each comes from the prior, or -- once the
+memory holds something -- is the legal candidate with the highest Expected Improvement among
+``n_candidates`` prior samples. With simulation, a proposal is imagined ``n_rollouts`` times with
+collision noise; the mean reward goes into the memory, and the model acts as soon as that mean
+reaches the act threshold, otherwise on the best of the T proposals of this attempt. Without
+simulation it acts on its first proposal. The real attempt is the noiseless authoritative
+``game.simulate``; its reward goes into the memory (hyper-parameters are refitted then), and the run
+ends on success or after ``max_attempts``.
+
+``ModelState`` holds the model's knowledge between real attempts, so the same code plays a run
+(``run_model``) and predicts a participant's next placement from their earlier outcomes
+(``ModelState.sample_next``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from analysis.model.memory import GPMemory
+from analysis.model.params import DEFAULT_PARAMS, ModelParams
+from analysis.model.prior import Prior, make_prior
+from analysis.model.variants import Variant, get_variant
+from game.level import Level
+from game.simulate import Placement, Result, simulate
+
+Simulator = Callable[..., Result]
+"""Anything with ``game.simulate``'s signature (tests inject counting wrappers)."""
+
+
+@dataclass(frozen=True)
+class ModelAttempt:
+    """One real attempt of a model run."""
+
+    attempt_num: int  # from 0, as in the published tables
+    tool: str
+    x: float
+    y: float
+    success: bool
+    reward: float
+    imagined_reward: float | None  # mean rollout reward of the chosen proposal; None without simulation
+    n_proposals: int  # proposals considered for this attempt
+    n_rollouts: int  # noisy simulations run for this attempt
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The action the model decided to take for its next real attempt, and what it cost."""
+
+    action: np.ndarray  # (tool index, x, y)
+    imagined_reward: float | None
+    n_proposals: int
+    n_rollouts: int
+
+
+def propose(prior: Prior, memory: GPMemory | None, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+    """One legal proposal (tool index, x, y): a prior sample, or the best legal EI candidate."""
+    if memory is None or len(memory) == 0:
+        return prior.sample(rng)
+    candidates = prior.sample_raw(params.n_candidates, rng)
+    ei = memory.expected_improvement(candidates)
+    # check legality lazily in EI order: most of the best candidates are legal, and a check costs ~0.2 ms
+    for i in np.argsort(-ei, kind="stable"):
+        if prior.is_legal(*candidates[i]):
+            return candidates[i]
+    return prior.sample(rng)
+
+
+class ModelState:
+    """What one model "participant" knows on a level: its prior and its memory of outcomes.
+
+    ``tools`` gives the tool order of actions: an action (tool, x, y) carries ``tools.index(name)``.
+    """
+
+    def __init__(
+        self,
+        level: Level,
+        variant: str | Variant = "full",
+        params: ModelParams = DEFAULT_PARAMS,
+        *,
+        simulator: Simulator = simulate,
+    ):
+        self.level = level
+        self.variant = get_variant(variant)
+        self.params = params.validate()
+        self.simulator = simulator
+        kind = self.variant.prior
+        self.prior = make_prior(level, kind, params.sigma_x, params.sigma_y, params.max_redraws)
+        self.tools = self.prior.tools
+        self.memory = GPMemory(len(self.tools), params) if self.variant.memory else None
+        self.n_real = 0
+
+    def tool_index(self, tool: str | int | float) -> int:
+        if isinstance(tool, str):
+            if tool not in self.tools:
+                raise ValueError(f"unknown tool {tool!r}; level {self.level.id} has {', '.join(self.tools)}")
+            return self.tools.index(tool)
+        return int(tool)
+
+    def propose(self, rng: np.random.Generator, memory: GPMemory | None = None) -> np.ndarray:
+        """One proposal from this state's prior and memory (or the given memory)."""
+        return propose(self.prior, self.memory if memory is None else memory, self.params, rng)
+
+    def imagine(self, action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Rewards of ``n_rollouts`` noisy simulations of ``action`` (1.0 = an imagined success)."""
+        p = self.params
+        placement = Placement(self.tools[int(action[0])], float(action[1]), float(action[2]))
+        rewards = np.empty(p.n_rollouts)
+        for k in range(p.n_rollouts):
+            res = self.simulator(
+                self.level,
+                placement,
+                settings=p.settings,
+                noise=p.noise,
+                rng=rng,
+                record_every=0,
+                stop_at_rest=p.rest_time,
+            )
+            rewards[k] = res.reward if res.reward is not None else 0.0
+        return rewards
+
+    def _choose(self, memory: GPMemory | None, rng: np.random.Generator) -> Choice:
+        p = self.params
+        if not self.variant.simulate:
+            return Choice(propose(self.prior, memory, p, rng), None, 1, 0)
+        best: tuple[float, np.ndarray] | None = None
+        for k in range(1, p.n_proposals + 1):
+            action = propose(self.prior, memory, p, rng)
+            estimate = float(np.mean(self.imagine(action, rng)))
+            if memory is not None:
+                memory.add(*action, estimate, real=False)
+            if estimate >= p.act_threshold:
+                return Choice(action, estimate, k, k * p.n_rollouts)
+            if best is None or estimate > best[0]:
+                best = (estimate, action)
+        assert best is not None
+        return Choice(best[1], best[0], p.n_proposals, p.n_proposals * p.n_rollouts)
+
+    def choose(self, rng: np.random.Generator) -> Choice:
+        """Decide the next real action; imagined outcomes are remembered (this state changes)."""
+        return self._choose(self.memory, rng)
+
+    def observe_real(self, tool: str | int, x: float, y: float, reward: float) -> None:
+        """Remember a real outcome (the model's own or a participant's) and refit the memory's kernel."""
+        self.n_real += 1
+        if self.memory is not None:
+            self.memory.add(self.tool_index(tool), x, y, reward, real=True)
+            self.memory.refit()
+
+    def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` independent draws of the next real placement, as an (n, 3) array (tool index, x, y).
+
+        Each draw runs the whole proposal loop (with its imagined rollouts) on a private copy of the
+        memory, so this state is left unchanged.
+        """
+        out = np.empty((n, 3))
+        for i in range(n):
+            memory = self.memory.copy() if self.memory is not None else None
+            out[i] = self._choose(memory, rng).action
+        return out
+
+
+def run_model(
+    level: Level,
+    variant: str | Variant = "full",
+    params: ModelParams = DEFAULT_PARAMS,
+    rng: np.random.Generator | None = None,
+    *,
+    simulator: Simulator = simulate,
+) -> list[ModelAttempt]:
+    """Play ``level`` until success or ``params.max_attempts`` real attempts; one entry per attempt."""
+    if rng is None:
+        raise ValueError("run_model needs rng=numpy.random.Generator (e.g. numpy.random.default_rng(seed))")
+    state = ModelState(level, variant, params, simulator=simulator)
+    attempts: list[ModelAttempt] = []
+    for num in range(params.max_attempts):
+        choice = state.choose(rng)
+        tool = state.tools[int(choice.action[0])]
+        x, y = float(choice.action[1]), float(choice.action[2])
+        res = simulator(level, Placement(tool, x, y), settings=params.settings, record_every=0)
+        reward = res.reward if res.reward is not None else 0.0
+        state.observe_real(tool, x, y, reward)
+        attempts.append(
+            ModelAttempt(
+                num, tool, x, y, res.solved, reward, choice.imagined_reward, choice.n_proposals, choice.n_rollouts
+            )
+        )
+        if res.solved:
+            break
+    return attempts
+
+
+def describe(attempts: list[ModelAttempt]) -> dict[str, Any]:
+    """A one-line summary of a run (attempts used, solved, rollouts)."""
+    return {
+        "attempts": len(attempts),
+        "solved": bool(attempts and attempts[-1].success),
+        "rollouts": sum(a.n_rollouts for a in attempts),
+    }

@@ -1,0 +1,127 @@
+"""Where the model looks first: the object-based prior and the uniform prior of the ablations.
+
+Object prior (SSR's "Sample" step): the tool is uniform over the level's three tools; one of the
+level's movable objects is picked uniformly, and the click is ``N(object position, sigma)`` per axis,
+the position being the object's initial centre of mass (area centroid of a polygon, centre of a
+ball). The uniform prior draws the click uniformly over the scene. Illegal samples are redrawn
+(they cost no simulation); after ``max_redraws`` the prior falls back to uniform legal samples, so
+a level whose objects are all boxed in still gets placements.
+
+An action is a float triple ``(tool index, x, y)``; the tool index is into ``list(level.tools)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+
+from game.legality import check_placement
+from game.level import Level
+from game.settings import ORIGINAL
+from game.world import build_world, tool_polygons
+
+# Uniform draws tried after the prior's own redraws before giving up on a level.
+_UNIFORM_TRIES = 20000
+
+
+class NoLegalPlacement(RuntimeError):
+    """The level seems to have no legal placement at all (every sample was illegal)."""
+
+
+class Prior:
+    """Base: the level's tools and scene size, legality, and legal sampling with redraws."""
+
+    kind = "uniform"
+
+    def __init__(self, level: Level, max_redraws: int = 200):
+        self.level = level
+        self.tools: list[str] = list(level.tools)
+        self.width = float(level.world.width)
+        self.height = float(level.world.height)
+        self.max_redraws = max_redraws
+        self._scene = build_world(level, ORIGINAL)
+        self._probe_body = pymunk.Body(body_type=pymunk.Body.STATIC)
+
+    def is_legal(self, tool: int, x: float, y: float) -> bool:
+        """Whether the action is a legal placement (``game.check_placement`` has the last word)."""
+        return self._maybe_legal(int(tool), float(x), float(y)) and self._legal(int(tool), float(x), float(y))
+
+    def _legal(self, tool: int, x: float, y: float) -> bool:
+        return check_placement(self.level, self.tools[tool], x, y).legal
+
+    def _maybe_legal(self, tool: int, x: float, y: float) -> bool:
+        """The same overlap test as ``game.check_placement`` on a scene kept here.
+
+        ``check_placement`` hashes the whole level to find its cached scene (~0.14 ms a call); EI
+        search may test hundreds of candidates per proposal, so this pre-filter skips the hash.
+        """
+        if not (0 < x < self.width and 0 < y < self.height):
+            return False
+        query = self._scene.space.shape_query
+        for poly in tool_polygons(self.level, self.tools[tool], x, y):
+            probe = pymunk.Poly(self._probe_body, poly)
+            probe.sensor = True
+            probe.cache_bb()
+            if query(probe):
+                return False
+        return True
+
+    def sample_raw(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` actions as an (n, 3) array, legal or not (cheap: used as EI candidates)."""
+        return self._uniform(n, rng)
+
+    def _uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        out = np.empty((n, 3))
+        out[:, 0] = rng.integers(0, len(self.tools), size=n)
+        out[:, 1] = rng.uniform(0.0, self.width, size=n)
+        out[:, 2] = rng.uniform(0.0, self.height, size=n)
+        return out
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One legal action: prior samples redrawn while illegal, then uniform legal ones."""
+        for _ in range(self.max_redraws + 1):
+            a = self.sample_raw(1, rng)[0]
+            if self.is_legal(*a):
+                return a
+        for _ in range(_UNIFORM_TRIES):
+            a = self._uniform(1, rng)[0]
+            if self.is_legal(*a):
+                return a
+        raise NoLegalPlacement(
+            f"level {self.level.id}: no legal placement found in {_UNIFORM_TRIES} uniform samples; "
+            "check that the tools fit somewhere in the scene"
+        )
+
+
+class UniformPrior(Prior):
+    """Clicks uniform over the scene (the S+M and Guess ablations)."""
+
+
+class ObjectPrior(Prior):
+    """Clicks Gaussian around a uniformly chosen movable object (SSR's prior)."""
+
+    kind = "object"
+
+    def __init__(self, level: Level, sigma_x: float, sigma_y: float, max_redraws: int = 200):
+        super().__init__(level, max_redraws)
+        self.sigma = np.array([sigma_x, sigma_y], dtype=float)
+        world = build_world(level, ORIGINAL)
+        self.centres = np.array([world.position(n) for n in level.dynamic_names()], dtype=float).reshape(-1, 2)
+
+    def sample_raw(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        if len(self.centres) == 0:  # nothing movable: the object prior has nothing to centre on
+            return self._uniform(n, rng)
+        out = np.empty((n, 3))
+        out[:, 0] = rng.integers(0, len(self.tools), size=n)
+        which = rng.integers(0, len(self.centres), size=n)
+        out[:, 1:] = self.centres[which] + rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma
+        return out
+
+
+def make_prior(level: Level, kind: str, sigma_x: float, sigma_y: float, max_redraws: int = 200) -> Prior:
+    """The prior of a variant: ``"object"`` or ``"uniform"``."""
+    if kind == "object":
+        return ObjectPrior(level, sigma_x, sigma_y, max_redraws)
+    if kind == "uniform":
+        return UniformPrior(level, max_redraws)
+    raise ValueError(f"unknown prior {kind!r}; use 'object' or 'uniform'")

@@ -1,0 +1,113 @@
+"""``vtlab model run``: many runs of the SSR model (or an ablation) over levels, into a CSV.
+
+    vtlab model run --levels levels --variant full --runs 250 --seed 1 --out full.csv --workers 2
+    vtlab model run --levels levels --level Basic --variant guess --runs 50 --seed 1 --out g.csv \\
+        --scheduler tcp://10.0.0.5:8786
+
+Rows are the published model layout (Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY) plus
+variant, seed, success, reward; see ``analysis.model.records``. The same seed gives the same
+file whether the runs go through a local pool or a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from analysis.model.params import ModelParams
+from analysis.model.records import write_records
+from analysis.model.runner import run_many
+from analysis.model.variants import VARIANTS
+from game.level import Level, load_levels
+from vtlab.cli import CommandError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("model", help="run the Sample-Simulate-Remember model and its ablations")
+    inner = p.add_subparsers(dest="model_command", metavar="SUBCOMMAND")
+    inner.required = True
+    _register_run(inner)
+
+
+def _register_run(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    r = inner.add_parser("run", help="model runs over levels, one CSV row per model attempt")
+    r.add_argument("--levels", type=Path, required=True, help="folder of level files")
+    r.add_argument("--level", action="append", default=[], metavar="ID", help="only this level (repeatable)")
+    r.add_argument("--variant", default="full", choices=list(VARIANTS), help="model or ablation (default: full)")
+    r.add_argument("--runs", type=int, required=True, help="runs per level")
+    r.add_argument("--seed", type=int, required=True, help="base seed; each run's seed derives from it")
+    r.add_argument("--out", type=Path, required=True, help="CSV file to write")
+    r.add_argument("--workers", type=int, default=1, help="local worker processes (default: 1)")
+    r.add_argument("--scheduler", metavar="URL", help="a Dask scheduler, tcp://HOST:PORT (needs vtlab[dask])")
+    r.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a model parameter, e.g. act_threshold=0.7 or max_time=10 (repeatable)",
+    )
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=run)
+
+
+def _select(levels_dir: Path, wanted: list[str]) -> list[Level]:
+    if not levels_dir.is_dir():
+        raise CommandError(f"--levels {levels_dir}: not a folder of level files")
+    levels = load_levels(levels_dir)
+    if not levels:
+        raise CommandError(f"--levels {levels_dir}: no level files (*.json) found")
+    unknown = [w for w in wanted if w not in levels]
+    if unknown:
+        raise CommandError(f"--level: no level {', '.join(unknown)} in {levels_dir}; there are {', '.join(levels)}")
+    return [levels[w] for w in dict.fromkeys(wanted)] if wanted else list(levels.values())
+
+
+def _params(pairs: list[str]) -> ModelParams:
+    values: dict[str, str] = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep or not name:
+            raise CommandError(f"--param {pair!r}: write NAME=VALUE, e.g. act_threshold=0.7")
+        values[name.strip()] = value.strip()
+    try:
+        return ModelParams.from_strings(values)
+    except ValueError as exc:
+        raise CommandError(f"--param: {exc}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.runs < 1:
+        raise CommandError(f"--runs must be at least 1, got {args.runs}")
+    if args.workers < 1:
+        raise CommandError(f"--workers must be at least 1, got {args.workers}")
+    if args.out.parent and not args.out.parent.exists():
+        raise CommandError(f"--out {args.out}: the folder {args.out.parent} does not exist")
+    levels = _select(args.levels, args.level)
+    params = _params(args.param)
+    total = len(levels) * args.runs
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="run", desc=f"{args.variant}", disable=args.no_progress, file=sys.stderr)
+    start = time.perf_counter()
+    try:
+        rows = run_many(
+            levels,
+            args.variant,
+            params,
+            args.runs,
+            args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=bar.update,
+        )
+    except RuntimeError as exc:  # e.g. Dask missing or its scheduler unreachable
+        raise CommandError(str(exc)) from None
+    finally:
+        bar.close()
+    n = write_records(args.out, rows)
+    solved = sum(1 for r in rows if r.success)
+    elapsed = time.perf_counter() - start
+    print(f"{args.out}: {n} rows, {total} runs on {len(levels)} level(s), {solved} solved ({elapsed:.1f} s)")
+    return 0
