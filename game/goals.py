@@ -13,7 +13,7 @@ from typing import Callable
 import pymunk
 
 from game.level import AnyInGoal, GoalCondition, Level, ManyInGoal, SpecificInGoal, SpecificTouch
-from game.world import World
+from game.world import World, body_pose, point_distance
 
 NOT_IN = -1.0
 CentreInside = Callable[[str, str], bool]
@@ -138,8 +138,8 @@ def distance_functions(level: Level, world: World) -> list[tuple[str, Callable[[
         body_b = world.bodies.get(b)
 
         def touch_distance() -> float:
-            p = body_b.position if body_b is not None else world.position(b)
-            return max(0.0, min(s.point_query(p).distance for s in shapes_a))
+            x, y = body_pose(body_b)[:2] if body_b is not None else world.position(b)
+            return max(0.0, min(point_distance(s, x, y) for s in shapes_a))
 
         return [(b, touch_distance)]
     region = world.regions[g.goal]
@@ -154,7 +154,9 @@ def distance_functions(level: Level, world: World) -> list[tuple[str, Callable[[
             continue
 
         def region_distance(body: pymunk.Body = body) -> float:
-            return max(0.0, region.point_query(body.position).distance)
+            x, y, _ = body_pose(body)
+            d = point_distance(region, x, y)
+            return d if d > 0.0 else 0.0
 
         funcs.append((name, region_distance))
     return funcs

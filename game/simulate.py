@@ -19,7 +19,7 @@ from game.legality import check_placement
 from game.level import Level
 from game.noise import NO_NOISE, NoiseParams, perturb_positions, truncated_normal
 from game.settings import ORIGINAL, WorldSettings
-from game.world import World, build_world
+from game.world import World, body_pose, build_world
 
 try:  # Space.step's Python bookkeeping (deferred adds/removes, post-step callbacks) is unused
     # here; stepping the Chipmunk space directly gives the same results with less overhead
@@ -203,8 +203,7 @@ def _run(
     def record(t: float) -> None:
         times.append(t)
         for track, b in tracks:
-            x, y = b.position
-            track.append((x, y, b.angle))
+            track.append(body_pose(b))
 
     if record_every:
         record(0.0)
