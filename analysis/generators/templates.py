@@ -5,9 +5,12 @@ level when its designer changes it), hand-designed ranges over which a draw vari
 sizes, positions and shapes, and the prototypical strategy that must solve every kept draw.
 Variations are applied by role (see ``roles``), never by object name:
 
-* the target's support (a table, a lever, a table top): length, and for a static support height;
-* the target: radius (its bottom stays where it rested) and, with everything it touches, position;
-* the goal: position, width and depth;
+* the target's static support (a table): length and height;
+* the plank (the widest movable object: a lever, a table top): length about where it rests, and
+  the position of its movable legs along it;
+* the target: radius (its bottom stays where it rested; a grown ball is lifted clear) and, alone
+  or with everything it touches, position;
+* the goal: width, depth and, with what it stands on, position;
 * the whole scene: mirrored left-right with probability ``mirror_p``;
 * the tools: each resized per axis and mirrored left-right at random.
 """
@@ -15,13 +18,16 @@ Variations are applied by role (see ``roles``), never by object name:
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from game.level import Level, LevelError, load_level
+from game.level import Level, LevelError, load_level, parse_level
+from game.settings import ORIGINAL
+from game.world import build_world
 
 from analysis.generators import transform as tf
 from analysis.generators.roles import Scene
@@ -32,15 +38,20 @@ Range = tuple[float, float]
 
 @dataclass(frozen=True)
 class Ranges:
-    """Hand-designed ranges of one template's variations (scale factors are multiplicative)."""
+    """Hand-designed ranges of one template's variations (scale factors are multiplicative).
+
+    Shifts are horizontal, in world units; ``target_shift`` is positive towards the world's centre.
+    """
 
     mirror_p: float = 0.5
     target_radius: Range = (0.85, 1.2)
-    target_shift: Range = (0.0, 0.0)  # each target alone, horizontally (units)
-    cluster_shift: Range = (-30.0, 30.0)  # the target with everything it touches (units)
-    support_length: Range = (0.85, 1.2)
-    support_height: Range = (1.0, 1.0)  # static supports only; what rests on them moves along
-    goal_shift: Range = (-50.0, 50.0)
+    target_shift: Range = (0.0, 0.0)  # each target alone
+    cluster_shift: Range = (-30.0, 30.0)  # the target with everything it touches
+    support_length: Range = (1.0, 1.0)  # a static support of the target (a table)
+    support_height: Range = (1.0, 1.0)  # ... what rests on it moves along
+    plank_length: Range = (1.0, 1.0)  # the widest movable object, about where it rests
+    leg_shift: Range = (0.0, 0.0)  # movable objects the plank rests on, along the plank
+    goal_shift: Range = (-50.0, 50.0)  # the goal with what it stands on
     goal_width: Range = (0.85, 1.2)
     goal_depth: Range = (0.85, 1.15)
     tool_scale: Range = (0.8, 1.2)
@@ -79,31 +90,105 @@ def _shift_within(rng: np.random.Generator, r: Range, boxes: list[tuple[float, f
     return float(rng.uniform(lo, hi))
 
 
+def _move_x(obj: dict[str, Any], f: Callable[[float], float], box: tuple[float, float, float, float]) -> None:
+    """Move ``obj`` horizontally so that its box centre goes where ``f`` maps it (no resizing)."""
+    cx = (box[0] + box[2]) / 2.0
+    tf.translate(obj, f(cx) - cx, 0.0)
+
+
+def _edit_support(data: dict[str, Any], base: Level, scene: Scene, ranges: Ranges, rng: np.random.Generator) -> None:
+    """Resize the target's static support (a table): height (lifting what rests on it) and length."""
+    objs = data["objects"]
+    target = scene.target
+    supports = [s for s in scene.supports(target) if s not in scene.dynamic]
+    if not supports:
+        return
+    sup = supports[0]
+    x0, y0, x1, y1 = scene.boxes[sup]
+    tx = scene.centre(target)[0]
+    sy = _u(rng, ranges.support_height)
+    if sy != 1.0:
+        lift = (sy - 1.0) * (y1 - y0)
+        tf.scale_about(objs[sup], tx, y0, 1.0, sy)
+        for name in scene.above(sup) | {target}:
+            tf.translate(objs[name], 0.0, lift)
+    sx = _u(rng, ranges.support_length)
+    if sx != 1.0:
+        # about the end that meets a side wall (the support stays against it), else about the
+        # target (which then stays supported)
+        w = base.world.width
+        anchor = x1 if x1 >= w - 2.0 else x0 if x0 <= 2.0 else tx
+        tf.scale_about(objs[sup], anchor, 0.0, sx, 1.0)
+
+
+def _edit_plank(data: dict[str, Any], scene: Scene, ranges: Ranges, rng: np.random.Generator) -> None:
+    """Lengthen or shorten the plank (a lever, a table top) about where it rests; slide its legs."""
+    plank = scene.plank()
+    if plank is None:
+        return
+    objs = data["objects"]
+    px0, _, px1, _ = scene.boxes[plank]
+    static = [o for o in scene.supports(plank) if o not in scene.dynamic]
+    legs = [o for o in scene.supports(plank) if o in scene.dynamic]
+    anchor = scene.contact_x(plank, static[0]) if static else (px0 + px1) / 2.0
+    s = _u(rng, ranges.plank_length)
+    if s != 1.0:
+        tf.scale_about(objs[plank], anchor, 0.0, s, 1.0)
+        # what stands under or on the plank keeps its place along it
+        for name in set(legs) | scene.above(plank):
+            _move_x(objs[name], lambda x: anchor + (x - anchor) * s, scene.boxes[name])
+        px0, px1 = anchor + (px0 - anchor) * s, anchor + (px1 - anchor) * s
+    for leg in legs:
+        lx0, _, lx1, _ = scene.boxes[leg]
+        lo, hi = ranges.leg_shift
+        if lo == hi == 0.0:
+            continue
+        lc = anchor + ((lx0 + lx1) / 2.0 - anchor) * s
+        half = (lx1 - lx0) / 2.0
+        # the leg stays under the plank
+        lo, hi = max(lo, px0 + half - lc), min(hi, px1 - half - lc)
+        if lo < hi:
+            tf.translate(objs[leg], float(rng.uniform(lo, hi)), 0.0)
+
+
+def _lift_clear(data: dict[str, Any], scene: Scene) -> None:
+    """Raise each grown target ball until it no longer overlaps anything (it then settles)."""
+    try:
+        level = parse_level(data, "<draw>")
+    except LevelError:
+        return
+    world = build_world(level, ORIGINAL)
+    for name in scene.targets:
+        obj = data["objects"][name]
+        if obj["type"] != "Ball" or name not in world.bodies:
+            continue
+        body, shape = world.bodies[name], world.shapes[name][0]
+        x, y = obj["position"]
+        for k in range(int(2 * obj["radius"])):
+            body.position = (x, y + 0.5 * k)
+            world.space.reindex_shapes_for_body(body)
+            hits = [
+                i for i in world.space.shape_query(shape)
+                if not i.shape.sensor and i.contact_point_set.points
+                and min(p.distance for p in i.contact_point_set.points) < -0.2
+            ]  # fmt: skip
+            if not hits:
+                obj["position"] = [x, y + 0.5 * k]
+                break
+
+
 def vary(base: Level, scene: Scene, ranges: Ranges, rng: np.random.Generator) -> dict[str, Any]:
     """One random variation of ``base`` as level JSON (not yet validated).
 
-    All geometry is read from the base scene, so the edits do not depend on their order except
-    where stated (what rests on a raised support is lifted with it).
+    All geometry is read from the base scene. Every draw consumes the same random numbers
+    whatever the scene, so draws stay comparable across versions of a base level.
     """
     data = copy.deepcopy(base.model_dump(mode="json"))
     objs = data["objects"]
-    target = scene.target
-    supports = scene.supports(target)
-    tx = scene.centre(target)[0]
-    if supports:
-        sup = supports[0]
-        x0, y0, x1, y1 = scene.boxes[sup]
-        if sup not in scene.dynamic:
-            sy = _u(rng, ranges.support_height)
-            lift = (sy - 1.0) * (y1 - y0)
-            tf.scale_about(objs[sup], tx, y0, 1.0, sy)
-            for name in scene.above(sup) | {target}:
-                tf.translate(objs[name], 0.0, lift)
-        # scale about the end that meets a side wall (the support stays against it), else about
-        # the target (which then stays supported)
-        w = base.world.width
-        anchor = x1 if x1 >= w - 2.0 else x0 if x0 <= 2.0 else tx
-        tf.scale_about(objs[sup], anchor, 0.0, _u(rng, ranges.support_length), 1.0)
+    width = base.world.width
+    _edit_support(data, base, scene, ranges, rng)
+    _edit_plank(data, scene, ranges, rng)
+    grown = False
     for name in scene.targets:
         obj = objs[name]
         if obj["type"] == "Ball":
@@ -111,20 +196,23 @@ def vary(base: Level, scene: Scene, ranges: Ranges, rng: np.random.Generator) ->
             r2 = r * _u(rng, ranges.target_radius)
             obj["radius"] = r2
             obj["position"][1] = float(obj["position"][1]) + (r2 - r)  # keep its bottom where it rested
-        tf.translate(obj, _u(rng, ranges.target_shift), 0.0)
-    cluster = scene.cluster(target)
-    dx = _shift_within(rng, ranges.cluster_shift, [scene.boxes[n] for n in cluster], base.world.width)
+            grown = grown or r2 > r
+        inward = 1.0 if scene.centre(name)[0] < width / 2.0 else -1.0
+        tf.translate(obj, inward * _u(rng, ranges.target_shift), 0.0)
+    cluster = scene.cluster(scene.target)
+    dx = _shift_within(rng, ranges.cluster_shift, [scene.boxes[n] for n in cluster], width)
     for name in cluster:
         tf.translate(objs[name], dx, 0.0)
     goal = scene.goal
-    if goal is not None and goal in objs and goal not in scene.frame and goal not in scene.cluster(target):
-        gx0, gy0, gx1, gy1 = scene.boxes[goal]
-        gcx = (gx0 + gx1) / 2.0
+    if goal is not None and goal in objs and goal not in scene.frame and goal not in cluster:
+        gx0, gy0, gx1, _ = scene.boxes[goal]
         # a cup's depth grows from its floor (its lowest point, not the outside of its wall)
         floor = min(p[1] for p in objs[goal]["points"]) if objs[goal]["type"] == "Container" else gy0
-        tf.scale_about(objs[goal], gcx, floor, _u(rng, ranges.goal_width), _u(rng, ranges.goal_depth))
-        gdx = _shift_within(rng, ranges.goal_shift, [scene.boxes[goal]], base.world.width)
-        tf.translate(objs[goal], gdx, 0.0)
+        tf.scale_about(objs[goal], (gx0 + gx1) / 2.0, floor, _u(rng, ranges.goal_width), _u(rng, ranges.goal_depth))
+        group = [goal] + [o for o in scene.supports(goal) if o not in cluster]
+        gdx = _shift_within(rng, ranges.goal_shift, [scene.boxes[n] for n in group], width)
+        for name in group:
+            tf.translate(objs[name], gdx, 0.0)
     if rng.uniform() < ranges.mirror_p:
         tf.mirror_level(data)
     for tool, polys in list(data["tools"].items()):
@@ -132,6 +220,8 @@ def vary(base: Level, scene: Scene, ranges: Ranges, rng: np.random.Generator) ->
         a = _u(rng, ranges.tool_aspect)
         data["tools"][tool] = tf.transform_tool(polys, s * a, s / a, bool(rng.uniform() < ranges.tool_mirror_p))
     data["solutions"] = []
+    if grown:
+        _lift_clear(data, scene)
     return data
 
 
@@ -145,14 +235,14 @@ def _drop_above_target(scene: Scene) -> Region:
 
 
 def _drop_on_far_arm(scene: Scene) -> Region:
-    supports = scene.supports(scene.target)
-    if not supports:
+    plank = scene.plank()
+    if plank is None:
         return _drop_above_target(scene)
-    x0, _, x1, y1 = scene.boxes[supports[0]]
+    x0, _, x1, y1 = scene.boxes[plank]
     cx = (x0 + x1) / 2.0
-    # the far arm is the half of the lever away from the ball
+    # the far arm is the half of the lever away from the ball; heavy tools dropped from high
     lo, hi = (cx, x1 + 10.0) if scene.centre(scene.target)[0] < cx else (x0 - 10.0, cx)
-    return Region(lo, hi, y1 + 20.0, y1 + 220.0)
+    return Region(lo, hi, y1 + 30.0, scene.level.world.height - 40.0)
 
 
 def _drop_from_top(scene: Scene) -> Region:
@@ -163,45 +253,63 @@ def _drop_from_top(scene: Scene) -> Region:
     return Region(0.03 * w, 0.97 * w, floor + 20.0, h - 20.0)
 
 
-def _prop_under_support(scene: Scene) -> Region:
-    supports = scene.supports(scene.target)
-    if not supports:
+def _prop_under_plank(scene: Scene) -> Region:
+    plank = scene.plank()
+    if plank is None:
         return _drop_above_target(scene)
-    x0, y0, x1, _ = scene.boxes[supports[0]]
-    return Region(x0, x1, 10.0, y0 - 5.0)
-
-
-def _redirect_support(scene: Scene) -> Region:
-    supports = scene.supports(scene.target)
-    if not supports:
-        return _drop_above_target(scene)
-    x0, _, x1, y1 = scene.boxes[supports[0]]
-    return Region(x0 - 40.0, x1 + 40.0, 10.0, y1 + 150.0)
+    x0, y0, x1, _ = scene.boxes[plank]
+    return Region(x0, x1, 10.0, y0 - 3.0)
 
 
 DROP_ABOVE = Strategy("drop above the target", "a tool dropped from above the ball or beside it", _drop_above_target)
-FAR_ARM = Strategy("drop on the far arm", "a tool dropped on the lever's arm away from the ball", _drop_on_far_arm)
-FROM_TOP = Strategy("drop down a shaft", "a tool dropped from the strip above the forbidden region", _drop_from_top, nx=16, ny=3)
-PROP = Strategy("prop the support", "a tool placed under the ball's support, as a missing leg", _prop_under_support)
-REDIRECT = Strategy("redirect the support", "a tool under or on the ball's support that tips it", _redirect_support, nx=8, ny=6)
+FAR_ARM = Strategy("drop on the far arm", "a tool dropped on the lever's arm away from the ball", _drop_on_far_arm, nx=8, ny=6)
+FROM_TOP = Strategy("drop down a shaft", "a tool dropped from the strip above the forbidden region", _drop_from_top, nx=24, ny=2)
+PROP = Strategy("prop the plank", "a tool stood under the table top (or plank), as a missing leg", _prop_under_plank, nx=12, ny=4)
 
 TEMPLATES: dict[str, Template] = {
     t.name: t
     for t in (
         Template(
-            "Basic", ("Basic",), Ranges(support_height=(0.8, 1.25), target_shift=(-40.0, 40.0)), DROP_ABOVE,
+            "Basic",
+            ("Basic",),
+            Ranges(support_height=(0.8, 1.25), support_length=(0.85, 1.2), target_shift=(-40.0, 40.0)),
+            DROP_ABOVE,
             "push a ball off a table",
         ),
-        Template("Catapult", ("Catapult",), Ranges(cluster_shift=(-25.0, 25.0)), FAR_ARM, "catapult / lever"),
+        Template(
+            "Catapult",
+            ("Catapult",),
+            Ranges(plank_length=(0.85, 1.15), cluster_shift=(-25.0, 25.0), goal_shift=(-40.0, 40.0)),
+            FAR_ARM,
+            "catapult / lever",
+        ),
         Template(
             "Shafts",
             ("Shafts_A", "Shafts_B"),
-            Ranges(cluster_shift=(0.0, 0.0), target_shift=(-15.0, 15.0), goal_shift=(-20.0, 20.0), goal_width=(0.9, 1.1)),
+            Ranges(
+                target_radius=(0.85, 1.15),
+                target_shift=(0.0, 20.0),
+                cluster_shift=(0.0, 0.0),
+                goal_shift=(-20.0, 20.0),
+                goal_width=(0.9, 1.1),
+            ),
             FROM_TOP,
             "dropping a tool through shafts",
         ),
-        Template("Table_A", ("Table_A",), Ranges(), PROP, "support: the missing table leg"),
-        Template("Table_B", ("Table_B",), Ranges(), REDIRECT, "redirect a collapsing table"),
+        Template(
+            "Table_A",
+            ("Table_A",),
+            Ranges(plank_length=(0.85, 1.15), leg_shift=(-30.0, 30.0), cluster_shift=(0.0, 30.0), goal_shift=(-40.0, 40.0)),
+            PROP,
+            "support: the missing table leg",
+        ),
+        Template(
+            "Table_B",
+            ("Table_B",),
+            Ranges(plank_length=(0.85, 1.15), leg_shift=(-30.0, 30.0), cluster_shift=(0.0, 30.0), goal_shift=(-40.0, 40.0)),
+            PROP,
+            "support: the missing table leg, the other way round",
+        ),
     )
 }
 

@@ -105,6 +105,13 @@ class VirtualToolsEnv(gym.Env[dict[str, np.ndarray], dict[str, Any]]):
             raise RuntimeError("call reset() before using the environment")
         return self.levels[self._index]
 
+    @property
+    def level_index(self) -> int:
+        """The index in ``levels`` of the current episode's level."""
+        if self._index is None:
+            raise RuntimeError("call reset() before using the environment")
+        return self._index
+
     def _observe(self, index: int) -> dict[str, np.ndarray]:
         obs = self._obs_cache.get(index)
         if obs is None:

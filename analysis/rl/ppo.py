@@ -22,6 +22,8 @@ import torch
 from torch import nn
 from torch.distributions import Categorical, Normal
 
+REWARD_SCALE = 5.0  # the critic's unit: V(s) estimates reward / REWARD_SCALE
+
 
 def scene_encoder() -> nn.Sequential:
     """The Nature DQN convolutional stack (Mnih et al. 2015)."""
@@ -123,17 +125,24 @@ class PPOAgent:
         self.optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
 
     @torch.no_grad()
-    def act(self, obs: dict[str, np.ndarray], generator: torch.Generator) -> tuple[dict[str, Any], int, np.ndarray, float, float]:
-        """Sample an action for one observation: (env action, tool, raw position, log-prob, value)."""
-        scene, tools = stack_obs([obs])
+    def act(
+        self, observations: list[dict[str, np.ndarray]], generator: torch.Generator
+    ) -> tuple[list[dict[str, Any]], torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Sample one action per observation in one forward pass (a bandit's observations do not
+        depend on earlier actions, so a whole batch can be drawn first).
+
+        Returns the env actions and, as tensors, the tools, the raw (unclipped) positions, the
+        log-probabilities and the critic's values.
+        """
+        scene, tools = stack_obs(observations)
         pos_dist, tool_dist, value = self.net.distributions(scene, tools)
-        tool = int(torch.multinomial(tool_dist.probs, 1, generator=generator).item())
+        tool = torch.multinomial(tool_dist.probs, 1, generator=generator).squeeze(-1)
         noise = torch.randn(pos_dist.mean.shape, generator=generator)
         position = pos_dist.mean + pos_dist.stddev * noise
-        log_prob = float(tool_dist.log_prob(torch.tensor([tool])).item() + pos_dist.log_prob(position).sum().item())
-        raw = position[0].numpy().astype(np.float32)
-        action = {"tool": tool, "position": np.clip(raw, 0.0, 1.0).astype(np.float32)}
-        return action, tool, raw, log_prob, float(value.item())
+        log_prob = tool_dist.log_prob(tool) + pos_dist.log_prob(position).sum(-1)
+        clipped = position.clamp(0.0, 1.0).numpy().astype(np.float32)
+        actions = [{"tool": int(k), "position": clipped[i]} for i, k in enumerate(tool.tolist())]
+        return actions, tool, position, log_prob, value
 
     def update(self, batch: Batch, generator: torch.Generator) -> dict[str, float]:
         """PPO epochs over ``batch``; returns the mean losses, the approximate KL and the std."""
@@ -141,8 +150,11 @@ class PPOAgent:
         n = batch.reward.shape[0]
         stats = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "approx_kl": 0.0}
         steps = 0
-        # one-step episodes: the return is the reward, the advantage reward - V (normalised per batch)
-        advantage = batch.reward - batch.value
+        # one-step episodes: the return is the reward, the advantage reward - V (normalised per
+        # batch). The critic predicts reward / REWARD_SCALE so that its loss (rewards reach -10)
+        # does not swamp the policy's gradient under the shared gradient-norm clip.
+        target = batch.reward / REWARD_SCALE
+        advantage = target - batch.value
         if n > 1:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
         for _ in range(cfg.epochs):
@@ -151,23 +163,22 @@ class PPOAgent:
                 idx = order[start : start + cfg.minibatch_size]
                 pos_dist, tool_dist, value = self.net.distributions(batch.scene[idx], batch.tools[idx])
                 log_prob = tool_dist.log_prob(batch.tool[idx]) + pos_dist.log_prob(batch.position[idx]).sum(-1)
-                reward = batch.reward[idx]
                 adv = advantage[idx]
                 ratio = torch.exp(log_prob - batch.log_prob[idx])
                 surrogate = torch.min(ratio * adv, torch.clamp(ratio, 1 - cfg.clip, 1 + cfg.clip) * adv)
                 policy_loss = -surrogate.mean()
-                value_loss = (value - reward).pow(2).mean()
+                value_loss = (value - target[idx]).pow(2).mean()
                 entropy = (tool_dist.entropy() + pos_dist.entropy().sum(-1)).mean()
                 loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
                 self.optimizer.zero_grad()
                 loss.backward()
                 nn.utils.clip_grad_norm_(self.net.parameters(), cfg.max_grad_norm)
                 self.optimizer.step()
-                stats["policy_loss"] += float(policy_loss)
-                stats["value_loss"] += float(value_loss)
-                stats["entropy"] += float(entropy)
-                stats["approx_kl"] += float((batch.log_prob[idx] - log_prob).mean())
+                stats["policy_loss"] += policy_loss.item()
+                stats["value_loss"] += value_loss.item()
+                stats["entropy"] += entropy.item()
+                stats["approx_kl"] += (batch.log_prob[idx] - log_prob).mean().item()
                 steps += 1
         out = {k: v / max(steps, 1) for k, v in stats.items()}
-        out["position_std"] = float(self.net.log_std.exp().mean())
+        out["position_std"] = self.net.log_std.exp().mean().item()
         return out
