@@ -79,17 +79,35 @@ def human_outcomes(rows: Iterable[HumanAttempt]) -> dict[str, Outcomes]:
     return {level: _outcomes(*g) for level, g in grouped.items()}
 
 
-def model_outcomes(rows: Iterable[ModelAttempt]) -> dict[str, Outcomes]:
-    """Per level: each run's attempts = min(TotalAttempts, 10); solved when TotalAttempts <= 10."""
+def run_solved(rows: Iterable[ModelAttempt]) -> dict[tuple[str, int], tuple[int, bool]]:
+    """Per (level, run): TotalAttempts and whether the run solved the level.
+
+    vtlab's own files say so in the ``success`` column (which also covers runs with a cap other than
+    10); the published layout says it with TotalAttempts <= 10 (11 = unsolved).
+    """
     totals: dict[tuple[str, int], int] = {}
+    flags: dict[tuple[str, int], bool | None] = {}
     for r in rows:
-        totals[(r.Trial, r.Idx)] = r.TotalAttempts
+        key = (r.Trial, r.Idx)
+        totals[key] = r.TotalAttempts
+        if r.success is not None:
+            flags[key] = bool(flags.get(key)) or r.success
+        else:
+            flags.setdefault(key, None)
+    return {k: (t, t <= MAX_ATTEMPTS if flags[k] is None else bool(flags[k])) for k, t in totals.items()}
+
+
+def model_outcomes(rows: Iterable[ModelAttempt]) -> dict[str, Outcomes]:
+    """Per level: each run's attempts = min(TotalAttempts, 10), and whether it solved the level.
+
+    An unsolved run's TotalAttempts is the cap + 1 (11 in the published layout), so it counts cap attempts.
+    """
     grouped: dict[str, tuple[list[str], list[float], list[bool], list[float]]] = {}
-    for (level, run), total in sorted(totals.items()):
-        solved = total <= MAX_ATTEMPTS
+    for (level, run), (total, solved) in sorted(run_solved(rows).items()):
+        attempts = min(total if solved else total - 1, MAX_ATTEMPTS)
         g = grouped.setdefault(level, ([], [], [], []))
         g[0].append(str(run))
-        g[1].append(float(min(total, MAX_ATTEMPTS)))
+        g[1].append(float(attempts))
         g[2].append(solved)
         g[3].append(float(total) if solved else float("inf"))
     return {level: _outcomes(*g) for level, g in grouped.items()}
@@ -110,9 +128,11 @@ def first_actions(rows: Iterable[ModelAttempt]) -> dict[str, list[ModelAttempt]]
 
 def solving_actions(rows: Iterable[ModelAttempt]) -> dict[str, list[ModelAttempt]]:
     """Per level: the last attempt of each run that solved the level (that attempt is its success)."""
+    rows = list(rows)
+    solved = run_solved(rows)
     last: dict[tuple[str, int], ModelAttempt] = {}
     for r in rows:
-        if not r.solved_run:
+        if not solved[(r.Trial, r.Idx)][1]:
             continue
         key = (r.Trial, r.Idx)
         if key not in last or r.AttemptNum > last[key].AttemptNum:

@@ -76,6 +76,8 @@ class HumanAttempt(_Row):
     SuccessTrial: bool
     TrialOrder: Annotated[Int | None, BeforeValidator(_blank_to_none)] = None
     SuccessPlace: bool
+    # vtlab's export marks its practice level; the published layout has no such column
+    practice: Annotated[bool | None, BeforeValidator(_blank_to_none)] = None
 
 
 class ModelAttempt(_Row):
@@ -92,11 +94,6 @@ class ModelAttempt(_Row):
     seed: Annotated[Int | None, BeforeValidator(_blank_to_none)] = None
     success: Annotated[bool | None, BeforeValidator(_blank_to_none)] = None
     reward: Annotated[Finite | None, BeforeValidator(_blank_to_none)] = None
-
-    @property
-    def solved_run(self) -> bool:
-        """Whether the run this attempt belongs to solved the level."""
-        return self.TotalAttempts <= MAX_ATTEMPTS
 
 
 _HINTS = {
@@ -170,9 +167,16 @@ def _read(path: str | Path, model: type[_Row], required: tuple[str, ...]) -> lis
     return out
 
 
-def read_human(path: str | Path) -> list[HumanAttempt]:
-    """All placements of a human attempt table (published layout or vtlab's export)."""
+def read_human(path: str | Path, *, include_practice: bool = False) -> list[HumanAttempt]:
+    """All placements of a human attempt table (published layout or vtlab's export).
+
+    Rows of vtlab's practice level (``practice`` = True) are left out unless ``include_practice``.
+    """
     rows: list[HumanAttempt] = _read(path, HumanAttempt, HUMAN_COLUMNS)
+    if not include_practice:
+        rows = [r for r in rows if not r.practice]
+        if not rows:
+            raise TableError(f"{path}: every row is a practice placement; nothing to analyse")
     seen: dict[tuple[str, str, int], int] = {}
     for i, r in enumerate(rows):
         key = (r.ID, r.Trial, r.AttemptNum)

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 from compare_data import HUMAN_HEADER, MODEL_HEADER, human_rows, write_human, write_model
 
+from analysis.compare.outcomes import model_outcomes
 from analysis.compare.tables import TableError, read_human, read_model, split_variants
 
 
@@ -121,3 +122,19 @@ def test_many_errors_are_capped(tmp_path: Path) -> None:
         read_human(_write(tmp_path / "h.csv", ",".join(HUMAN_HEADER) + "\n" + bad + "\n"))
     assert "stopped after 20 problems" in str(err.value)
     assert len(str(err.value).splitlines()) == 21
+
+
+def test_vtlab_practice_rows_are_left_out(tmp_path: Path) -> None:
+    header = ",".join(HUMAN_HEADER) + ",practice,reward\n"
+    text = header + "p,Practice,0,obj1,1,2,0,True,0,True,True,1\np,L,0,obj1,1,2,0,False,1,False,False,0.2\n"
+    path = _write(tmp_path / "h.csv", text)
+    assert [r.Trial for r in read_human(path)] == ["L"]
+    assert [r.Trial for r in read_human(path, include_practice=True)] == ["Practice", "L"]
+
+
+def test_success_column_decides_a_run_with_another_cap(tmp_path: Path) -> None:
+    # a run capped at 5 attempts: unsolved runs carry TotalAttempts 6 and success False everywhere
+    header = ",".join(MODEL_HEADER) + ",variant,seed,success,reward\n"
+    rows = [f"L,0,{k},6,obj1,1,2,full,1,False,0.1" for k in range(5)] + ["L,1,0,1,obj1,1,2,full,1,True,1.0"]
+    out = model_outcomes(read_model(_write(tmp_path / "m.csv", header + "\n".join(rows) + "\n")))["L"]
+    assert out.attempts.tolist() == [5.0, 1.0] and out.solved.tolist() == [False, True]
