@@ -224,7 +224,7 @@ def replay(attempts: Sequence[Attempt], levels: dict[str, Level], *, workers: in
         used = {a.level: levels[a.level] for a in known}
         with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(used, settings)) as pool:
             outcomes = list(pool.map(_replay_one, known, chunksize=max(1, len(known) // (workers * 8))))
-    for a, (solved, legal) in zip(known, outcomes):
+    for a, (solved, legal) in zip(known, outcomes, strict=True):
         tally = report.levels.setdefault(a.level, Tally())
         tally.add(a.success, solved, not legal)
         report.total.add(a.success, solved, not legal)

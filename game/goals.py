@@ -8,7 +8,7 @@ the current game time. The original stamps an entry with the time of the frame i
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import pymunk
 
@@ -148,9 +148,14 @@ def distance_functions(level: Level, world: World) -> list[tuple[str, Callable[[
         if name not in world.shapes:
             continue
         body = world.bodies.get(name)
-        if body is None:
-            d = max(0.0, region.point_query(world.position(name)).distance)
-            funcs.append((name, lambda d=d: d))
+        if body is None:  # a static target never moves: its distance is a constant
+            x, y = world.position(name)
+            fixed = max(0.0, point_distance(region, x, y))
+
+            def static_distance(fixed: float = fixed) -> float:
+                return fixed
+
+            funcs.append((name, static_distance))
             continue
 
         def region_distance(body: pymunk.Body = body) -> float:

@@ -48,8 +48,8 @@ def check_placement(level: Level, tool: str, x: float, y: float) -> Legality:
         return Legality(False, f"unknown tool {tool!r}; this level's tools are {', '.join(level.tools)}")
     try:
         fx, fy = float(x), float(y)
-    except (TypeError, ValueError):
-        return Legality(False, "the position must be two numbers")
+    except (TypeError, ValueError, OverflowError):
+        return Legality(False, "the position must be two finite numbers")
     if not (math.isfinite(fx) and math.isfinite(fy)):
         return Legality(False, "the position must be finite numbers")
     w, h = level.world.width, level.world.height

@@ -7,7 +7,7 @@ are the same call with ``noise=`` and ``rng=``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover
     _cp = None
 
 
-class Outcome(str, Enum):
+class Outcome(StrEnum):
     SOLVED = "solved"
     NOT_SOLVED = "not_solved"
     ILLEGAL = "illegal"
@@ -198,7 +198,7 @@ def _run(
     bodies = [world.bodies[n] for n in names]
     times: list[float] = []
     poses: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
-    tracks = [(poses[n], b) for n, b in zip(names, bodies)]
+    tracks = [(poses[n], b) for n, b in zip(names, bodies, strict=True)]
 
     def record(t: float) -> None:
         times.append(t)

@@ -198,10 +198,10 @@ def _compound(
     areas = [geometry.area(p) for p in polys]
     cents = [geometry.centroid(p) for p in polys]
     total = sum(areas)
-    cx = sum(a * c[0] for a, c in zip(areas, cents)) / total
-    cy = sum(a * c[1] for a, c in zip(areas, cents)) / total
+    cx = sum(a * c[0] for a, c in zip(areas, cents, strict=True)) / total
+    cy = sum(a * c[1] for a, c in zip(areas, cents, strict=True)) / total
     local = [geometry.translate(p, -cx, -cy) for p in polys]
-    moment = sum(pymunk.moment_for_poly(rho * a, p) for a, p in zip(areas, local))
+    moment = sum(pymunk.moment_for_poly(rho * a, p) for a, p in zip(areas, local, strict=True))
     body = pymunk.Body(rho * total, moment)
     body.position = (cx, cy)
     return body, [pymunk.Poly(body, p) for p in local]
