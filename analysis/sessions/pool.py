@@ -7,6 +7,7 @@ two cores, nested threading only makes the GP fits slower (ssr-model.md §4).
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -42,7 +43,9 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int = 1, pro
                 yield fn(t)
                 bar.update(1)
             return
-        with ProcessPoolExecutor(min(workers, len(tasks)), initializer=_one_thread) as pool:
+        # spawn, not fork: the parent may hold threads (progress bar, BLAS pools) that fork copies mid-state
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=ctx, initializer=_one_thread) as pool:
             for r in pool.map(fn, tasks):
                 yield r
                 bar.update(1)

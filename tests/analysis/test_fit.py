@@ -73,14 +73,20 @@ def test_fit_recovers_the_prior_spread(level: Level, people: list[HumanAttempt])
     assert sweep[2] == [10.0, 80.0] and sweep[3][0] > sweep[3][1]
 
 
-def test_common_random_numbers_and_workers_agree(level: Level, people: list[HumanAttempt]) -> None:
+def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:
     placements = tuple(first_placements(people)["Shelf"])
     task = EvalTask(level, BASE, placements, 20, 5, DensitySettings())
     assert evaluate_level(task) == evaluate_level(task)
-    grid = {"sigma_x": (10.0, 40.0)}
-    one = Fitter({"Shelf": level}, {"Shelf": list(placements)}, base=BASE, n_samples=20, seed=5)
-    two = Fitter({"Shelf": level}, {"Shelf": list(placements)}, base=BASE, n_samples=20, seed=5, workers=2)
-    assert one.full_grid(grid).surface == two.full_grid(grid).surface
+    # a different seed gives different samples, so (almost surely) a different value
+    assert evaluate_level(task) != evaluate_level(EvalTask(level, BASE, placements, 20, 6, DensitySettings()))
+    fitter = Fitter({"Shelf": level}, {"Shelf": list(placements)}, base=BASE, n_samples=20, seed=5)
+    first = fitter.full_grid({"sigma_x": (10.0, 40.0)})
+    assert len(first.surface) == 2
+    calls = []
+    fitter.params = lambda point: calls.append(point) or Fitter.params(fitter, point)  # type: ignore[method-assign]
+    again = fitter.full_grid({"sigma_x": (10.0, 40.0, 80.0)})
+    assert len(calls) == 1 and len(again.surface) == 3  # only the new point was computed
+    assert {p: again.surface[p] for p in first.surface} == first.surface
 
 
 def test_outputs_and_cli(tmp_path: Path, level: Level, people: list[HumanAttempt],
