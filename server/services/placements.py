@@ -22,7 +22,7 @@ from server.errors import ApiError
 from server.models import AttemptRow, SessionRow, TrialRow
 from server.schemas import PlacementIn, PlacementOut
 from server.services.sessions import get_session, log_event
-from server.services.views import attempt_out, current_trial, remaining_ms, trial_out
+from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
 
 
@@ -45,12 +45,19 @@ def _same(a: AttemptRow, body: PlacementIn) -> bool:
     return a.tool == body.tool and a.x == body.x and a.y == body.y
 
 
-def _check(session: SessionRow, body: PlacementIn, received: datetime) -> TrialRow:
+def _current(db: Session, session: SessionRow) -> TrialRow:
+    trial = db.scalar(select(TrialRow).where(TrialRow.session_id == session.id,
+                                             TrialRow.index == session.current_index))
+    assert trial is not None
+    return trial
+
+
+def _check(db: Session, session: SessionRow, body: PlacementIn, received: datetime) -> TrialRow:
     if session.phase not in ("practice", "trials"):
         raise ApiError(409, "wrong_phase", f"placements are only accepted during the levels (phase is {session.phase!r})",
                        {"phase": session.phase})
-    trial = current_trial(session)
-    assert trial is not None and trial.deadline_at is not None
+    trial = _current(db, session)
+    assert trial.deadline_at is not None
     if body.trial_index != trial.index or body.level_id != trial.level_id:
         raise ApiError(409, "wrong_trial",
                        f"trial {body.trial_index} ({body.level_id}) is not the current trial "
@@ -66,12 +73,13 @@ def _check(session: SessionRow, body: PlacementIn, received: datetime) -> TrialR
 def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     """Handle one placement request end to end (runs in a worker thread)."""
     received = ctx.clock.now()
-    with transaction(ctx.write) as db:
-        session = get_session(db, token)
+    # the checks only read: a deferred transaction, so they never wait for SQLite's write lock
+    with transaction(ctx.read) as db:
+        session = get_session(db, token, eager=False)
         prior = _find_attempt(db, session.id, body.attempt_id)
         if prior is not None:
             return _replay(ctx, db, session, prior, body)
-        trial = _check(session, body, received)
+        trial = _check(db, session, body, received)
         wait = ctx.limiter.take(session.id, time.monotonic())
         if wait > 0:
             raise ApiError(429, "rate_limited", f"too many placements: wait {wait:.1f} s",
@@ -85,7 +93,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     now = ctx.clock.now()
     if not sim.legal:
         with transaction(ctx.write) as db:
-            session = get_session(db, token)
+            session = get_session(db, token, eager=False)
             log_event(db, session, "illegal_placement", now,
                       {"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason, "attempt_id": body.attempt_id,
                        "trial_index": body.trial_index, "level_id": body.level_id},
@@ -93,11 +101,11 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
         raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
     try:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, lock=True)
+            session = get_session(db, token, lock=True, eager=False)
             prior = _find_attempt(db, session.id, body.attempt_id)
             if prior is not None:  # the same request, retried while we simulated, won the race
                 return _replay(ctx, db, session, prior, body, result=sim.result_json)
-            trial = next(t for t in session.trials if t.id == checked.trial_id)
+            trial = db.get_one(TrialRow, checked.trial_id)
             attempt = AttemptRow(
                 session_id=session.id,
                 trial_id=trial.id,
@@ -130,8 +138,8 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
             )
     except IntegrityError:
         # a concurrent duplicate committed first (possible on SQLite without row locks): answer as a replay
-        with transaction(ctx.write) as db:
-            session = get_session(db, token)
+        with transaction(ctx.read) as db:
+            session = get_session(db, token, eager=False)
             prior = _find_attempt(db, session.id, body.attempt_id)
             if prior is None:
                 raise
@@ -147,10 +155,8 @@ def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow
                        "generate a new id for every placement", {"attempt_num": prior.attempt_num})
     if result is None:
         result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y).result_json
-    trial = next(t for t in session.trials if t.id == prior.trial_id)
+    trial = db.get_one(TrialRow, prior.trial_id)
     return PlacementOut(attempt=attempt_out(prior), result=result,
                         trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False),
                         replayed=True)
 
-
-__all__ = ["place", "remaining_ms"]

@@ -122,12 +122,16 @@ def create_session(
     return token, row
 
 
-def get_session(db: Session, token: str, *, lock: bool = False) -> SessionRow:
-    """The session of this token, with its trials and their attempts; 404 when there is none."""
+def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = True) -> SessionRow:
+    """The session of this token (``eager``: with its trials and their attempts); 404 when there is none.
+
+    ``lock`` takes the session's row lock on PostgreSQL, serialising concurrent requests of one participant.
+    """
     q = select(SessionRow).where(SessionRow.token_hash == hash_token(token))
     if lock:
         q = q.with_for_update()
-    q = q.options(selectinload(SessionRow.trials).selectinload(TrialRow.attempts))
+    if eager:
+        q = q.options(selectinload(SessionRow.trials).selectinload(TrialRow.attempts))
     row = db.scalar(q)
     if row is None:
         raise ApiError(404, "unknown_session", "no session with this token: start again from the study link")

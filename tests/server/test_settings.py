@@ -1,0 +1,28 @@
+"""Every setting is documented; placeholder admin tokens are refused outside development."""
+
+from __future__ import annotations
+
+import pytest
+from pydantic import ValidationError
+
+from server.config import REPO, Settings
+
+
+def test_every_setting_is_documented() -> None:
+    doc = (REPO / "docs" / "server.md").read_text(encoding="utf-8")
+    for name in Settings.model_fields:
+        assert f"`VTLAB_{name.upper()}`" in doc, f"VTLAB_{name.upper()} is not in docs/server.md"
+
+
+def test_placeholder_admin_token_refused_outside_development() -> None:
+    with pytest.raises(ValidationError, match="placeholder"):
+        Settings(admin_token="changeme")
+    assert Settings(admin_token="changeme", environment="development").admin_token is not None
+    assert Settings(admin_token="").admin_token is None
+
+
+def test_environment_is_read(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("VTLAB_DATABASE_URL", "sqlite:///x.db")
+    monkeypatch.setenv("VTLAB_WORKERS", "3")
+    s = Settings()
+    assert s.database_url == "sqlite:///x.db" and s.workers == 3
