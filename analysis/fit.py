@@ -159,7 +159,7 @@ class Fitter:
 
 def parse_grid(specs: Sequence[str], base: Mapping[str, Sequence[float]] = DEFAULT_GRID) -> dict[str, tuple[float, ...]]:
     """``name=v1,v2,...`` options on top of ``base``; ValueError naming the bad one."""
-    grid = dict(base)
+    grid = {k: tuple(v) for k, v in base.items()}
     for spec in specs:
         name, sep, values = spec.partition("=")
         name = name.strip()

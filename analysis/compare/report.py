@@ -35,6 +35,7 @@ from analysis.compare.tables import (
     read_model,
     split_variants,
 )
+from analysis.model.variants import VARIANTS
 from analysis.replay import load_level_dirs
 from game.level import Level
 
@@ -49,6 +50,12 @@ class Report:
     comparisons: list[Comparison]
     files: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+
+
+def label(variant: str) -> str:
+    """The paper's name of a model variant (``ps`` -> ``P+S``); other names unchanged."""
+    v = VARIANTS.get(variant)
+    return v.label if v is not None else variant
 
 
 def _slug(name: str) -> str:
@@ -146,7 +153,7 @@ def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels
     files.append(_write_csv(out / "levels.csv", _level_rows(human, models)))
     summary = []
     for row in ablation_rows(report.comparisons):
-        cells: dict[str, object] = {}
+        cells: dict[str, object] = {"label": label(str(row["variant"]))}
         for k, v in row.items():
             cells.update(_est_cells(k, v))
         summary.append(cells)
@@ -154,8 +161,8 @@ def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels
     curve_rows: list[dict[str, object]] = []
     curves = {"Human": (human, all_levels), **{v: (g, [lv for lv in all_levels if lv in g]) for v, g in models.items()}}
     for name, (groups, lvs) in curves.items():
-        for k, share in enumerate(mean_curve(groups, lvs), start=1):
-            curve_rows.append({"group": name, "k": k, "share_solved": float(share), "levels": len(lvs)})
+        for step, share in enumerate(mean_curve(groups, lvs), start=1):
+            curve_rows.append({"group": name, "k": step, "share_solved": float(share), "levels": len(lvs)})
     files.append(_write_csv(out / "cumulative.csv", curve_rows))
 
     if pictures:
@@ -205,7 +212,8 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
               "RMSE accuracy", "r solved within 10", "AUCCESS"]
     keys = ["variant", "levels", "mean_attempts", "rmse_attempts", "r_attempts", "r_accuracy", "rmse_accuracy",
             "r_accuracy10", "auccess"]
-    lines += _md_table(header, [[_fmt(r.get(k)) for k in keys] for r in rows]) + [""]
+    body = [[label(str(r["variant"]))] + [_fmt(r.get(k)) for k in keys[1:]] for r in rows]
+    lines += _md_table(header, body) + [""]
     lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv).", ""]
     lines += ["## Per level", ""]
     for c in report.comparisons:

@@ -6,6 +6,8 @@ matplotlib drawing of the level's polygons, so the analysis never depends on the
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon
@@ -46,7 +48,7 @@ def _colour(color: object, fallback: str) -> object:
 
 def _draw_polygons(ax: Axes, level: Level) -> None:
     targets = set(level.target_names())
-    kw = {"alpha": 0.5, "zorder": 0}
+    kw: dict[str, Any] = {"alpha": 0.5, "zorder": 0}
     for region in level.forbidden.values():
         ax.add_patch(Polygon(region.vertices, closed=True, color="lightgrey", **kw))
     for name, obj in level.objects.items():

@@ -161,7 +161,7 @@ def mean_curve(groups: Mapping[str, Outcomes], levels: list[str], k_max: int = M
     """The cumulative solution curve averaged over levels (each level weighs the same)."""
     if not levels:
         return np.full(k_max, np.nan)
-    return np.mean([solved_curve(groups[lv], k_max) for lv in levels], axis=0)
+    return np.asarray(np.mean([solved_curve(groups[lv], k_max) for lv in levels], axis=0))
 
 
 def auccess(o: Outcomes, k_max: int = AUCCESS_K) -> float:

@@ -76,12 +76,12 @@ class PlacementDensity:
         if len(pts) < 2:
             return cfg.min_bandwidth
         spread = float(np.mean(pts.std(axis=0, ddof=1)))
-        return max(cfg.min_bandwidth, spread * len(pts) ** (-1 / 6))  # Scott's rule for d = 2
+        return float(max(cfg.min_bandwidth, spread * len(pts) ** (-1 / 6)))  # Scott's rule for d = 2
 
     def _p_tool(self, tool: int, leave_out: bool = False) -> float:
         a = self.settings.alpha
         n = len(self.samples) - (1 if leave_out else 0)
-        return (self.counts[tool] - (1 if leave_out else 0) + a) / (n + a * self.n_tools)
+        return float((self.counts[tool] - (1 if leave_out else 0) + a) / (n + a * self.n_tools))
 
     def _xy_density(self, tool: int, xy: np.ndarray, leave_out: bool = False) -> np.ndarray:
         """p(x, y | tool) at each row of ``xy``; leave_out drops each row's own kernel (xy = the samples)."""
@@ -94,7 +94,7 @@ class PlacementDensity:
         d2 = ((xy[:, None, :] - pts[None, :, :]) ** 2).sum(axis=-1)
         k = np.exp(-0.5 * d2 / h**2) / (2 * math.pi * h**2)
         total = k.sum(axis=1) - (1.0 / (2 * math.pi * h**2) if leave_out else 0.0)
-        return (1 - self.settings.floor) * total / n + floor
+        return np.asarray((1 - self.settings.floor) * total / n + floor)
 
     def log_density(self, tool: int, x: float, y: float) -> float:
         """log p(tool, x, y); finite for any tool index in range and any point."""

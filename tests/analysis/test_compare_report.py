@@ -42,6 +42,7 @@ def test_report_folder_holds_pictures_and_tables(tmp_path: Path, inputs: tuple[P
             assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = _read(out / "summary.csv")
     assert [r["variant"] for r in summary] == ["Human", "full", "guess"]
+    assert [r["label"] for r in summary] == ["Human", "Full", "Guess"]
     full = summary[1]
     assert float(full["mean_attempts"]) == pytest.approx(sum(float(v) for v in data.MODEL_ATTEMPTS.values()) / 3)
     assert float(full["rmse_attempts_low"]) <= float(full["rmse_attempts"]) <= float(full["rmse_attempts_high"])
@@ -51,7 +52,7 @@ def test_report_folder_holds_pictures_and_tables(tmp_path: Path, inputs: tuple[P
     curve = [r for r in _read(out / "cumulative.csv") if r["group"] == "Human"]
     assert [int(r["k"]) for r in curve] == list(range(1, 11))
     text = (out / "report.md").read_text(encoding="utf-8")
-    assert "![scatter_full](scatter_full.png)" in text and "| Human |" in text
+    assert "![scatter_full](scatter_full.png)" in text and "| Human |" in text and "| Full |" in text
     # C has no level file: the heat map is drawn without a scene, and the report says so
     assert any("C" in n and "without the scene" in n for n in report.notes)
 
@@ -71,13 +72,13 @@ def test_cli_compare(tmp_path: Path, inputs: tuple[Path, list[Path], Path], caps
     human, models, levels = inputs
     out = tmp_path / "cli"
     argv = ["analysis", "compare", "--human", str(human), "--out", str(out), "--reps", "20", "--levels", str(levels),
-            "--heatmap", "A"]
+            "--no-pictures"]
     for m in models:
         argv += ["--model", str(m)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "full:" in printed and "report:" in printed
-    assert (out / "report.md").exists() and (out / "heatmap_A_full.png").exists()
+    assert (out / "report.md").exists() and (out / "summary.csv").exists() and not list(out.glob("*.png"))
 
 
 def test_cli_reports_bad_rows_without_traceback(tmp_path: Path, inputs: tuple[Path, list[Path], Path],
