@@ -107,6 +107,25 @@ def test_memory_before_attempt_k_holds_exactly_the_k_earlier_outcomes(level: Lev
         assert memory == expected
 
 
+class CountingModelState(ModelState):
+    """The real model state, noting how many points its own memory holds at each prediction."""
+
+    seen: list[tuple[int, int]] = []
+
+    def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        assert self.memory is not None
+        CountingModelState.seen.append((self.n_real, len(self.memory)))
+        return super().sample_next(n, rng)
+
+
+def test_full_model_memory_holds_only_real_outcomes_between_predictions(level: Level) -> None:
+    CountingModelState.seen = []
+    score_session(level, _session()[:3], "full", params=FAST, n_samples=3, rng=np.random.default_rng(3),
+                  state_factory=lambda lv, v, p: CountingModelState(lv, v, p))
+    # imagined rollouts of the samples stay in private copies: the memory has exactly k real points
+    assert CountingModelState.seen == [(0, 0), (1, 1), (2, 2)]
+
+
 def test_session_stops_at_the_first_success(level: Level) -> None:
     rows = _session()
     rows[1] = rows[1].model_copy(update={"SuccessPlace": True, "SuccessTrial": True})
