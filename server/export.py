@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 
 from pydantic import BaseModel
 from sqlalchemy import func, select
@@ -79,7 +79,7 @@ def event_records(db: Session) -> Iterator[EventRecord]:
         yield event_record(e, public_id)
 
 
-_READERS = {"attempts": (AttemptRecord, attempt_records), "sessions": (SessionRecord, session_records),
+_READERS: dict[str, tuple[type[BaseModel], Callable[[Session], Iterator[BaseModel]]]] = {"attempts": (AttemptRecord, attempt_records), "sessions": (SessionRecord, session_records),
             "events": (EventRecord, event_records)}
 
 

@@ -18,7 +18,7 @@ router = APIRouter(prefix="/api/sessions", tags=["participant"])
 def post_events(body: EventsIn, ctx: CtxDep, token: str = Path(max_length=200)) -> RecordedOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = get_session(db, token)
+        s = get_session(db, token, experiment_id=ctx.experiment.id)
         for e in body.events:
             log_event(db, s, e.type, now, e.data, client_time_ms=e.client_time_ms, level_time_ms=e.level_time_ms)
     return RecordedOut(recorded=len(body.events))

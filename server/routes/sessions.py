@@ -32,14 +32,14 @@ def create(body: CreateSessionIn, ctx: CtxDep) -> CreatedOut:
 def get_state(ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.read) as db:
-        return state_out(svc.get_session(db, token), ctx.experiment, now)
+        return state_out(svc.get_session(db, token, experiment_id=ctx.experiment.id), ctx.experiment, now)
 
 
 @router.post("/{token}/resume", response_model=StateOut)
 def resume(ctx: CtxDep, body: ResumeIn | None = None, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token)
+        s = svc.get_session(db, token, experiment_id=ctx.experiment.id)
         client = body.client.model_dump(exclude_none=True) if (body and body.client) else None
         svc.resume(db, s, client, now)
         return state_out(s, ctx.experiment, now)
@@ -49,7 +49,7 @@ def resume(ctx: CtxDep, body: ResumeIn | None = None, token: str = Token) -> Sta
 def consent(body: ConsentIn, ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, lock=True)
+        s = svc.get_session(db, token, experiment_id=ctx.experiment.id, lock=True)
         svc.consent(db, s, body.agree, ctx.experiment, now)
         db.flush()
         state = state_out(s, ctx.experiment, now)
@@ -60,7 +60,7 @@ def consent(body: ConsentIn, ctx: CtxDep, token: str = Token) -> StateOut:
 def instructions(body: EmptyIn, ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, lock=True)
+        s = svc.get_session(db, token, experiment_id=ctx.experiment.id, lock=True)
         svc.instructions_done(db, s, now)
         db.flush()
         state = state_out(s, ctx.experiment, now)
@@ -71,7 +71,7 @@ def instructions(body: EmptyIn, ctx: CtxDep, token: str = Token) -> StateOut:
 def next_level(body: NextIn, ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, lock=True)
+        s = svc.get_session(db, token, experiment_id=ctx.experiment.id, lock=True)
         svc.advance(db, s, body.trial_index, ctx.experiment, now)
         db.flush()
         state = state_out(s, ctx.experiment, now)

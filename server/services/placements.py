@@ -75,11 +75,16 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     received = ctx.clock.now()
     # the checks only read: a deferred transaction, so they never wait for SQLite's write lock
     with transaction(ctx.read) as db:
-        session = get_session(db, token, eager=False)
+        session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
         prior = _find_attempt(db, session.id, body.attempt_id)
         if prior is not None:
             return _replay(ctx, db, session, prior, body)
         trial = _check(db, session, body, received)
+        if not ctx.simulator.knows(trial.level_hash):
+            # the level file was edited after this session started: its attempts would not be comparable
+            raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
+                           "the researchers must restore it (its content hash is in the trials table)",
+                           {"level_hash": trial.level_hash})
         wait = ctx.limiter.take(session.id, time.monotonic())
         if wait > 0:
             raise ApiError(429, "rate_limited", f"too many placements: wait {wait:.1f} s",
@@ -93,7 +98,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     now = ctx.clock.now()
     if not sim.legal:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, eager=False)
+            session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
             log_event(db, session, "illegal_placement", now,
                       {"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason, "attempt_id": body.attempt_id,
                        "trial_index": body.trial_index, "level_id": body.level_id},
@@ -101,7 +106,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
         raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
     try:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, lock=True, eager=False)
+            session = get_session(db, token, experiment_id=ctx.experiment.id, lock=True, eager=False)
             prior = _find_attempt(db, session.id, body.attempt_id)
             if prior is not None:  # the same request, retried while we simulated, won the race
                 return _replay(ctx, db, session, prior, body, result=sim.result_json)
@@ -139,7 +144,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     except IntegrityError:
         # a concurrent duplicate committed first (possible on SQLite without row locks): answer as a replay
         with transaction(ctx.read) as db:
-            session = get_session(db, token, eager=False)
+            session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
             prior = _find_attempt(db, session.id, body.attempt_id)
             if prior is None:
                 raise
@@ -154,6 +159,8 @@ def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow
         raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
                        "generate a new id for every placement", {"attempt_num": prior.attempt_num})
     if result is None:
+        if not ctx.simulator.knows(prior.level_hash):
+            raise ApiError(409, "level_changed", "the level of this attempt has changed since it was recorded")
         result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y).result_json
     trial = db.get_one(TrialRow, prior.trial_id)
     return PlacementOut(attempt=attempt_out(prior), result=result,

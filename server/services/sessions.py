@@ -122,7 +122,8 @@ def create_session(
     return token, row
 
 
-def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = True) -> SessionRow:
+def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = True,
+                experiment_id: str | None = None) -> SessionRow:
     """The session of this token (``eager``: with its trials and their attempts); 404 when there is none.
 
     ``lock`` takes the session's row lock on PostgreSQL, serialising concurrent requests of one participant.
@@ -135,6 +136,9 @@ def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = Tr
     row = db.scalar(q)
     if row is None:
         raise ApiError(404, "unknown_session", "no session with this token: start again from the study link")
+    if experiment_id is not None and row.experiment_id != experiment_id:
+        raise ApiError(409, "other_experiment", f"this session belongs to experiment {row.experiment_id!r}, "
+                       "which this server is not running", {"experiment_id": row.experiment_id})
     return row
 
 

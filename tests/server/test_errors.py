@@ -103,3 +103,36 @@ def test_rate_limit_per_session(db_url, sample_dir, experiment, simulator, clock
         assert err["detail"]["retry_after_ms"] > 0
         assert q.place(100, 300).status_code == 200  # another session is not affected
         assert len(p.state()["trial"]["attempts"]) == 2
+
+
+def test_a_changed_level_or_another_experiment_is_refused_not_mixed(db_url, sample_dir, experiment, simulator,
+                                                                    tmp_path) -> None:
+    from game.level import write_level
+    from server.db import upgrade
+    from server.experiment import load_experiment
+    from server.main import create_app
+    from server.samples import sample_level, write_sample_experiment
+    from server.simulator import Simulator
+    from tests.server.conftest import TestClient, make_settings
+
+    upgrade(db_url)
+    settings = make_settings(db_url, sample_dir)
+    with TestClient(create_app(settings, experiment=experiment, simulator=simulator)) as c:
+        p = Participant.start(c)
+        p.begin()
+        assert p.place(100, 300).status_code == 200
+    # the same experiment restarted with an edited practice level
+    edited = tmp_path / "edited"
+    write_sample_experiment(edited)
+    write_level(sample_level("P", ball_x=123.0), edited / "P.json")
+    exp2 = load_experiment(edited / "experiments" / "sample.yaml", edited)
+    with TestClient(create_app(settings, experiment=exp2, simulator=Simulator(exp2.levels.values(), 0))) as c:
+        p.client = c
+        assert_error(p.place(110, 300), 409, "level_changed")
+    # another experiment on the same database
+    other = tmp_path / "other"
+    exp3 = load_experiment(write_sample_experiment(other, experiment_id="other"), other)
+    with TestClient(create_app(settings, experiment=exp3, simulator=Simulator(exp3.levels.values(), 0))) as c:
+        assert_error(c.get(p.url()), 409, "other_experiment")
+        p.client = c
+        assert_error(p.post("/placements", GOOD), 409, "other_experiment")

@@ -75,3 +75,11 @@ def test_assignment_balances_and_orders(tmp_path: Path) -> None:
     assert [t.trial_order for t in plan[1:]] == [1, 2, 3, 4]
     again = plan_trials(d, {"a": "a1", "b": "b2"}, np.random.default_rng(7))
     assert plan == again  # the recorded seed reproduces the order
+
+
+def test_demo_loads_once_its_levels_exist() -> None:
+    missing = sorted(lid for lid in DEMO_LEVELS if not (REPO / "levels" / f"{lid}.json").exists())
+    if missing:
+        pytest.skip(f"the level designer has not written these demo levels yet: {', '.join(missing)}")
+    exp = load_experiment(REPO / "levels" / "experiments" / "demo.yaml", REPO / "levels")
+    assert set(exp.levels) == DEMO_LEVELS
