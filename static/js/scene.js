@@ -159,6 +159,9 @@ export function drawBody(ctx, viewport, body, pose = [body.origin[0], body.origi
     if (shape.kind === 'polygon') {
       tracePolygon(ctx, viewport, shape.vertices, pose);
       ctx.fill();
+      // a hairline in the same colour closes the anti-aliasing seams between a compound's parts
+      ctx.lineWidth = 1;
+      ctx.stroke();
     } else if (shape.kind === 'circle') {
       const [wx, wy] = localToWorld(shape.center, pose);
       const [px, py] = viewport.toCanvas(wx, wy);

@@ -1,8 +1,9 @@
 """Small levels built for the browser tests: every object type, tools of several shapes.
 
-They are vtlab's own (no coordinates of the original game); `solution` placements are found by
-`tests/browser/conftest.py` at run time rather than hard-coded, so a change in the engine cannot
-silently turn a "solved" step of the end-to-end test into a failed one.
+They are vtlab's own (no coordinates of the original game). The reference solutions were found
+by a grid search with `game.simulate`; `test_levels.py` checks that they still solve (and that
+doing nothing, or FAILING_PLACEMENT, does not), so an engine change cannot silently turn a
+"solved" step of the end-to-end test into a failed one.
 """
 
 from __future__ import annotations
@@ -34,18 +35,23 @@ def drop_level(level_id: str = "ui_drop") -> Level:
             "Ledge": {"type": "Poly", "vertices": [[10, 300], [10, 320], [260, 320], [260, 300]], "density": 0},
             "Goal": {
                 "type": "Container",
-                "points": [[380, 120], [380, 15], [520, 15], [520, 120]],
+                "points": [[250, 120], [250, 15], [420, 15], [420, 120]],
                 "width": 8,
                 "density": 0,
                 "inner_color": "green",
                 "color": "black",
             },
-            "Ball": {"type": "Ball", "position": [230, 340], "radius": 18, "color": "red", "density": 1},
+            "Ball": {"type": "Ball", "position": [240, 338], "radius": 18, "color": "red", "density": 1},
         },
         "tools": TOOLS,
         "goal": {"type": "SpecificInGoal", "goal": "Goal", "object": "Ball", "duration": 1},
+        "solutions": [{"tool": "obj1", "x": 220, "y": 420, "note": "drop the bar on the ball's left side"}],
     }
     return parse_level(data, level_id)
+
+
+# a legal placement that solves none of these levels (the tool lands on the floor, far from everything)
+FAILING_PLACEMENT = ("obj2", 500.0, 200.0)
 
 
 def mixed_level(level_id: str = "ui_mixed") -> Level:
@@ -72,19 +78,19 @@ def mixed_level(level_id: str = "ui_mixed") -> Level:
 
 
 def practice_level(level_id: str = "ui_practice") -> Level:
-    """The practice level of the end-to-end experiment: a ball that rolls into the goal on its own after a nudge."""
+    """The practice level of the end-to-end experiment: nudge the ball off a ledge onto the green floor."""
     data = {
         "id": level_id,
         "instruction": "Practice: get the red ball into the green goal",
         "objects": {
             **WALLS,
-            "Slope": {"type": "Poly", "vertices": [[10, 200], [10, 260], [300, 200]], "density": 0},
-            "Ball": {"type": "Ball", "position": [60, 300], "radius": 15, "color": "red"},
-            "Floor": {"type": "Goal", "vertices": [[420, 10], [420, 30], [590, 30], [590, 10]], "color": "green"},
-            "Stopper": {"type": "Poly", "vertices": [[80, 255], [80, 290], [90, 290], [90, 253]], "density": 0},
+            "Ledge": {"type": "Poly", "vertices": [[10, 200], [10, 220], [200, 220], [200, 200]], "density": 0},
+            "Ball": {"type": "Ball", "position": [185, 235], "radius": 15, "color": "red"},
+            "Floor": {"type": "Goal", "vertices": [[200, 10], [200, 30], [590, 30], [590, 10]], "color": "green"},
         },
         "tools": TOOLS,
         "goal": {"type": "SpecificInGoal", "goal": "Floor", "object": "Ball", "duration": 0.5},
+        "solutions": [{"tool": "obj1", "x": 140, "y": 420, "note": "drop the bar on the ball's left side"}],
     }
     return parse_level(data, level_id)
 

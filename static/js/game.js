@@ -1,0 +1,438 @@
+// One level on screen: scene, tool panel drawn to scale, ghost, placement, replay, reset, timer, next.
+//
+// The server is the judge: the ghost's legality is computed here only for feedback, a placement
+// is sent with a fresh attempt id (kept in localStorage until answered, so a reload resends it
+// instead of losing it), and the timer shows the server's remaining time. "Next level" is enabled
+// when the level is solved or the time is up; the server refuses it otherwise.
+
+import { Viewport, clientToWorld, fitSize } from './coords.js';
+import { checkPlacement, sceneShapes, toolPolygons } from './geometry.js';
+import { buildScene, drawBody, drawGhost, drawScene, toolBody } from './scene.js';
+import { Player } from './player.js';
+import { ApiError, newAttemptId } from './api.js';
+
+const PENDING_KEY = 'vtlab.pendingPlacement';
+
+/** mm:ss for a number of milliseconds (rounded up, so 0:00 means the time is really up). */
+export function formatRemaining(ms) {
+  const s = Math.max(0, Math.ceil(ms / 1000));
+  return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, '0')}`;
+}
+
+/** The extent (world units) of the largest tool, so all three are drawn in equal boxes at scene scale. */
+export function toolExtent(level) {
+  let w = 0;
+  let h = 0;
+  for (const tool of Object.keys(level.tools)) {
+    const pts = toolPolygons(level, tool, 0, 0).flat();
+    const xs = pts.map((p) => p[0]);
+    const ys = pts.map((p) => p[1]);
+    w = Math.max(w, Math.max(...xs) - Math.min(...xs));
+    h = Math.max(h, Math.max(...ys) - Math.min(...ys));
+  }
+  return [w, h];
+}
+
+/**
+ * Scene scale (CSS px per world unit) and where the tool panel goes: beside the scene when the
+ * window is wide, below it when it is narrow. `chrome` is the height taken by text and buttons.
+ */
+export function chooseLayout(availW, availH, world, extent, chrome) {
+  const pad = 40;
+  const side = Math.min((availW - pad) / (world.width + extent[0] + 20), (availH - chrome) / world.height);
+  const below = Math.min((availW - pad) / world.width, (availH - chrome - pad) / (world.height + extent[1] + 20));
+  return side >= below ? { panel: 'side', scale: Math.max(0.2, side) } : { panel: 'below', scale: Math.max(0.2, below) };
+}
+
+export class LevelScreen {
+  /**
+   * @param {HTMLElement} root the #screen-game element (see index.html)
+   * @param {object} options {api, token, trial, paradata, onState(state), onStale()}
+   */
+  constructor(root, { api, token, trial, paradata, onState, onStale }) {
+    this.root = root;
+    this.api = api;
+    this.token = token;
+    this.paradata = paradata;
+    this.onState = onState;
+    this.onStale = onStale;
+    this.el = {
+      title: root.querySelector('[data-role=title]'),
+      instruction: root.querySelector('[data-role=instruction]'),
+      timer: root.querySelector('[data-role=timer]'),
+      stage: root.querySelector('[data-role=stage]'),
+      canvas: root.querySelector('canvas[data-role=scene]'),
+      tools: root.querySelector('[data-role=tools]'),
+      status: root.querySelector('[data-role=status]'),
+      reset: root.querySelector('[data-role=reset]'),
+      next: root.querySelector('[data-role=next]'),
+    };
+    this.ctx = this.el.canvas.getContext('2d');
+    this.mode = 'ready'; // ready | sending | playing | shown
+    this.selected = null;
+    this.ghost = null; // {x, y, legal, reason}
+    this.poses = {};
+    this.placed = null;
+    this.player = null;
+    this.listeners = [];
+    this.setTrial(trial);
+    this.bind();
+  }
+
+  /** Show a (new) trial from the server's state. */
+  setTrial(trial) {
+    this.trial = trial;
+    this.level = trial.level;
+    this.scene = buildScene(this.level);
+    this.shapes = sceneShapes(this.level);
+    this.extent = toolExtent(this.level);
+    this.syncClock(trial);
+    this.mode = 'ready';
+    this.placed = null;
+    this.poses = {};
+    this.selected = null;
+    this.el.title.textContent = trial.practice ? 'Practice level' : `Level ${trial.trial_order} of ${trial.n_trials}`;
+    this.el.instruction.textContent = this.level.instruction || 'Get the red object into the green goal';
+    this.buildToolButtons();
+    this.layout();
+    this.updateControls();
+    this.say(trial.solved ? 'Solved! You can go on to the next level.' : 'Choose a tool, then click in the scene to place it.');
+    this.resendPending();
+  }
+
+  /** Remaining time as the server sees it, counted down locally between answers. */
+  syncClock(trial) {
+    this.remainingAtSync = trial.remaining_ms;
+    this.syncedAt = performance.now();
+    this.elapsedAtSync = trial.time_limit_ms - trial.remaining_ms;
+    this.canAdvance = trial.can_advance;
+    this.solved = trial.solved;
+  }
+
+  remaining() {
+    return Math.max(0, this.remainingAtSync - (performance.now() - this.syncedAt));
+  }
+
+  /** Client time since the level started (ms): recorded by the server, never trusted. */
+  levelTime() {
+    return this.elapsedAtSync + (performance.now() - this.syncedAt);
+  }
+
+  on(target, type, fn, opts) {
+    target.addEventListener(type, fn, opts);
+    this.listeners.push([target, type, fn, opts]);
+  }
+
+  bind() {
+    const c = this.el.canvas;
+    this.on(c, 'pointermove', (e) => this.pointer(e));
+    this.on(c, 'pointerdown', (e) => {
+      if (e.pointerType !== 'mouse') c.setPointerCapture?.(e.pointerId);
+      this.pointer(e);
+    });
+    this.on(c, 'pointerup', (e) => {
+      if (e.button !== undefined && e.button > 0) return; // right or middle click
+      this.pointer(e);
+      this.clickAt(this.ghost ? [this.ghost.x, this.ghost.y] : null);
+    });
+    this.on(c, 'pointerleave', (e) => {
+      if (e.pointerType === 'mouse') {
+        this.ghost = null;
+        this.draw();
+      }
+    });
+    this.on(this.el.reset, 'click', () => this.reset());
+    this.on(this.el.next, 'click', () => this.next());
+    this.on(window, 'resize', () => this.layout());
+    this.timer = setInterval(() => this.tick(), 200);
+    this.tick();
+  }
+
+  /** Stop listening (the next screen takes over). */
+  destroy() {
+    clearInterval(this.timer);
+    this.player?.stop();
+    for (const [t, type, fn, opts] of this.listeners) t.removeEventListener(type, fn, opts);
+    this.listeners = [];
+  }
+
+  buildToolButtons() {
+    this.el.tools.replaceChildren();
+    this.toolCanvases = {};
+    Object.keys(this.level.tools).forEach((tool, i) => {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.className = 'tool';
+      b.dataset.tool = tool;
+      b.setAttribute('aria-pressed', 'false');
+      b.setAttribute('aria-label', `Tool ${i + 1}`);
+      const cv = document.createElement('canvas');
+      cv.setAttribute('aria-hidden', 'true');
+      b.append(cv);
+      b.addEventListener('click', () => this.select(tool));
+      this.el.tools.append(b);
+      this.toolCanvases[tool] = cv;
+    });
+  }
+
+  select(tool) {
+    if (this.inputLocked()) return;
+    this.selected = this.selected === tool ? null : tool;
+    for (const b of this.el.tools.querySelectorAll('button.tool')) {
+      b.setAttribute('aria-pressed', String(b.dataset.tool === this.selected));
+    }
+    if (this.selected) this.paradata?.record('tool_select', { tool: this.selected });
+    if (this.ghost) this.updateGhost(this.ghost.x, this.ghost.y);
+    this.say(this.selected ? 'Click in the scene to place the tool.' : 'Choose a tool, then click in the scene to place it.');
+    this.draw();
+  }
+
+  /** Fit the scene and the tool panel to the window, keeping the aspect ratio. */
+  layout() {
+    const dpr = window.devicePixelRatio || 1;
+    // everything on the screen but the stage: headings, status line, buttons, page padding
+    const chrome = this.root.getBoundingClientRect().height - this.el.stage.getBoundingClientRect().height + 40;
+    const world = this.level.world;
+    const { panel, scale } = chooseLayout(document.documentElement.clientWidth, window.innerHeight, world, this.extent, chrome);
+    this.el.stage.dataset.panel = panel;
+    const size = fitSize(world.width, world.height, world.width * scale, world.height * scale, dpr);
+    const c = this.el.canvas;
+    c.style.width = `${size.cssWidth}px`;
+    c.style.height = `${size.cssHeight}px`;
+    c.width = size.pixelWidth;
+    c.height = size.pixelHeight;
+    this.viewport = new Viewport(world.width, world.height, size.pixelWidth, size.pixelHeight);
+    // the tools at the scene's scale, each centred in an equal box
+    const [ew, eh] = this.extent;
+    const box = fitSize(ew + 10, eh + 10, (ew + 10) * scale, (eh + 10) * scale, dpr);
+    for (const [tool, cv] of Object.entries(this.toolCanvases)) {
+      cv.style.width = `${box.cssWidth}px`;
+      cv.style.height = `${box.cssHeight}px`;
+      cv.width = box.pixelWidth;
+      cv.height = box.pixelHeight;
+      const vp = new Viewport(ew + 10, eh + 10, box.pixelWidth, box.pixelHeight);
+      const pts = toolPolygons(this.level, tool, 0, 0).flat();
+      const cx = (Math.min(...pts.map((p) => p[0])) + Math.max(...pts.map((p) => p[0]))) / 2;
+      const cy = (Math.min(...pts.map((p) => p[1])) + Math.max(...pts.map((p) => p[1]))) / 2;
+      const body = toolBody(this.level, tool, (ew + 10) / 2 - cx, (eh + 10) / 2 - cy);
+      const g = cv.getContext('2d');
+      g.clearRect(0, 0, cv.width, cv.height);
+      drawBody(g, vp, body);
+    }
+    this.draw();
+  }
+
+  pointer(e) {
+    if (!this.viewport) return;
+    const [x, y] = clientToWorld(e.clientX, e.clientY, this.el.canvas.getBoundingClientRect(), this.viewport);
+    this.updateGhost(x, y);
+    this.draw();
+  }
+
+  updateGhost(x, y) {
+    if (!this.selected) {
+      this.ghost = { x, y, legal: false, reason: null };
+      return;
+    }
+    const v = checkPlacement(this.level, this.selected, x, y, this.shapes);
+    this.ghost = { x, y, legal: v.legal, reason: v.reason };
+  }
+
+  inputLocked() {
+    return this.mode === 'sending' || this.solved || this.remaining() <= 0;
+  }
+
+  draw() {
+    if (!this.viewport) return;
+    drawScene(this.ctx, this.viewport, this.scene, this.poses, this.placed ? [this.placed] : []);
+    const showGhost = this.ghost && this.selected && this.mode === 'ready' && !this.inputLocked();
+    if (showGhost) drawGhost(this.ctx, this.viewport, this.level, this.selected, this.ghost.x, this.ghost.y, this.ghost.legal);
+    this.el.canvas.dataset.ghost = showGhost ? (this.ghost.legal ? 'legal' : 'illegal') : 'none';
+    this.el.canvas.dataset.mode = this.mode;
+  }
+
+  say(text, kind = 'info') {
+    this.el.status.textContent = text;
+    this.el.status.dataset.kind = kind;
+  }
+
+  tick() {
+    const ms = this.remaining();
+    this.el.timer.textContent = formatRemaining(ms);
+    this.el.timer.dataset.remainingMs = String(Math.round(ms));
+    if (ms <= 0 && !this.canAdvance) {
+      this.canAdvance = true;
+      if (!this.solved) this.say('Time is up for this level. Press "Next level" to go on.', 'warn');
+      this.draw();
+    }
+    this.updateControls();
+  }
+
+  updateControls() {
+    this.el.next.disabled = !this.canAdvance;
+    this.el.reset.disabled = this.mode === 'sending' || (this.mode === 'ready' && !this.placed);
+    for (const b of this.el.tools.querySelectorAll('button.tool')) b.disabled = this.inputLocked();
+    this.el.canvas.classList.toggle('locked', this.inputLocked());
+  }
+
+  async clickAt(point) {
+    if (!point || this.mode === 'playing' || this.mode === 'shown') {
+      if (this.mode === 'playing' || this.mode === 'shown') this.say('Press Reset to try again.');
+      return;
+    }
+    if (this.inputLocked()) return;
+    if (!this.selected) {
+      this.say('Choose a tool first: click one of the three tools.', 'warn');
+      return;
+    }
+    const [x, y] = point;
+    const v = checkPlacement(this.level, this.selected, x, y, this.shapes);
+    if (!v.legal) {
+      this.say(`The tool cannot go there: ${v.reason}.`, 'error');
+      this.paradata?.record('other', { kind: 'illegal_click', tool: this.selected, x, y, reason: v.reason });
+      return;
+    }
+    const placement = {
+      trial_index: this.trial.index,
+      level_id: this.trial.level_id,
+      tool: this.selected,
+      x,
+      y,
+      client_time_ms: Math.round(this.levelTime()),
+      attempt_id: newAttemptId(),
+    };
+    await this.send(placement);
+  }
+
+  /** A placement that was sent but not answered before the page went away is sent again. */
+  resendPending() {
+    let pending = null;
+    try {
+      pending = JSON.parse(localStorage.getItem(PENDING_KEY) || 'null');
+    } catch {
+      pending = null;
+    }
+    if (!pending || pending.token !== this.token) return;
+    if (pending.placement.trial_index !== this.trial.index || this.solved) {
+      localStorage.removeItem(PENDING_KEY);
+      return;
+    }
+    this.selected = pending.placement.tool;
+    this.send(pending.placement);
+  }
+
+  async send(placement) {
+    this.mode = 'sending';
+    this.placed = toolBody(this.level, placement.tool, placement.x, placement.y);
+    this.poses = {};
+    this.ghost = null;
+    this.say('Running…');
+    this.updateControls();
+    this.draw();
+    try {
+      localStorage.setItem(PENDING_KEY, JSON.stringify({ token: this.token, placement }));
+    } catch {
+      // private mode without storage: the in-memory retry still keeps the attempt id
+    }
+    let answer;
+    try {
+      answer = await this.api.place(this.token, placement);
+    } catch (err) {
+      localStorage.removeItem(PENDING_KEY);
+      this.refused(err);
+      return;
+    }
+    localStorage.removeItem(PENDING_KEY);
+    this.syncClock({ ...answer.trial, time_limit_ms: answer.trial.time_limit_ms });
+    this.trial = { ...this.trial, ...answer.trial, level: this.level };
+    this.lastOutcome = answer.attempt.outcome;
+    this.play(answer.result.trajectory, answer.attempt.outcome === 'solved');
+  }
+
+  refused(err) {
+    this.mode = 'ready';
+    this.placed = null;
+    const code = err instanceof ApiError ? err.code : 'error';
+    if (code === 'illegal_placement') {
+      this.say(`The tool cannot go there: ${err.detail?.reason || err.message}.`, 'error');
+    } else if (code === 'time_up') {
+      this.remainingAtSync = 0;
+      this.canAdvance = true;
+      this.say('Time is up for this level. Press "Next level" to go on.', 'warn');
+    } else if (code === 'already_solved') {
+      this.solved = true;
+      this.canAdvance = true;
+      this.say('This level is already solved. Press "Next level" to go on.');
+    } else if (code === 'wrong_trial' || code === 'wrong_phase') {
+      this.onStale?.();
+      return;
+    } else {
+      this.say(`Something went wrong: ${err.message}`, 'error');
+    }
+    this.updateControls();
+    this.draw();
+  }
+
+  play(trajectory, solved) {
+    this.mode = 'playing';
+    this.updateControls();
+    const finish = () => {
+      this.mode = 'shown';
+      if (solved) {
+        this.solved = true;
+        this.canAdvance = true;
+        this.say('Solved! Press "Next level" to go on.', 'success');
+      } else {
+        this.say(this.canAdvance ? 'Not solved, and the time is up. Press "Next level".' : 'Not solved. Press Reset to try again.', 'warn');
+      }
+      this.updateControls();
+      this.draw();
+    };
+    if (!trajectory || !trajectory.times?.length) {
+      finish();
+      return;
+    }
+    this.player = new Player(trajectory, {
+      onFrame: (poses) => {
+        this.poses = poses;
+        this.draw();
+      },
+      onEnd: finish,
+    });
+    this.say('Watch what happens…');
+    this.player.play();
+  }
+
+  reset() {
+    if (this.mode === 'sending') return;
+    this.player?.stop();
+    this.mode = 'ready';
+    this.placed = null;
+    this.poses = {};
+    this.paradata?.record('reset');
+    if (!this.solved && !this.canAdvance) this.say('Choose a tool, then click in the scene to place it.');
+    this.updateControls();
+    this.draw();
+  }
+
+  async next() {
+    if (!this.canAdvance) return;
+    this.el.next.disabled = true;
+    try {
+      const state = await this.api.next(this.token, this.trial.index);
+      this.onState(state);
+    } catch (err) {
+      if (err instanceof ApiError && err.code === 'too_early') {
+        this.remainingAtSync = Number(err.detail?.remaining_ms) || this.remaining();
+        this.syncedAt = performance.now();
+        this.canAdvance = false;
+        this.say(`Not yet: ${formatRemaining(this.remainingAtSync)} left on this level, unless you solve it.`, 'warn');
+      } else if (err instanceof ApiError && (err.code === 'wrong_trial' || err.code === 'wrong_phase')) {
+        this.onStale?.();
+      } else {
+        this.say(`Something went wrong: ${err.message}`, 'error');
+      }
+      this.updateControls();
+    }
+  }
+}

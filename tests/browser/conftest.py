@@ -1,0 +1,150 @@
+"""Fixtures for the browser tests: Debian's Chromium driven by Playwright, and a real `vtlab serve`.
+
+The browser is never downloaded: Playwright drives /usr/bin/chromium (`apt-get install -y chromium`).
+Locally a missing Chromium skips the browser tests; in CI (CI=true) it fails them, so a broken
+install cannot pass as green.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from game.level import write_level
+from tests.browser import levels
+
+CHROMIUM = Path("/usr/bin/chromium")
+ROOT = Path(__file__).resolve().parents[2]
+SCREENSHOTS = ROOT / "artifacts" / "screenshots"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+TIME_LIMIT_S = 15.0
+
+
+def _unavailable(why: str) -> None:
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{why}; CI must run the browser tests (.ci/run installs chromium)")
+    pytest.skip(why)
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    """One headless Chromium for the whole session."""
+    if not CHROMIUM.exists():
+        _unavailable(f"{CHROMIUM} is missing (apt-get install -y chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _unavailable("playwright is not installed (pip install playwright)")
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True)
+        yield b
+        b.close()
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Server:
+    url: str
+    token: str
+    process: subprocess.Popen[bytes]
+    log: Path
+
+    def admin(self, path: str) -> bytes:
+        req = urllib.request.Request(self.url + path, headers={"Authorization": f"Bearer {self.token}"})
+        with urllib.request.urlopen(req, timeout=10) as resp:
+            return bytes(resp.read())
+
+    def admin_json(self, path: str) -> Any:
+        return json.loads(self.admin(path))
+
+
+def _experiment(folder: Path) -> Path:
+    lv = folder / "levels"
+    lv.mkdir()
+    for level in levels.all_levels():
+        write_level(level, lv / f"{level.id}.json")
+    exp = folder / "experiment.json"
+    exp.write_text(json.dumps({
+        "id": "browser-test",
+        "title": "Virtual Tools (browser test)",
+        "consent": "This is a test of the browser client.\n\nBy continuing you agree to take part.",
+        "instructions": "Get the red ball into the green goal. Choose a tool, then click in the scene.",
+        "practice": "ui_practice",
+        "levels": ["ui_drop", "ui_mixed"],
+        "time_limit_s": TIME_LIMIT_S,
+        "completion_codes": {"completed": "BROWSER-OK", "declined": "BROWSER-NO"},
+        "redirect_url": "https://example.invalid/complete?cc={code}",
+    }), encoding="utf-8")
+    return exp
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """`vtlab serve` as a real process on a free port, with a fresh SQLite database."""
+    folder = tmp_path_factory.mktemp("vtlab-serve")
+    exp = _experiment(folder)
+    port = free_port()
+    token = secrets.token_urlsafe(24)
+    log = folder / "serve.log"
+    env = {**os.environ, "VTLAB_ADMIN_TOKEN": token}
+    cmd = [sys.executable, "-m", "vtlab.cli", "serve", "--database", f"sqlite:///{folder / 'vtlab.db'}",
+           "--experiment", str(exp), "--levels", str(folder / "levels"), "--port", str(port), "--workers", "1"]
+    with log.open("wb") as out:
+        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            with urllib.request.urlopen(url + "/api/health", timeout=2):
+                break
+        except (urllib.error.URLError, ConnectionError, TimeoutError):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                proc.kill()
+                pytest.fail(f"vtlab serve did not start:\n{log.read_text(errors='replace')[-3000:]}")
+            time.sleep(0.2)
+    yield Server(url, token, proc, log)
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.fixture
+def page(browser: Any) -> Iterator[Any]:
+    """A fresh browser context (own localStorage) and page, 1200x800."""
+    context = browser.new_context(viewport={"width": 1200, "height": 800})
+    p = context.new_page()
+    yield p
+    context.close()
+
+
+def screenshot(page: Any, name: str) -> None:
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SCREENSHOTS / f"{name}.png"))
