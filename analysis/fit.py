@@ -255,7 +255,8 @@ def main(args: argparse.Namespace) -> int:
         raise CommandError("--workers and --rounds must be >= 1, --samples >= 2")
     try:
         grid = parse_grid(args.grid)
-        rows = read_human(args.human)
+        table_notes: list[str] = []
+        rows = read_human(args.human, notes=table_notes)
     except (TableError, ValueError) as exc:
         raise CommandError(str(exc)) from None
     levels, problems = load_level_dirs(args.levels)
@@ -263,7 +264,7 @@ def main(args: argparse.Namespace) -> int:
     if args.level:
         firsts = {lv: f for lv, f in firsts.items() if lv in args.level}
     skipped = sorted(set(firsts) - set(levels))
-    for note in problems + ([f"no level file for {', '.join(skipped)}: left out"] if skipped else []):
+    for note in table_notes + problems + ([f"no level file for {', '.join(skipped)}: left out"] if skipped else []):
         print(f"note: {note}")
     try:
         fitter = Fitter(levels, firsts, base=base, n_samples=args.samples, seed=args.seed, workers=workers,

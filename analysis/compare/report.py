@@ -132,12 +132,14 @@ def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels
     heatmap_levels: levels to draw heat maps for (default: the first few levels both sides played).
     pictures: False writes the tables and report.md only (much faster).
     """
-    human_rows = read_human(human_path)
+    table_notes: list[str] = []
+    human_rows = read_human(human_path, notes=table_notes)
     model_rows = load_models(model_paths)
     human = human_outcomes(human_rows)
     models = {v: model_outcomes(rows) for v, rows in model_rows.items()}
     out.mkdir(parents=True, exist_ok=True)
     report = Report(out, [compare(human, groups, v, reps=reps, seed=seed) for v, groups in models.items()])
+    report.notes.extend(table_notes)
     for c in report.comparisons:
         only_model = sorted(set(models[c.variant]) - set(human))
         if only_model:

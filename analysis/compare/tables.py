@@ -167,24 +167,53 @@ def _read(path: str | Path, model: type[_Row], required: tuple[str, ...]) -> lis
     return out
 
 
-def read_human(path: str | Path, *, include_practice: bool = False) -> list[HumanAttempt]:
+def read_human(path: str | Path, *, include_practice: bool = False, notes: list[str] | None = None) -> list[HumanAttempt]:
     """All placements of a human attempt table (published layout or vtlab's export).
 
     Rows of vtlab's practice level (``practice`` = True) are left out unless ``include_practice``.
+    A participant who appears on a level under two TrialOrders (the published release has a few
+    such repeated blocks) keeps the first one; a repeated attempt number within one TrialOrder
+    keeps its first row. Both are counted in ``notes`` when a list is given.
     """
     rows: list[HumanAttempt] = _read(path, HumanAttempt, HUMAN_COLUMNS)
     if not include_practice:
         rows = [r for r in rows if not r.practice]
         if not rows:
             raise TableError(f"{path}: every row is a practice placement; nothing to analyse")
-    seen: dict[tuple[str, str, int], int] = {}
-    for i, r in enumerate(rows):
-        key = (r.ID, r.Trial, r.AttemptNum)
-        if key in seen:
-            raise TableError(f"{path}: participant {r.ID!r} has attempt {r.AttemptNum} on {r.Trial!r} twice "
-                             f"(rows {seen[key] + 1} and {i + 1} after the header)")
-        seen[key] = i
-    return rows
+    return _dedupe(rows, str(path), notes)
+
+
+def _dedupe(rows: list[HumanAttempt], path: str, notes: list[str] | None) -> list[HumanAttempt]:
+    # a row without TrialOrder belongs to whatever play its participant-level pair has
+    first_order: dict[tuple[str, str], int] = {}
+    repeated_blocks: set[tuple[str, str]] = set()
+    for r in rows:
+        if r.TrialOrder is None:
+            continue
+        key = (r.ID, r.Trial)
+        order = first_order.setdefault(key, r.TrialOrder)
+        if r.TrialOrder != order:
+            repeated_blocks.add(key)
+            first_order[key] = min(order, r.TrialOrder)
+    kept: list[HumanAttempt] = []
+    seen: set[tuple[str, str, int]] = set()
+    duplicates = 0
+    for r in rows:
+        if r.TrialOrder is not None and r.TrialOrder != first_order[(r.ID, r.Trial)]:
+            continue
+        attempt = (r.ID, r.Trial, r.AttemptNum)
+        if attempt in seen:
+            duplicates += 1
+            continue
+        seen.add(attempt)
+        kept.append(r)
+    if notes is not None:
+        if repeated_blocks:
+            notes.append(f"{path}: {len(repeated_blocks)} participant-level pair(s) appear under two TrialOrders; "
+                         "the first-played one is used")
+        if duplicates:
+            notes.append(f"{path}: {duplicates} row(s) repeat an attempt number of the same play; the first is kept")
+    return kept
 
 
 def read_model(path: str | Path) -> list[ModelAttempt]:

@@ -75,10 +75,19 @@ def test_malformed_human_rows(tmp_path: Path, row: str, problem: str) -> None:
     assert f"{path}:2:" in str(err.value) and problem in str(err.value)
 
 
-def test_duplicate_attempt_is_refused(tmp_path: Path) -> None:
-    text = ",".join(HUMAN_HEADER) + "\np,L,0,obj1,1,2,0,True,0,False\np,L,0,obj1,1,2,0,True,0,True\n"
-    with pytest.raises(TableError, match="attempt 0 on 'L' twice"):
-        read_human(_write(tmp_path / "h.csv", text))
+def test_repeated_plays_and_duplicate_rows_keep_the_first(tmp_path: Path) -> None:
+    text = ",".join(HUMAN_HEADER) + "\n" + "\n".join([
+        "p,L,0,obj1,1,2,0,True,5,False",
+        "p,L,1,obj1,1,2,0,True,5,True",
+        "p,L,0,obj2,9,9,0,True,6,True",    # the same level again, later in the session
+        "p,L,1,obj3,1,2,0,True,5,True",    # attempt 1 of the first play twice
+        "q,L,0,obj1,1,2,0,True,2,True",
+    ]) + "\n"
+    notes: list[str] = []
+    rows = read_human(_write(tmp_path / "h.csv", text), notes=notes)
+    assert [(r.ID, r.AttemptNum, r.Tool) for r in rows] == [("p", 0, "obj1"), ("p", 1, "obj1"), ("q", 0, "obj1")]
+    assert any("1 participant-level pair(s) appear under two TrialOrders" in n for n in notes)
+    assert any("1 row(s) repeat an attempt number" in n for n in notes)
 
 
 def test_empty_and_missing_files(tmp_path: Path) -> None:

@@ -62,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     if workers < 1 or args.samples < 2:
         raise CommandError("--workers must be >= 1 and --samples >= 2")
     try:
-        rows = read_human(args.attempts)
+        table_notes: list[str] = []
+        rows = read_human(args.attempts, notes=table_notes)
         density = DensitySettings(bandwidth=args.bandwidth)
     except (TableError, ValueError) as exc:
         raise CommandError(str(exc)) from None
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     result = replay_sessions(rows, levels, variants, params=params, n_samples=args.samples, seed=args.seed,
                              workers=workers, participants=args.participant, level_ids=args.level, density=density,
                              progress=True)
-    for note in problems + result.notes:
+    for note in table_notes + problems + result.notes:
         print(f"note: {note}")
     if not result.scores:
         raise CommandError("no session could be replayed (check that the levels match the attempts' Trial column)")
