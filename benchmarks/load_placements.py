@@ -83,7 +83,12 @@ async def participant(c: httpx.AsyncClient, k: int, interval: float, until: floa
                 "attempt_id": f"b{k}-{i:05d}-{secrets.token_hex(4)}"}
         t0 = time.perf_counter()
         counted = time.monotonic() >= counted_from
-        r = await c.post(f"/api/sessions/{token}/placements", json=body)
+        try:
+            r = await c.post(f"/api/sessions/{token}/placements", json=body)
+        except httpx.HTTPError as exc:
+            errors.append(f"{type(exc).__name__}: {exc}")
+            await asyncio.sleep(interval)
+            continue
         dt = time.perf_counter() - t0
         if r.status_code == 200:
             if counted:
@@ -120,6 +125,26 @@ async def drive(base: str, n: int, interval: float, duration: float, warmup: flo
             "mean_ms": round(1000 * statistics.fmean(lat), 1) if lat else None}
 
 
+def cpu_seconds(pid: int) -> dict[str, float]:
+    """CPU time (user + system) used so far by the server process and, separately, by its children."""
+    tick = os.sysconf("SC_CLK_TCK")
+
+    def stat(p: int) -> tuple[int, float]:
+        fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(fields[1]), (int(fields[11]) + int(fields[12])) / tick  # ppid, utime + stime
+
+    out = {"server": stat(pid)[1], "workers": 0.0}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                ppid, cpu = stat(int(entry.name))
+            except (OSError, IndexError, ValueError):
+                continue
+            if ppid == pid:
+                out["workers"] += cpu
+    return out
+
+
 def postgres_schema_url() -> tuple[str, str]:
     from sqlalchemy import create_engine, text
     from sqlalchemy.engine import make_url
@@ -151,8 +176,14 @@ def run_one(backend: str, args: argparse.Namespace, experiment: Path, levels: Pa
     port = free_port()
     proc = start_server(url, experiment, levels, port, args.workers)
     try:
+        before = cpu_seconds(proc.pid)
         result = asyncio.run(drive(f"http://127.0.0.1:{port}", args.participants, args.interval, args.duration,
                                    args.warmup))
+        after = cpu_seconds(proc.pid)
+        # CPU per placement is the load-independent figure: on a busy machine latency also measures the neighbours
+        n_all = max(1, int(result["placements"]) * (args.duration + args.warmup) / args.duration)
+        result["server_cpu_ms_per_placement"] = round(1000 * (after["server"] - before["server"]) / n_all, 1)
+        result["worker_cpu_ms_per_placement"] = round(1000 * (after["workers"] - before["workers"]) / n_all, 1)
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=30)
@@ -186,10 +217,13 @@ def main() -> int:
             experiment, levels = write_sample_experiment(tmp / "levels"), tmp / "levels"
         backends = ["sqlite", "postgres"] if args.database == "both" else [args.database]
         results = [run_one(b, args, experiment, levels, tmp) for b in backends]
-    print(f"\n{'backend':9} {'placements':>10} {'per s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} {'max ms':>7} errors")
+    print(f"\n{'backend':9} {'placements':>10} {'per s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} {'max ms':>7} "
+          f"{'errors':>6} {'cpu ms/placement (server+sim)':>30} {'load avg':>8}")
     for r in results:
         print(f"{r['backend']:9} {r['placements']:>10} {r['placements_per_s']:>7} {r['p50_ms']:>7} {r['p95_ms']:>7} "
-              f"{r['p99_ms']:>7} {r['max_ms']:>7} {r['errors']}")
+              f"{r['p99_ms']:>7} {r['max_ms']:>7} {r['errors']:>6} "
+              f"{str(r['server_cpu_ms_per_placement']) + ' + ' + str(r['worker_cpu_ms_per_placement']):>30} "
+              f"{r['load_average_1m']:>8.1f}")
     print(json.dumps(results))
     ok = all(r["errors"] == 0 and float(r["p99_ms"]) <= 250 for r in results)  # type: ignore[arg-type]
     return 0 if ok else 1
