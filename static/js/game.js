@@ -224,7 +224,11 @@ export class LevelScreen {
 
   pointer(e) {
     if (!this.viewport) return;
-    const [x, y] = clientToWorld(e.clientX, e.clientY, this.el.canvas.getBoundingClientRect(), this.viewport);
+    // the drawing fills the canvas's content box, inside its border
+    const c = this.el.canvas;
+    const r = c.getBoundingClientRect();
+    const box = { left: r.left + c.clientLeft, top: r.top + c.clientTop, width: c.clientWidth, height: c.clientHeight };
+    const [x, y] = clientToWorld(e.clientX, e.clientY, box, this.viewport);
     this.updateGhost(x, y);
     this.draw();
   }
