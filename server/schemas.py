@@ -207,6 +207,12 @@ class LevelStats(BaseModel):
     median_attempts_to_solve: float | None
 
 
+class ReplayOut(BaseModel):
+    level: dict[str, Any]
+    attempt: AttemptOut
+    result: dict[str, Any]
+
+
 class HealthOut(BaseModel):
     status: Literal["ok"]
     experiment: str

@@ -89,3 +89,15 @@ def level_stats(db: Session, experiment_id: str, include_test: bool = False) -> 
             median_attempts_to_solve=statistics.median(t.n_attempts for t in solved) if solved else None,
         ))
     return out
+
+
+def replay_attempt(db: Session, session_id: str, trial_index: int, attempt_num: int) -> tuple[str, str, AttemptRow]:
+    """The level id, level hash and row of one logged attempt (for re-simulating it)."""
+    s = _by_public_id(db, session_id)
+    trial = next((t for t in s.trials if t.index == trial_index), None)
+    if trial is None:
+        raise ApiError(404, "unknown_trial", f"session {session_id!r} has no trial {trial_index}")
+    attempt = next((a for a in trial.attempts if a.attempt_num == attempt_num), None)
+    if attempt is None:
+        raise ApiError(404, "unknown_attempt", f"trial {trial_index} of session {session_id!r} has no attempt {attempt_num}")
+    return trial.level_id, attempt.level_hash, attempt

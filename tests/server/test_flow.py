@@ -229,3 +229,16 @@ def test_live_stats(client, clock: FakeClock) -> None:
     assert stats["P"]["median_solve_time_ms"] is not None and stats["P"]["median_solve_time_ms"] >= 10_000
     everyone = {s["level_id"]: s for s in client.get("/api/admin/stats?include_test=true", headers=auth()).json()}
     assert everyone["P"]["participants"] == 3
+
+
+def test_admin_replay_resimulates_a_logged_attempt(client) -> None:
+    p = Participant.start(client)
+    p.begin()
+    first = p.place(*SOLVING).json()
+    sid = p.state()["session_id"]
+    r = client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay", headers=auth())
+    assert r.status_code == 200, r.text
+    assert r.json()["result"] == first["result"] and r.json()["attempt"] == first["attempt"]
+    assert r.json()["level"]["id"] == "P" and "solutions" not in r.json()["level"]
+    missing = client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/5/replay", headers=auth())
+    assert missing.status_code == 404 and missing.json()["error"]["code"] == "unknown_attempt"
