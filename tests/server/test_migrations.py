@@ -34,3 +34,15 @@ def test_sqlite_runs_in_wal_mode(tmp_path) -> None:
         assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
         assert conn.exec_driver_sql("PRAGMA synchronous").scalar() == 2  # FULL
     engine.dispose()
+
+
+def test_vtlab_db_upgrade(db_url: str, capsys) -> None:
+    from vtlab.cli import main as vtlab
+
+    assert vtlab(["db", "upgrade", "--database", db_url]) == 0
+    assert "latest schema" in capsys.readouterr().out
+    engine = make_engine(db_url)
+    assert inspect(engine).has_table("attempts")
+    engine.dispose()
+    assert vtlab(["db", "upgrade", "--database", "postgresql+psycopg://nobody@127.0.0.1:1/none"]) == 2
+    assert "cannot migrate" in capsys.readouterr().err
