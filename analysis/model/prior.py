@@ -20,8 +20,6 @@ from game.level import Level
 from game.settings import ORIGINAL
 from game.world import build_world, tool_polygons
 
-# Uniform draws tried after the prior's own redraws before giving up on a level.
-_UNIFORM_TRIES = 20000
 
 
 class NoLegalPlacement(RuntimeError):
@@ -32,6 +30,7 @@ class Prior:
     """Base: the level's tools and scene size, legality, and legal sampling with redraws."""
 
     kind = "uniform"
+    uniform_tries = 5000  # uniform draws tried after the prior's own redraws before giving up
 
     def __init__(self, level: Level, max_redraws: int = 200):
         self.level = level
@@ -68,27 +67,32 @@ class Prior:
 
     def sample_raw(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` actions as an (n, 3) array, legal or not (cheap: used as EI candidates)."""
-        return self._uniform(n, rng)
-
-    def _uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
         out = np.empty((n, 3))
         out[:, 0] = rng.integers(0, len(self.tools), size=n)
-        out[:, 1] = rng.uniform(0.0, self.width, size=n)
-        out[:, 2] = rng.uniform(0.0, self.height, size=n)
+        out[:, 1:] = self._positions(n, rng)
         return out
 
+    def _positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return self._uniform_positions(n, rng)
+
+    def _uniform_positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.column_stack([rng.uniform(0.0, self.width, size=n), rng.uniform(0.0, self.height, size=n)])
+
     def sample(self, rng: np.random.Generator) -> np.ndarray:
-        """One legal action: prior samples redrawn while illegal, then uniform legal ones."""
+        """One legal action. The tool is drawn once (so it stays uniform over the three); its
+        position is redrawn while illegal, then drawn uniformly over the scene."""
+        tool = int(rng.integers(0, len(self.tools)))
         for _ in range(self.max_redraws + 1):
-            a = self.sample_raw(1, rng)[0]
-            if self.is_legal(*a):
-                return a
-        for _ in range(_UNIFORM_TRIES):
-            a = self._uniform(1, rng)[0]
-            if self.is_legal(*a):
-                return a
+            x, y = self._positions(1, rng)[0]
+            if self.is_legal(tool, x, y):
+                return np.array([tool, x, y], dtype=float)
+        for k in range(self.uniform_tries):
+            t = tool if k < self.uniform_tries // 2 else int(rng.integers(0, len(self.tools)))  # this tool may fit nowhere
+            x, y = self._uniform_positions(1, rng)[0]
+            if self.is_legal(t, x, y):
+                return np.array([t, x, y], dtype=float)
         raise NoLegalPlacement(
-            f"level {self.level.id}: no legal placement found in {_UNIFORM_TRIES} uniform samples; "
+            f"level {self.level.id}: no legal placement found in {self.uniform_tries} uniform samples; "
             "check that the tools fit somewhere in the scene"
         )
 
@@ -108,14 +112,11 @@ class ObjectPrior(Prior):
         world = build_world(level, ORIGINAL)
         self.centres = np.array([world.position(n) for n in level.dynamic_names()], dtype=float).reshape(-1, 2)
 
-    def sample_raw(self, n: int, rng: np.random.Generator) -> np.ndarray:
+    def _positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
         if len(self.centres) == 0:  # nothing movable: the object prior has nothing to centre on
-            return self._uniform(n, rng)
-        out = np.empty((n, 3))
-        out[:, 0] = rng.integers(0, len(self.tools), size=n)
+            return self._uniform_positions(n, rng)
         which = rng.integers(0, len(self.centres), size=n)
-        out[:, 1:] = self.centres[which] + rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma
-        return out
+        return np.asarray(self.centres[which] + rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma)
 
 
 def make_prior(level: Level, kind: str, sigma_x: float, sigma_y: float, max_redraws: int = 200) -> Prior:

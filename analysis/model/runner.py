@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import multiprocessing
+import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -35,6 +36,11 @@ def single_thread() -> None:
     if not _SINGLE_THREAD:
         from threadpoolctl import threadpool_limits
 
+        # env vars for libraries loaded later; threadpoolctl for those already loaded (numpy's and
+        # scipy's OpenBLAS are separate libraries). Oversubscribed BLAS threads made a 20 x 500
+        # triangular solve 25x slower on a busy 2-core machine.
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = "1"
         threadpool_limits(limits=1)
         _SINGLE_THREAD = True
 

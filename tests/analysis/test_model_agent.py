@@ -1,0 +1,191 @@
+"""The SSR loop and its ablations: each variant has exactly its parts, and the full model learns.
+
+Simulations are counted through an injected simulator (a thin wrapper of ``game.simulate``), and
+memory use through a spy on ``GPMemory``; everything runs with fixed seeds.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from model_helpers import FAST, one_blas_thread, push_level
+
+from analysis.model import agent as agent_module
+from analysis.model.agent import ModelState, run_model
+from analysis.model.memory import GPMemory
+from game import NO_NOISE, Placement, Result, check_placement, simulate
+
+
+class CountingSimulator:
+    """``game.simulate`` that counts noisy (imagined) and noiseless (real) runs."""
+
+    def __init__(self) -> None:
+        self.noisy = 0
+        self.real: list[dict[str, Any]] = []
+
+    def __call__(self, level: Any, placement: Placement | None, **kw: Any) -> Result:
+        if kw.get("noise", NO_NOISE).any:
+            self.noisy += 1
+        else:
+            self.real.append(kw)
+        return simulate(level, placement, **kw)
+
+
+@pytest.fixture
+def memory_adds(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
+    """Every ``GPMemory.add`` call's ``real`` flag, in order."""
+    seen: list[bool] = []
+    original = GPMemory.add
+
+    def spy(self: GPMemory, tool: int, x: float, y: float, reward: float, *, real: bool) -> None:
+        seen.append(real)
+        original(self, tool, x, y, reward, real=real)
+
+    monkeypatch.setattr(GPMemory, "add", spy)
+    return seen
+
+
+def test_full_model_needs_fewer_attempts_than_guessing() -> None:
+    level = push_level(block=False)
+    full = [len(run_model(level, "full", FAST, np.random.default_rng(s))) for s in range(12)]
+    guess = [len(run_model(level, "guess", FAST, np.random.default_rng(s))) for s in range(12)]
+    # measured with these seeds: 4.0 against 7.4; the margin leaves room for engine changes
+    assert np.mean(full) < np.mean(guess) - 1.5, (full, guess)
+
+
+@pytest.mark.parametrize("variant", ["pm", "prior", "guess"])
+def test_variants_without_simulation_never_imagine(variant: str) -> None:
+    sim = CountingSimulator()
+    attempts = run_model(push_level(), variant, FAST, np.random.default_rng(0), simulator=sim)
+    assert sim.noisy == 0
+    assert len(sim.real) == len(attempts)
+    assert all(a.n_rollouts == 0 and a.imagined_reward is None for a in attempts)
+
+
+def test_pm_remembers_only_real_outcomes(memory_adds: list[bool]) -> None:
+    attempts = run_model(push_level(), "pm", FAST, np.random.default_rng(0))
+    assert memory_adds == [True] * len(attempts)
+
+
+def test_full_and_sm_remember_imagined_and_real_outcomes(memory_adds: list[bool]) -> None:
+    params = FAST.with_(max_attempts=3)
+    for variant in ("full", "sm"):
+        memory_adds.clear()
+        sim = CountingSimulator()
+        attempts = run_model(push_level(), variant, params, np.random.default_rng(1), simulator=sim)
+        proposals = sum(a.n_proposals for a in attempts)
+        assert sim.noisy == proposals * params.n_rollouts == sum(a.n_rollouts for a in attempts)
+        assert memory_adds.count(False) == proposals and memory_adds.count(True) == len(attempts)
+
+
+@pytest.mark.parametrize("variant", ["ps", "prior", "guess"])
+def test_variants_without_memory_never_build_one(variant: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError(f"variant {variant} built a memory")
+
+    monkeypatch.setattr(agent_module, "GPMemory", refuse)
+    attempts = run_model(push_level(), variant, FAST.with_(max_attempts=3), np.random.default_rng(0))
+    assert attempts
+    with pytest.raises(AssertionError, match="built a memory"):
+        run_model(push_level(), "full", FAST, np.random.default_rng(0))
+
+
+def _mean_distance_to_objects(level: Any, samples: np.ndarray) -> float:
+    centres = np.array([[240.0, 266.0], [485.0, 270.0]])  # the ball and the block of push_level()
+    d = np.linalg.norm(samples[:, None, 1:] - centres[None], axis=2).min(axis=1)
+    return float(np.median(d))
+
+
+def test_only_object_prior_variants_follow_the_objects() -> None:
+    level = push_level()
+    medians = {}
+    for variant in ("full", "ps", "pm", "prior", "sm", "guess"):
+        state = ModelState(level, variant, FAST)
+        rng = np.random.default_rng(2)
+        medians[variant] = _mean_distance_to_objects(level, np.array([state.propose(rng) for _ in range(150)]))
+    for variant in ("full", "ps", "pm", "prior"):
+        assert medians[variant] < 45, medians
+    for variant in ("sm", "guess"):
+        assert medians[variant] > 100, medians
+
+
+def test_without_a_good_imagined_outcome_acts_on_the_best_of_T(memory_adds: list[bool]) -> None:
+    params = FAST.with_(act_threshold=2.0, max_attempts=2)  # no imagined mean can reach 2
+    sim = CountingSimulator()
+    attempts = run_model(push_level(), "full", params, np.random.default_rng(3), simulator=sim)
+    assert len(attempts) == 2 or attempts[-1].success
+    for a in attempts:
+        assert a.n_proposals == 5 and a.n_rollouts == 25
+    assert sim.noisy == 25 * len(attempts)
+
+
+def test_best_of_T_is_the_highest_imagined_mean() -> None:
+    level = push_level()
+    params = FAST.with_(act_threshold=2.0)
+    state = ModelState(level, "ps", params)
+    estimates: list[float] = []
+    imagine = state.imagine
+
+    def recording(action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        rewards = imagine(action, rng)
+        estimates.append(float(np.mean(rewards)))
+        return rewards
+
+    state.imagine = recording  # type: ignore[method-assign]
+    choice = state.choose(np.random.default_rng(4))
+    assert len(estimates) == 5 and choice.imagined_reward == max(estimates)
+
+
+def test_a_good_imagined_outcome_is_acted_on_at_once() -> None:
+    params = FAST.with_(act_threshold=-100.0, max_attempts=3)
+    attempts = run_model(push_level(), "full", params, np.random.default_rng(0))
+    assert all(a.n_proposals == 1 and a.n_rollouts == 5 for a in attempts)
+
+
+def test_real_attempts_are_the_authoritative_noiseless_run() -> None:
+    sim = CountingSimulator()
+    attempts = run_model(push_level(), "full", FAST.with_(max_attempts=3), np.random.default_rng(0), simulator=sim)
+    assert len(sim.real) == len(attempts)
+    for kw in sim.real:
+        assert kw.get("stop_at_rest", 0.0) == 0.0 and kw["settings"] == FAST.settings
+    for a in attempts:
+        res = simulate(push_level(), Placement(a.tool, a.x, a.y), settings=FAST.settings)
+        assert res.solved == a.success and res.reward == a.reward
+
+
+def test_runs_stop_at_success_or_after_max_attempts() -> None:
+    level = push_level()
+    for seed in range(15):
+        attempts = run_model(level, "guess", FAST, np.random.default_rng(seed))
+        successes = [a.success for a in attempts]
+        assert 1 <= len(attempts) <= 10
+        assert not any(successes[:-1])
+        assert successes[-1] or len(attempts) == 10
+        assert [a.attempt_num for a in attempts] == list(range(len(attempts)))
+        for a in attempts:
+            assert check_placement(level, a.tool, a.x, a.y).legal
+
+
+def test_same_seed_same_run_other_seed_other_run() -> None:
+    level = push_level()
+    params = FAST.with_(max_attempts=3)
+    a = run_model(level, "full", params, np.random.default_rng(11))
+    b = run_model(level, "full", params, np.random.default_rng(11))
+    c = run_model(level, "full", params, np.random.default_rng(12))
+    assert a == b
+    assert a != c
+
+
+def test_run_model_requires_a_generator() -> None:
+    with pytest.raises(ValueError, match="needs rng"):
+        run_model(push_level(), "full", FAST)
+
+
+def test_unknown_variant_is_named() -> None:
+    with pytest.raises(ValueError, match="unknown model variant 'fancy'; choose one of full, ps"):
+        ModelState(push_level(), "fancy")
+
+
+__all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers

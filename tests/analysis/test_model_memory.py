@@ -1,0 +1,77 @@
+"""The Gaussian-process memory: what it learns, EI, and when hyper-parameters are refitted."""
+
+from __future__ import annotations
+
+import numpy as np
+from model_helpers import one_blas_thread
+
+from analysis.model.memory import GPMemory
+from analysis.model.params import ModelParams
+
+
+def _memory() -> GPMemory:
+    m = GPMemory(3, ModelParams())
+    m.add(0, 100, 100, 0.9, real=False)
+    m.add(0, 300, 300, -0.2, real=True)
+    m.add(0, 320, 310, -0.1, real=False)
+    return m
+
+
+def test_empty_memory_predicts_the_prior() -> None:
+    m = GPMemory(3, ModelParams(gp_amplitude=0.25))
+    mean, std = m.predict(np.array([[0, 10, 10], [2, 500, 500]]))
+    assert mean.tolist() == [0.0, 0.0]
+    np.testing.assert_allclose(std, [0.5, 0.5])
+    assert m.incumbent() == 0.0
+
+
+def test_memory_learns_where_reward_is_high() -> None:
+    m = _memory()
+    mean, std = m.predict(np.array([[0, 102, 98], [0, 305, 300], [0, 580, 20]]))
+    assert mean[0] > 0.6 and mean[1] < 0 and abs(mean[2]) < 0.05
+    assert std[0] < std[2] and std[1] < std[2]  # known places are certain, far ones are not
+    # other tools remember nothing yet
+    m1, s1 = m.predict(np.array([[1, 100, 100]]))
+    assert m1[0] == 0.0 and s1[0] > std[0]
+
+
+def test_expected_improvement_prefers_promising_and_unknown_over_known_failures() -> None:
+    m = _memory()
+    ei = m.expected_improvement(np.array([[0, 110, 105], [0, 310, 305], [0, 560, 560]]))
+    assert ei[0] > ei[1]  # near the imagined success rather than at the failures
+    assert ei[2] > ei[1]  # unexplored rather than known to fail
+    assert (ei >= 0).all()
+
+
+def test_a_real_outcome_outweighs_an_imagined_one_at_the_same_spot() -> None:
+    m = GPMemory(3, ModelParams())
+    m.add(1, 200, 200, 1.0, real=False)
+    m.add(1, 200, 200, 0.0, real=True)
+    mean, _ = m.predict(np.array([[1, 200, 200]]))
+    assert mean[0] < 0.5
+
+
+def test_hyperparameters_change_only_on_refit() -> None:
+    m = _memory()
+    before = m._kernels[0]
+    m.add(0, 120, 90, 0.8, real=False)
+    m.predict(np.array([[0, 1, 1]]))
+    assert m._kernels[0] is before and m.n_fits == 0  # fixed hyper-parameters between real attempts
+    m.refit()
+    assert m.n_fits == 1  # only tool 0 has points
+    assert m._kernels[0].get_params() != before.get_params()
+    m.refit()
+    assert m.n_fits == 1  # nothing new since the last fit: no work
+
+
+def test_copy_is_independent() -> None:
+    m = _memory()
+    c = m.copy()
+    c.add(0, 500, 500, 1.0, real=True)
+    assert len(c) == len(m) + 1
+    mean_m, _ = m.predict(np.array([[0, 500, 500]]))
+    mean_c, _ = c.predict(np.array([[0, 500, 500]]))
+    assert abs(mean_m[0]) < 0.05 and mean_c[0] > 0.9
+
+
+__all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
