@@ -21,7 +21,6 @@ from game.settings import ORIGINAL
 from game.world import build_world, tool_polygons
 
 
-
 class NoLegalPlacement(RuntimeError):
     """The level seems to have no legal placement at all (every sample was illegal)."""
 
@@ -87,7 +86,9 @@ class Prior:
             if self.is_legal(tool, x, y):
                 return np.array([tool, x, y], dtype=float)
         for k in range(self.uniform_tries):
-            t = tool if k < self.uniform_tries // 2 else int(rng.integers(0, len(self.tools)))  # this tool may fit nowhere
+            t = (
+                tool if k < self.uniform_tries // 2 else int(rng.integers(0, len(self.tools)))
+            )  # this tool may fit nowhere
             x, y = self._uniform_positions(1, rng)[0]
             if self.is_legal(t, x, y):
                 return np.array([t, x, y], dtype=float)
