@@ -40,6 +40,9 @@ from analysis.replay import load_level_dirs
 from game.level import Level
 
 DEFAULT_HEATMAPS = 4
+# quoted from the model reference (ssr-model.md §1), to read the table above against
+PUBLISHED = ("Human 4.48", "Full 4.88 / 2.17 / 0.75", "P+S 4.86 / 2.35 / 0.59", "P+M 6.46 / 2.74 / 0.65",
+             "S+M 5.83 / 2.81 / 0.70", "Prior 8.2 / 4.6 / 0.60", "Guess 8.85 / 4.87 / 0.67")
 
 
 @dataclass
@@ -183,7 +186,10 @@ def _heatmaps(report: Report, human_rows: list[HumanAttempt], model_rows: dict[s
     if levels_dirs:
         scenes, problems = load_level_dirs(levels_dirs)
         report.notes.extend(f"level files: {p}" for p in problems)
-    wanted = chosen if chosen is not None else all_levels[:DEFAULT_HEATMAPS]
+    if chosen is None:
+        wanted = all_levels[:DEFAULT_HEATMAPS]
+    else:  # "all" stands for every level either side played
+        wanted = list(dict.fromkeys(lv for c in chosen for lv in (all_levels if c == "all" else [c])))
     h_first, h_solving = human_first_and_solving(human_rows)
     paths: list[Path] = []
     for lv in wanted:
@@ -217,6 +223,8 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
     body = [[label(str(r["variant"]))] + [_fmt(r.get(k)) for k in keys[1:]] for r in rows]
     lines += _md_table(header, body) + [""]
     lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv).", ""]
+    lines += ["For orientation, the published results (Allen, Smith & Tenenbaum, workshop version, 20 levels; "
+              "placements / RMSE of placements / accuracy r): " + "; ".join(PUBLISHED) + ".", ""]
     lines += ["## Per level", ""]
     for c in report.comparisons:
         lines += [f"### {c.variant}", ""]

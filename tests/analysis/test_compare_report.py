@@ -63,6 +63,7 @@ def test_same_seed_same_summary(tmp_path: Path, inputs: tuple[Path, list[Path], 
     b = build_report(human, models, tmp_path / "b", reps=40, seed=5, pictures=False)
     assert not list((tmp_path / "a").glob("*.png"))
     assert (tmp_path / "a" / "summary.csv").read_text() == (tmp_path / "b" / "summary.csv").read_text()
+    assert "Full 4.88 / 2.17 / 0.75" in (tmp_path / "a" / "report.md").read_text()
     for m in ("attempts", "accuracy"):
         assert a.comparisons[0].r[m] == b.comparisons[0].r[m]
         assert a.comparisons[0].rmse[m] == b.comparisons[0].rmse[m]

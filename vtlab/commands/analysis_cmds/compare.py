@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--levels", type=Path, action="append", default=None,
                    help="folder of level files to draw scenes under the heat maps (may be repeated)")
     p.add_argument("--heatmap", action="append", default=None, metavar="LEVEL",
-                   help="level to draw heat maps for (repeatable; default: the first four shared levels)")
+                   help="level to draw heat maps for (repeatable; 'all' for every level; default: the first four)")
     p.add_argument("--reps", type=int, default=1000, help="bootstrap repetitions (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     p.add_argument("--no-pictures", action="store_true", help="write the tables and report.md only")
