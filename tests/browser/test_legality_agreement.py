@@ -15,18 +15,16 @@ silently: the test fails if there are more than a handful, and every other disag
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import subprocess
 from pathlib import Path
 
-import math
-
 import pymunk
 import pytest
 
-from game.legality import check_placement
-from game.legality import _scene
+from game.legality import _scene, check_placement
 from game.level import Level
 from game.world import tool_polygons
 from tests.browser import levels as ui_levels

@@ -209,3 +209,16 @@ def test_full_participant_run(browser: Any, server: Server, page: Any) -> None:
         assert abs(float(r["Time"]) - clicked_at_ms) <= 1500, (level_id, r["Time"], clicked_at_ms)
         assert 0 <= int(r["server_elapsed_ms"]) <= TIME_LIMIT_S * 1000
     assert by_level["ui_practice"]["practice"] == "True"
+
+    # paradata: the browser's facts on the session row, and the page's events (reset by the client, reload
+    # logged by the server on resume, the illegal click reported by the client)
+    sess = [r for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/sessions.csv").decode()))
+            if r["ID"] == session_id][0]
+    assert "Chrome" in sess["user_agent"] and sess["window"] == "1200x800" and sess["timezone"], sess
+    assert sess["completion_code"] == "BROWSER-OK" and sess["status"] == "completed"
+    events = [r for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/events.csv").decode()))
+              if r["ID"] == session_id]
+    types = [e["type"] for e in events]
+    assert {"reset", "reload", "tool_select"} <= set(types), types
+    illegal = [json.loads(e["data_json"]) for e in events if e["type"] == "other"]
+    assert any(d.get("kind") == "illegal_click" for d in illegal), illegal
