@@ -89,17 +89,22 @@ def _experiment(folder: Path) -> Path:
     for level in levels.all_levels():
         write_level(level, lv / f"{level.id}.json")
     exp = folder / "experiment.json"
-    exp.write_text(json.dumps({
-        "id": "browser-test",
-        "title": "Virtual Tools (browser test)",
-        "consent": "This is a test of the browser client.\n\nBy continuing you agree to take part.",
-        "instructions": "Get the red ball into the green goal. Choose a tool, then click in the scene.",
-        "practice": "ui_practice",
-        "levels": ["ui_drop", "ui_mixed"],
-        "time_limit_s": TIME_LIMIT_S,
-        "completion_codes": {"completed": "BROWSER-OK", "declined": "BROWSER-NO"},
-        "redirect_url": "https://example.invalid/complete?cc={code}",
-    }), encoding="utf-8")
+    exp.write_text(
+        json.dumps(
+            {
+                "id": "browser-test",
+                "title": "Virtual Tools (browser test)",
+                "consent": "This is a test of the browser client.\n\nBy continuing you agree to take part.",
+                "instructions": "Get the red ball into the green goal. Choose a tool, then click in the scene.",
+                "practice": "ui_practice",
+                "levels": ["ui_drop", "ui_mixed"],
+                "time_limit_s": TIME_LIMIT_S,
+                "completion_codes": {"completed": "BROWSER-OK", "declined": "BROWSER-NO"},
+                "redirect_url": "https://example.invalid/complete?cc={code}",
+            }
+        ),
+        encoding="utf-8",
+    )
     return exp
 
 
@@ -112,8 +117,22 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     token = secrets.token_urlsafe(24)
     log = folder / "serve.log"
     env = {**os.environ, "VTLAB_ADMIN_TOKEN": token}
-    cmd = [sys.executable, "-m", "vtlab.cli", "serve", "--database", f"sqlite:///{folder / 'vtlab.db'}",
-           "--experiment", str(exp), "--levels", str(folder / "levels"), "--port", str(port), "--workers", "1"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "vtlab.cli",
+        "serve",
+        "--database",
+        f"sqlite:///{folder / 'vtlab.db'}",
+        "--experiment",
+        str(exp),
+        "--levels",
+        str(folder / "levels"),
+        "--port",
+        str(port),
+        "--workers",
+        "1",
+    ]
     with log.open("wb") as out:
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"

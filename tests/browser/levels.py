@@ -60,12 +60,20 @@ def mixed_level(level_id: str = "ui_mixed") -> Level:
         "id": level_id,
         "objects": {
             **WALLS,
-            "Ramp": {"type": "Compound", "density": 0, "polys": [
-                [[60, 200], [60, 260], [200, 200]], [[200, 200], [60, 260], [200, 230]]]},
+            "Ramp": {
+                "type": "Compound",
+                "density": 0,
+                "polys": [[[60, 200], [60, 260], [200, 200]], [[200, 200], [60, 260], [200, 230]]],
+            },
             "Rail": {"type": "Segment", "p1": [250, 400], "p2": [420, 460], "width": 12, "density": 0},
             "Stick": {"type": "Segment", "p1": [300, 150], "p2": [360, 210], "width": 6, "color": "blue"},
-            "Cup": {"type": "Container", "points": [[440, 300], [450, 240], [540, 240], [550, 300]], "width": 10,
-                    "color": "blue", "density": 1},
+            "Cup": {
+                "type": "Container",
+                "points": [[440, 300], [450, 240], [540, 240], [550, 300]],
+                "width": 10,
+                "color": "blue",
+                "density": 1,
+            },
             "Block": {"type": "Poly", "vertices": [[120, 30], [120, 90], [170, 90], [170, 30]], "color": "blue"},
             "Ball": {"type": "Ball", "position": [130, 290], "radius": 15, "color": "red"},
             "Floor": {"type": "Goal", "vertices": [[400, 10], [400, 40], [590, 40], [590, 10]], "color": "green"},

@@ -79,7 +79,9 @@ def test_a_placement_pending_at_reload_is_sent_again_not_lost(server: Server, pa
 
 def test_touch_at_200_percent_zoom_with_the_keyboard(browser: Any, server: Server) -> None:
     # 200 % zoom of a 1280x800 window = 640x400 CSS pixels at device pixel ratio 2
-    ctx = browser.new_context(viewport={"width": 640, "height": 400}, device_scale_factor=2, has_touch=True, is_mobile=True)
+    ctx = browser.new_context(
+        viewport={"width": 640, "height": 400}, device_scale_factor=2, has_touch=True, is_mobile=True
+    )
     try:
         page = ctx.new_page()
         page.goto(f"{server.url}/?PROLIFIC_PID=touch-1&STUDY_ID=study-1&SESSION_ID=touch-1")
@@ -110,8 +112,10 @@ def test_touch_at_200_percent_zoom_with_the_keyboard(browser: Any, server: Serve
 
         # the layout fits: no horizontal scrolling, the scene keeps its aspect ratio, drawn sharp at DPR 2
         assert page.evaluate("document.documentElement.scrollWidth <= window.innerWidth")
-        size = page.evaluate("(() => { const c = document.querySelector('canvas.scene');"
-                             " return [c.clientWidth, c.clientHeight, c.width, c.height]; })()")
+        size = page.evaluate(
+            "(() => { const c = document.querySelector('canvas.scene');"
+            " return [c.clientWidth, c.clientHeight, c.width, c.height]; })()"
+        )
         assert size[0] == size[1] and size[2] == 2 * size[0], size
         screenshot(page, "13-zoom-200")
 

@@ -79,7 +79,9 @@ def _original_levels() -> list[Level]:
     return [import_file(p) for p in found]
 
 
-def _agreement(levels: list[Level], grid: list[tuple[float, float]], tmp_path: Path) -> tuple[int, int, list[str], list[str]]:
+def _agreement(
+    levels: list[Level], grid: list[tuple[float, float]], tmp_path: Path
+) -> tuple[int, int, list[str], list[str]]:
     """(compared, ties, disagreements, pymunk false contacts) over the grid for every level and tool."""
     cases = [{"level": lv.public_dict(), "tool": tool, "points": grid} for lv in levels for tool in lv.tools]
     path = tmp_path / "cases.json"

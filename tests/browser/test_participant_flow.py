@@ -73,7 +73,8 @@ def next_level(page: Any, title: str) -> None:
     page.click("[data-role=next]")
     page.wait_for_function(
         f"(document.querySelector('[data-role=title]').textContent.startsWith({json.dumps(title)}))"
-        " || !document.querySelector('#screen-debrief').hidden")
+        " || !document.querySelector('#screen-debrief').hidden"
+    )
 
 
 def remaining_ms(page: Any) -> int:
@@ -129,11 +130,14 @@ def mixed_level_steps(page: Any, browser: Any, server: Server) -> float:
     # the move-on rule on the server too: too early is refused with the time left
     token = page.evaluate("localStorage.getItem('vtlab.token')")
     trial_index = state(server, page)["trial"]["index"]
-    refused = page.evaluate("""async ([token, index]) => {
+    refused = page.evaluate(
+        """async ([token, index]) => {
       const r = await fetch(`/api/sessions/${token}/next`, {method: 'POST', headers: {'Content-Type': 'application/json'},
                             body: JSON.stringify({trial_index: index})});
       return [r.status, (await r.json()).error?.code];
-    }""", [token, trial_index])
+    }""",
+        [token, trial_index],
+    )
     assert refused == [409, "too_early"]
 
     # a reload resumes the level with the same remaining time (server clock)
@@ -191,13 +195,18 @@ def test_full_participant_run(browser: Any, server: Server, page: Any) -> None:
 
     # the database holds exactly the three attempts, with the positions clicked and plausible times
     session_id = state(server, page)["session_id"]
-    rows = [r for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/attempts.csv").decode()))
-            if r["ID"] == session_id]
+    rows = [
+        r
+        for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/attempts.csv").decode()))
+        if r["ID"] == session_id
+    ]
     assert [r["Trial"] for r in sorted(rows, key=lambda r: int(r["trial_index"]))][0] == "ui_practice"
     by_level = {r["Trial"]: r for r in rows}
     assert len(rows) == 3 and set(by_level) == {"ui_practice", "ui_drop", "ui_mixed"}
-    expected = {lv.id: (lv.solutions[0].tool, lv.solutions[0].x, lv.solutions[0].y)
-                for lv in (levels.practice_level(), levels.drop_level())}
+    expected = {
+        lv.id: (lv.solutions[0].tool, lv.solutions[0].x, lv.solutions[0].y)
+        for lv in (levels.practice_level(), levels.drop_level())
+    }
     expected["ui_mixed"] = levels.FAILING_PLACEMENT
     for level_id, (tool, x, y) in expected.items():
         r = by_level[level_id]
@@ -212,12 +221,18 @@ def test_full_participant_run(browser: Any, server: Server, page: Any) -> None:
 
     # paradata: the browser's facts on the session row, and the page's events (reset by the client, reload
     # logged by the server on resume, the illegal click reported by the client)
-    sess = [r for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/sessions.csv").decode()))
-            if r["ID"] == session_id][0]
+    sess = [
+        r
+        for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/sessions.csv").decode()))
+        if r["ID"] == session_id
+    ][0]
     assert "Chrome" in sess["user_agent"] and sess["window"] == "1200x800" and sess["timezone"], sess
     assert sess["completion_code"] == "BROWSER-OK" and sess["status"] == "completed"
-    events = [r for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/events.csv").decode()))
-              if r["ID"] == session_id]
+    events = [
+        r
+        for r in csv.DictReader(io.StringIO(server.admin("/api/admin/export/events.csv").decode()))
+        if r["ID"] == session_id
+    ]
     types = [e["type"] for e in events]
     assert {"reset", "reload", "tool_select"} <= set(types), types
     illegal = [json.loads(e["data_json"]) for e in events if e["type"] == "other"]
