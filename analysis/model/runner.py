@@ -28,6 +28,7 @@ Progress = Callable[[int], None]
 """Called with the number of runs just finished."""
 
 _SINGLE_THREAD = False
+CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
 
 
 def single_thread() -> None:
@@ -138,7 +139,7 @@ def _run_dask(tasks: list[RunTask], scheduler: str, progress: Progress | None) -
             "(or pip install 'dask[distributed]')"
         ) from None
     try:
-        client = Client(scheduler, timeout="10s")
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
     except OSError as exc:
         raise RuntimeError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     try:
