@@ -8,8 +8,9 @@ failing with "database is locked" when two readers try to upgrade). Read-only wo
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -59,8 +60,9 @@ def _sqlite_pragmas(engine: Engine) -> None:
 
 
 def write_sessionmaker(engine: Engine) -> sessionmaker[Session]:
-    """Sessions for request handling (SQLite: ``BEGIN IMMEDIATE``)."""
-    return sessionmaker(engine, expire_on_commit=False)
+    """Sessions for request handling (SQLite: ``BEGIN IMMEDIATE``, one writer of this process at a time)."""
+    info = {"write_lock": threading.RLock()} if engine.dialect.name == "sqlite" else {}
+    return sessionmaker(engine, expire_on_commit=False, info=info)
 
 
 def read_sessionmaker(engine: Engine) -> sessionmaker[Session]:
@@ -70,8 +72,14 @@ def read_sessionmaker(engine: Engine) -> sessionmaker[Session]:
 
 @contextmanager
 def transaction(factory: sessionmaker[Session]) -> Iterator[Session]:
-    """A session whose transaction commits on success and rolls back on any exception."""
-    with factory() as session, session.begin():
+    """A session whose transaction commits on success and rolls back on any exception.
+
+    SQLite admits one writer; a thread that finds the database locked sleeps in SQLite's busy handler with
+    a back-off of up to 100 ms. Queueing this process's writers on a lock instead wakes the next one the
+    moment the previous commit is done (the busy timeout still covers other processes, e.g. an export).
+    """
+    lock = factory.kw.get("info", {}).get("write_lock")
+    with lock if lock is not None else nullcontext(), factory() as session, session.begin():
         yield session
 
 
