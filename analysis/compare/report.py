@@ -128,15 +128,16 @@ def _fmt(v: object) -> str:
 
 def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels_dirs: list[Path] | None = None,
                  heatmap_levels: list[str] | None = None, reps: int = 1000, seed: int = 0,
-                 pictures: bool = True) -> Report:
+                 pictures: bool = True, kinds: list[str] | None = None) -> Report:
     """Compare every model variant in ``model_paths`` with the people in ``human_path``; write into ``out``.
 
     levels_dirs: folders of level files (vtlab or original format) to draw the scenes under heat maps.
     heatmap_levels: levels to draw heat maps for (default: the first few levels both sides played).
     pictures: False writes the tables and report.md only (much faster).
+    kinds: keep only vtlab sessions of these kinds (``live``, ``test``, ``pilot``); None keeps all.
     """
     table_notes: list[str] = []
-    human_rows = read_human(human_path, notes=table_notes)
+    human_rows = read_human(human_path, kinds=kinds, notes=table_notes)
     model_rows = load_models(model_paths)
     human = human_outcomes(human_rows)
     models = {v: model_outcomes(rows) for v, rows in model_rows.items()}

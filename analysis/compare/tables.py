@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -78,6 +78,7 @@ class HumanAttempt(_Row):
     SuccessPlace: bool
     # vtlab's export marks its practice level; the published layout has no such column
     practice: Annotated[bool | None, BeforeValidator(_blank_to_none)] = None
+    session_kind: Annotated[str | None, BeforeValidator(_blank_to_none)] = None  # vtlab: live, test or pilot
 
 
 class ModelAttempt(_Row):
@@ -167,10 +168,13 @@ def _read(path: str | Path, model: type[_Row], required: tuple[str, ...]) -> lis
     return out
 
 
-def read_human(path: str | Path, *, include_practice: bool = False, notes: list[str] | None = None) -> list[HumanAttempt]:
+def read_human(path: str | Path, *, include_practice: bool = False, kinds: Collection[str] | None = None,
+               notes: list[str] | None = None) -> list[HumanAttempt]:
     """All placements of a human attempt table (published layout or vtlab's export).
 
     Rows of vtlab's practice level (``practice`` = True) are left out unless ``include_practice``.
+    ``kinds`` keeps only vtlab sessions of those kinds (e.g. ``{"live"}``); tables without a
+    ``session_kind`` column are refused then, since the filter could not be applied.
     A participant who appears on a level under two TrialOrders (the published release has a few
     such repeated blocks) keeps the first one; a repeated attempt number within one TrialOrder
     keeps its first row. Both are counted in ``notes`` when a list is given.
@@ -180,6 +184,13 @@ def read_human(path: str | Path, *, include_practice: bool = False, notes: list[
         rows = [r for r in rows if not r.practice]
         if not rows:
             raise TableError(f"{path}: every row is a practice placement; nothing to analyse")
+    if kinds is not None:
+        if any(r.session_kind is None for r in rows):
+            raise TableError(f"{path}: no session_kind column (or empty cells); only vtlab's export can be "
+                             "filtered by session kind")
+        rows = [r for r in rows if r.session_kind in kinds]
+        if not rows:
+            raise TableError(f"{path}: no rows of session kind {', '.join(sorted(kinds))}")
     return _dedupe(rows, str(path), notes)
 
 

@@ -147,3 +147,15 @@ def test_success_column_decides_a_run_with_another_cap(tmp_path: Path) -> None:
     rows = [f"L,0,{k},6,obj1,1,2,full,1,False,0.1" for k in range(5)] + ["L,1,0,1,obj1,1,2,full,1,True,1.0"]
     out = model_outcomes(read_model(_write(tmp_path / "m.csv", header + "\n".join(rows) + "\n")))["L"]
     assert out.attempts.tolist() == [5.0, 1.0] and out.solved.tolist() == [False, True]
+
+
+def test_session_kind_filter(tmp_path: Path) -> None:
+    header = ",".join(HUMAN_HEADER) + ",session_kind\n"
+    text = header + "a,L,0,obj1,1,2,0,True,1,True,live\nb,L,0,obj1,1,2,0,True,1,True,test\n"
+    path = _write(tmp_path / "h.csv", text)
+    assert [r.ID for r in read_human(path, kinds={"live"})] == ["a"]
+    assert [r.ID for r in read_human(path)] == ["a", "b"]
+    with pytest.raises(TableError, match="no rows of session kind pilot"):
+        read_human(path, kinds={"pilot"})
+    with pytest.raises(TableError, match="no session_kind column"):
+        read_human(write_human(tmp_path / "plain.csv"), kinds={"live"})

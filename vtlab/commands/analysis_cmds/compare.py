@@ -30,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--reps", type=int, default=1000, help="bootstrap repetitions (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     p.add_argument("--no-pictures", action="store_true", help="write the tables and report.md only")
+    p.add_argument("--session-kind", action="append", default=None, choices=("live", "test", "pilot"),
+                   help="vtlab export only: keep sessions of this kind (repeatable; default: all)")
     p.set_defaults(func=run)
 
 
@@ -45,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         report = build_report(args.human, args.model, args.out, levels_dirs=args.levels,
                               heatmap_levels=args.heatmap, reps=args.reps, seed=args.seed,
-                              pictures=not args.no_pictures)
+                              pictures=not args.no_pictures, kinds=args.session_kind)
     except TableError as exc:
         raise CommandError(str(exc)) from None
     for row in ablation_rows(report.comparisons):

@@ -51,6 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--level", action="append", default=None, metavar="ID", help="only these levels")
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE", help="model parameter")
     p.add_argument("--bandwidth", type=float, default=None, help="fixed KDE bandwidth (default: Scott's rule)")
+    p.add_argument("--session-kind", action="append", default=None, choices=("live", "test", "pilot"),
+                   help="vtlab export only: keep sessions of this kind (repeatable; default: all)")
     p.add_argument("--out", type=Path, default=None, help="folder for attempts.csv and the summary CSVs")
     p.set_defaults(func=run)
 
@@ -63,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--workers must be >= 1 and --samples >= 2")
     try:
         table_notes: list[str] = []
-        rows = read_human(args.attempts, notes=table_notes)
+        rows = read_human(args.attempts, kinds=args.session_kind, notes=table_notes)
         density = DensitySettings(bandwidth=args.bandwidth)
     except (TableError, ValueError) as exc:
         raise CommandError(str(exc)) from None
