@@ -159,3 +159,28 @@ def test_session_kind_filter(tmp_path: Path) -> None:
         read_human(path, kinds={"pilot"})
     with pytest.raises(TableError, match="no session_kind column"):
         read_human(write_human(tmp_path / "plain.csv"), kinds={"live"})
+
+
+def test_reads_what_the_server_exports(tmp_path: Path) -> None:
+    """Contract: the server's attempt record (its header and value formatting) is readable as is."""
+    import csv
+
+    from server.records import AttemptRecord, header
+
+    def record(pid: str, level: str, num: int, solved: bool, practice: bool = False) -> list[object]:
+        values = {name: "" for name in header(AttemptRecord)}
+        values.update(ID=pid, Trial=level, AttemptNum=num, Tool="obj2", PosX=101.5, PosY=355.25, Time=2345.0,
+                      SuccessTrial=solved, TrialOrder=0 if practice else 1, SuccessPlace=solved, practice=practice,
+                      session_kind="live", success_time_s=None if not solved else 3.2, reward=0.4,
+                      server_elapsed_ms=2400, remaining_ms=50000, trial_index=1)
+        return ["" if v is None else v for v in values.values()]
+
+    path = tmp_path / "export.csv"
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\r\n")  # the server writes RFC 4180 line ends
+        w.writerow(header(AttemptRecord))
+        w.writerows([record("s1", "Practice", 0, True, practice=True), record("s1", "Basic", 0, False),
+                     record("s1", "Basic", 1, True)])
+    rows = read_human(path, kinds={"live"})
+    assert [(r.Trial, r.AttemptNum, r.SuccessPlace) for r in rows] == [("Basic", 0, False), ("Basic", 1, True)]
+    assert rows[0].PosX == 101.5 and rows[0].Tool == "obj2"
