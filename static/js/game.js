@@ -339,10 +339,13 @@ export class LevelScreen {
       // private mode without storage: the in-memory retry still keeps the attempt id
     }
     let answer;
+    const sentAt = performance.now();
     try {
       answer = await this.api.place(this.token, placement);
+      this.roundTripMs = performance.now() - sentAt;
     } catch (err) {
-      localStorage.removeItem(PENDING_KEY);
+      // a connection that never came back keeps the placement for a resend after a reload
+      if (!(err instanceof ApiError && err.code === 'connection_lost')) localStorage.removeItem(PENDING_KEY);
       this.refused(err);
       return;
     }
@@ -380,8 +383,17 @@ export class LevelScreen {
   play(trajectory, solved) {
     this.mode = 'playing';
     this.updateControls();
+    this.player = null;
+    const startedAt = performance.now();
     const finish = () => {
       this.mode = 'shown';
+      // for benchmarks/browser_playback.py: how smoothly and how soon the scene played
+      this.el.canvas.dataset.lastPlayback = JSON.stringify({
+        frames: this.player ? this.player.frames : 0,
+        wall_s: (performance.now() - startedAt) / 1000,
+        game_s: trajectory?.times?.length ? trajectory.times[trajectory.times.length - 1] : 0,
+        round_trip_ms: this.roundTripMs,
+      });
       if (solved) {
         this.solved = true;
         this.canAdvance = true;

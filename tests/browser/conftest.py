@@ -83,7 +83,7 @@ class Server:
         return json.loads(self.admin(path))
 
 
-def _experiment(folder: Path) -> Path:
+def _experiment(folder: Path, time_limit_s: float = TIME_LIMIT_S) -> Path:
     lv = folder / "levels"
     lv.mkdir()
     for level in levels.all_levels():
@@ -98,7 +98,7 @@ def _experiment(folder: Path) -> Path:
                 "instructions": "Get the red ball into the green goal. Choose a tool, then click in the scene.",
                 "practice": "ui_practice",
                 "levels": ["ui_drop", "ui_mixed"],
-                "time_limit_s": TIME_LIMIT_S,
+                "time_limit_s": time_limit_s,
                 "completion_codes": {"completed": "BROWSER-OK", "declined": "BROWSER-NO"},
                 "redirect_url": "https://example.invalid/complete?cc={code}",
             }
@@ -108,11 +108,9 @@ def _experiment(folder: Path) -> Path:
     return exp
 
 
-@pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """`vtlab serve` as a real process on a free port, with a fresh SQLite database."""
-    folder = tmp_path_factory.mktemp("vtlab-serve")
-    exp = _experiment(folder)
+def start_server(folder: Path, time_limit_s: float = TIME_LIMIT_S) -> Server:
+    """`vtlab serve` as a real process on a free port, with a fresh SQLite database in `folder`."""
+    exp = _experiment(folder, time_limit_s)
     port = free_port()
     token = secrets.token_urlsafe(24)
     log = folder / "serve.log"
@@ -144,15 +142,30 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         except (urllib.error.URLError, ConnectionError, TimeoutError):
             if proc.poll() is not None or time.monotonic() > deadline:
                 proc.kill()
-                pytest.fail(f"vtlab serve did not start:\n{log.read_text(errors='replace')[-3000:]}")
+                proc.wait()
+                raise RuntimeError(f"vtlab serve did not start:\n{log.read_text(errors='replace')[-3000:]}") from None
             time.sleep(0.2)
-    yield Server(url, token, proc, log)
-    proc.terminate()
+    return Server(url, token, proc, log)
+
+
+def stop_server(server: Server) -> None:
+    server.process.terminate()
     try:
-        proc.wait(timeout=10)
+        server.process.wait(timeout=10)
     except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+        server.process.kill()
+        server.process.wait()
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """A real `vtlab serve` for the module's tests."""
+    try:
+        srv = start_server(tmp_path_factory.mktemp("vtlab-serve"))
+    except RuntimeError as exc:
+        pytest.fail(str(exc))
+    yield srv
+    stop_server(srv)
 
 
 @pytest.fixture
