@@ -36,6 +36,10 @@ class WorldSettings:
     late_static_contacts: reproduce the original engine's late contacts (game.broadphase): a ball
                   or polygon that starts at rest does not touch some of the static shapes under
                   it until it first moves. False = Chipmunk 7's behaviour (touch from the start).
+    original_contact_points: apply contact impulses to a dynamic body where the original engine
+                  did when it touches a static shape (game.contacts.OriginalContactPoints). Closer
+                  to the original (docs/fidelity.md) but 5-10x slower, so off by default;
+                  FAITHFUL turns it on.
     """
 
     frame: float = 0.1
@@ -50,6 +54,7 @@ class WorldSettings:
     collision_persistence: int = 3
     sleep_time_threshold: float = math.inf
     late_static_contacts: bool = True
+    original_contact_points: bool = False
 
     def __post_init__(self) -> None:
         if not (self.frame > 0 and self.substep > 0 and self.max_time > 0):
@@ -84,3 +89,7 @@ class WorldSettings:
 
 ORIGINAL = WorldSettings()
 """The original browser game's semantics (the default everywhere)."""
+
+FAITHFUL = ORIGINAL.with_(original_contact_points=True)
+"""ORIGINAL plus the original's contact points against static shapes: the closest match to the
+recorded human outcomes, at several times the cost (see docs/fidelity.md)."""

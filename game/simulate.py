@@ -185,7 +185,8 @@ def _run(
     stop_at_rest: float = 0.0,
 ) -> Result:
     world = _build(level, placement, settings, noise, rng)
-    run = RunState(level, world, noise, rng, late_contacts=settings.late_static_contacts)
+    run = RunState(level, world, noise, rng, late_contacts=settings.late_static_contacts,
+                   original_points=settings.original_contact_points)
     dt = settings.substep
     n_sub = settings.steps_per_frame
     frame = settings.frame

@@ -1,6 +1,9 @@
-"""``vtlab analysis replay --attempts FILE.csv --levels DIR [--levels DIR ...] [--json] [--workers N]``.
+"""``vtlab analysis replay --attempts FILE.csv --levels DIR [--levels DIR ...] [--json] [--workers N]
+[--set NAME=VALUE ...]``.
 
 Re-simulates recorded placements and prints how often the outcome agrees with the recording.
+``--set`` changes engine settings (game.settings.WorldSettings fields; values are JSON), e.g.
+``--set original_contact_points=true`` for the closest match to the original engine.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import json
 from pathlib import Path
 
 from analysis.replay import default_workers, format_table, load_level_dirs, read_attempts, replay
+from game.settings import ORIGINAL, WorldSettings
 from vtlab.cli import CommandError
 
 
@@ -20,6 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="folder of level files, vtlab or original format (may be given several times)")
     p.add_argument("--workers", type=int, default=None, help="processes to use (default: all cores)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--set", dest="changes", action="append", default=[], metavar="NAME=VALUE",
+                   help="change an engine setting (WorldSettings field, JSON value); may be repeated")
     p.set_defaults(func=run)
 
 
@@ -35,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         raise CommandError("--workers must be at least 1")
-    report = replay(attempts, levels, workers=workers)
+    report = replay(attempts, levels, workers=workers, settings=settings_from(args.changes))
     report.malformed = malformed
     report.level_problems = problems
     if args.json:
@@ -43,3 +49,21 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_table(report))
     return 0
+
+
+def settings_from(changes: list[str]) -> WorldSettings:
+    """ORIGINAL with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
+    updates: dict[str, object] = {}
+    for change in changes:
+        name, sep, raw = change.partition("=")
+        if not sep:
+            raise CommandError(f"--set {change!r}: expected NAME=VALUE, e.g. original_contact_points=true")
+        try:
+            updates[name.strip()] = json.loads(raw)
+        except json.JSONDecodeError:
+            updates[name.strip()] = raw
+    try:
+        return ORIGINAL.with_(**updates)
+    except (TypeError, ValueError) as exc:
+        fields = ", ".join(ORIGINAL.as_dict())
+        raise CommandError(f"--set: {exc} (settings are: {fields})") from None
