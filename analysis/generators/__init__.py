@@ -1,7 +1,7 @@
 """Random level generators: templates over vtlab's own levels, checked solvable by a strategy search.
 
-    template = get_template("Basic")
-    levels, report = generate(template, template.load_bases("levels"), n=100, seed=0, out="gen/Basic")
+template = get_template("Basic")
+levels, report = generate(template, template.load_bases("levels"), n=100, seed=0, out="gen/Basic")
 """
 
 from __future__ import annotations

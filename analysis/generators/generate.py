@@ -16,21 +16,21 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterator, Sequence, Set as AbstractSet
+from collections.abc import Iterator, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from analysis.generators.roles import Scene, analyse
+from analysis.generators.strategy import find_solution
+from analysis.generators.templates import Template, vary
 from game.level import Level, LevelError, parse_level, write_level
 from game.settings import ENGINE_VERSION, ORIGINAL
 from game.simulate import simulate
 from game.world import build_world
-
-from analysis.generators.roles import Scene, analyse
-from analysis.generators.strategy import find_solution
-from analysis.generators.templates import Template, vary
 
 # Penetration (world units) tolerated between two objects of a generated scene: resting contacts
 # sit within pymunk's collision slop (0.1); more than this means the draw built overlapping parts.

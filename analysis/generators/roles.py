@@ -14,11 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 
+from analysis.generators.transform import bbox
 from game.level import AnyInGoal, Level, ManyInGoal, SpecificInGoal, SpecificTouch
 from game.settings import ORIGINAL
 from game.world import World, build_world
-
-from analysis.generators.transform import bbox
 
 # Two objects closer than this (world units) count as touching: resting contacts in an authored
 # scene are exact, within pymunk's collision slop, or a small drop the designer left on purpose.
@@ -83,7 +82,9 @@ class Scene:
 
         Sorted by the lowest such contact (the main support first).
         """
-        found = sorted((min(p[1] for p in pts), o) for o, pts in self.below.get(name, {}).items() if o not in self.frame)
+        found = sorted(
+            (min(p[1] for p in pts), o) for o, pts in self.below.get(name, {}).items() if o not in self.frame
+        )
         return [o for _, o in found]
 
     def contact_x(self, name: str, other: str) -> float:

@@ -13,11 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.generators.roles import Scene
 from game.legality import check_placement
 from game.level import Level, Solution
 from game.simulate import Placement, simulate
-
-from analysis.generators.roles import Scene
 
 
 @dataclass(frozen=True)
@@ -47,6 +46,7 @@ class Strategy:
     region: Callable[[Scene], Region]
     nx: int = 8
     ny: int = 4
+    max_simulations: int = 64
 
 
 @dataclass(frozen=True)
@@ -75,13 +75,15 @@ def find_solution(
     scene: Scene,
     strategy: Strategy,
     rng: np.random.Generator,
-    max_simulations: int = 64,
+    max_simulations: int | None = None,
 ) -> SearchResult:
     """Search ``strategy``'s region for a placement that solves ``level`` with any of its tools.
 
     Illegal points cost only a shape query; at most ``max_simulations`` legal placements are
-    simulated. Returns the first solving placement, or ``solution=None`` when none was found.
+    simulated (default: the strategy's own budget). Returns the first solving placement, or
+    ``solution=None`` when none was found.
     """
+    budget = strategy.max_simulations if max_simulations is None else max_simulations
     region = strategy.region(scene).clipped(level.world.width, level.world.height)
     tools = list(level.tools)
     sims = checks = 0
@@ -91,14 +93,15 @@ def find_solution(
             checks += 1
             if not check_placement(level, tool, x, y).legal:
                 continue
-            if sims >= max_simulations:
+            if sims >= budget:
                 return SearchResult(None, sims, checks)
             sims += 1
             # ending runs at rest only speeds up failures; a success is confirmed by a full run
             placement = Placement(tool, x, y)
-            if simulate(level, placement, record_every=0, stop_at_rest=1.0).solved and simulate(
-                level, placement, record_every=0
-            ).solved:
+            if (
+                simulate(level, placement, record_every=0, stop_at_rest=1.0).solved
+                and simulate(level, placement, record_every=0).solved
+            ):
                 note = f"found by the '{strategy.name}' search ({strategy.description})"
                 return SearchResult(Solution(tool=tool, x=x, y=y, note=note), sims, checks)
     return SearchResult(None, sims, checks)

@@ -25,13 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from game.level import Level, LevelError, load_level, parse_level
-from game.settings import ORIGINAL
-from game.world import build_world
-
 from analysis.generators import transform as tf
 from analysis.generators.roles import Scene
 from analysis.generators.strategy import Region, Strategy
+from game.level import Level, LevelError, load_level, parse_level
+from game.settings import ORIGINAL
+from game.world import build_world
 
 Range = tuple[float, float]
 
@@ -70,7 +69,9 @@ class Template:
 
     def load_bases(self, levels_dir: str | Path) -> list[Level]:
         """The template's base levels found in ``levels_dir`` (at least one, else LevelError)."""
-        found = [load_level(Path(levels_dir) / f"{b}.json") for b in self.bases if (Path(levels_dir) / f"{b}.json").exists()]
+        found = [
+            load_level(Path(levels_dir) / f"{b}.json") for b in self.bases if (Path(levels_dir) / f"{b}.json").exists()
+        ]
         if not found:
             names = ", ".join(f"{b}.json" for b in self.bases)
             raise LevelError(f"{levels_dir}: template {self.name} needs a base level ({names}); none exists there")
@@ -81,7 +82,9 @@ def _u(rng: np.random.Generator, r: Range) -> float:
     return float(r[0]) if r[0] == r[1] else float(rng.uniform(r[0], r[1]))
 
 
-def _shift_within(rng: np.random.Generator, r: Range, boxes: list[tuple[float, float, float, float]], width: float) -> float:
+def _shift_within(
+    rng: np.random.Generator, r: Range, boxes: list[tuple[float, float, float, float]], width: float
+) -> float:
     """A horizontal shift from ``r``, narrowed so that the boxes stay inside the walls (x in 1..width-1)."""
     lo = max(r[0], 1.0 - min(b[0] for b in boxes))
     hi = min(r[1], width - 1.0 - max(b[2] for b in boxes))
@@ -262,9 +265,15 @@ def _prop_under_plank(scene: Scene) -> Region:
 
 
 DROP_ABOVE = Strategy("drop above the target", "a tool dropped from above the ball or beside it", _drop_above_target)
-FAR_ARM = Strategy("drop on the far arm", "a tool dropped on the lever's arm away from the ball", _drop_on_far_arm, nx=8, ny=6)
-FROM_TOP = Strategy("drop down a shaft", "a tool dropped from the strip above the forbidden region", _drop_from_top, nx=24, ny=2)
-PROP = Strategy("prop the plank", "a tool stood under the table top (or plank), as a missing leg", _prop_under_plank, nx=12, ny=4)
+FAR_ARM = Strategy(
+    "drop on the far arm", "a tool dropped on the lever's arm away from the ball", _drop_on_far_arm, nx=8, ny=6
+)
+FROM_TOP = Strategy(
+    "drop down a shaft", "a tool dropped from the strip above the forbidden region", _drop_from_top, nx=24, ny=2
+)
+PROP = Strategy(
+    "prop the plank", "a tool stood under the table top (or plank), as a missing leg", _prop_under_plank, nx=12, ny=4
+)
 
 TEMPLATES: dict[str, Template] = {
     t.name: t
@@ -299,14 +308,18 @@ TEMPLATES: dict[str, Template] = {
         Template(
             "Table_A",
             ("Table_A",),
-            Ranges(plank_length=(0.85, 1.15), leg_shift=(-30.0, 30.0), cluster_shift=(0.0, 30.0), goal_shift=(-40.0, 40.0)),
+            Ranges(
+                plank_length=(0.85, 1.15), leg_shift=(-30.0, 30.0), cluster_shift=(0.0, 30.0), goal_shift=(-40.0, 40.0)
+            ),
             PROP,
             "support: the missing table leg",
         ),
         Template(
             "Table_B",
             ("Table_B",),
-            Ranges(plank_length=(0.85, 1.15), leg_shift=(-30.0, 30.0), cluster_shift=(0.0, 30.0), goal_shift=(-40.0, 40.0)),
+            Ranges(
+                plank_length=(0.85, 1.15), leg_shift=(-30.0, 30.0), cluster_shift=(0.0, 30.0), goal_shift=(-40.0, 40.0)
+            ),
             PROP,
             "support: the missing table leg, the other way round",
         ),

@@ -27,11 +27,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from analysis.rl.raster import render_scene, render_tools
 from game.level import Level, load_levels
 from game.settings import ORIGINAL, WorldSettings
 from game.simulate import Outcome, Placement, Result, simulate
-
-from analysis.rl.raster import render_scene, render_tools
 
 ILLEGAL_REWARD = -10.0
 NO_EFFECT_REWARD = -5.0
@@ -147,9 +146,7 @@ class VirtualToolsEnv(gym.Env[dict[str, np.ndarray], dict[str, Any]]):
     def step(self, action: dict[str, Any]) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Place the tool, simulate, and end the episode with the reward."""
         placement = self.to_placement(action)
-        result = simulate(
-            self.level, placement, settings=self.settings, record_every=0, stop_at_rest=self.stop_at_rest
-        )
+        result = simulate(self.level, placement, settings=self.settings, record_every=0, stop_at_rest=self.stop_at_rest)
         reward = placement_reward(result, self.no_effect_tolerance)
         info = {
             "level": self.level.id,

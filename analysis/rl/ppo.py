@@ -53,7 +53,9 @@ def _to_chw(images: torch.Tensor) -> torch.Tensor:
 class PolicyNet(nn.Module):
     """The paper's actor-critic network; ``forward`` gives (position mean, log-std, tool logits, value)."""
 
-    def __init__(self, scene_size: int = 84, tool_size: int = 32, n_tools: int = 3, hidden: int = 100, init_std: float = 0.2):
+    def __init__(
+        self, scene_size: int = 84, tool_size: int = 32, n_tools: int = 3, hidden: int = 100, init_std: float = 0.2
+    ):
         super().__init__()
         self.n_tools = n_tools
         self.scene_net = scene_encoder()
@@ -62,7 +64,9 @@ class PolicyNet(nn.Module):
             scene_dim = self.scene_net(torch.zeros(1, 3, scene_size, scene_size)).shape[1]
             tool_dim = self.tool_net(torch.zeros(1, 3, tool_size, tool_size)).shape[1]
         fused = scene_dim + n_tools * tool_dim
-        self.position = nn.Sequential(nn.Linear(fused, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 2))
+        self.position = nn.Sequential(
+            nn.Linear(fused, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 2)
+        )
         self.log_std = nn.Parameter(torch.full((2,), math.log(init_std)))
         self.tool_head = nn.Sequential(nn.Linear(fused, hidden), nn.ReLU(), nn.Linear(hidden, n_tools))
         self.value_head = nn.Sequential(nn.Linear(fused, hidden), nn.ReLU(), nn.Linear(hidden, 1))
@@ -74,7 +78,9 @@ class PolicyNet(nn.Module):
         t = self.tool_net(_to_chw(tools).flatten(0, 1)).reshape(b, -1)
         return torch.cat([s, t], dim=1)
 
-    def forward(self, scene: torch.Tensor, tools: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward(
+        self, scene: torch.Tensor, tools: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         f = self.features(scene, tools)
         mean = torch.sigmoid(self.position(f))
         return mean, self.log_std.expand_as(mean), self.tool_head(f), self.value_head(f).squeeze(-1)
@@ -119,10 +125,10 @@ def stack_obs(observations: list[dict[str, np.ndarray]]) -> tuple[torch.Tensor, 
 class PPOAgent:
     """Acts and learns; ``act`` samples placements, ``update`` runs PPO epochs on one batch."""
 
-    def __init__(self, net: PolicyNet, config: PPOConfig = PPOConfig()):
+    def __init__(self, net: PolicyNet, config: PPOConfig | None = None):
         self.net = net
-        self.config = config
-        self.optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+        self.config = config or PPOConfig()
+        self.optimizer = torch.optim.Adam(net.parameters(), lr=self.config.learning_rate)
 
     @torch.no_grad()
     def act(

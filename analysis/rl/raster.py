@@ -80,7 +80,10 @@ def _body_origin(obj: Poly | Compound | Container) -> tuple[float, float]:
     areas = [geometry.area(p) for p in polys]
     cents = [geometry.centroid(p) for p in polys]
     total = sum(areas)
-    return (sum(a * c[0] for a, c in zip(areas, cents)) / total, sum(a * c[1] for a, c in zip(areas, cents)) / total)
+    return (
+        sum(a * c[0] for a, c in zip(areas, cents, strict=True)) / total,
+        sum(a * c[1] for a, c in zip(areas, cents, strict=True)) / total,
+    )
 
 
 def render_scene(level: Level, size: int = 84, poses: dict[str, Pose] | None = None) -> np.ndarray:
@@ -125,7 +128,9 @@ def render_scene(level: Level, size: int = 84, poses: dict[str, Pose] | None = N
     return cv.array(size)
 
 
-def render_tool(polygons: Sequence[Sequence[Sequence[float]]], size: int = 32, extent: float = TOOL_EXTENT) -> np.ndarray:
+def render_tool(
+    polygons: Sequence[Sequence[Sequence[float]]], size: int = 32, extent: float = TOOL_EXTENT
+) -> np.ndarray:
     """One tool as a (size, size, 3) uint8 image: blue on white, click point at the centre.
 
     Every tool is drawn at the same scale (``extent`` world units across the image), so that a

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import torch
 
-from game.level import load_levels
-
 from analysis.generators import generate, get_template
 from analysis.rl.env import VirtualToolsEnv
 from analysis.rl.ppo import PPOConfig
 from analysis.rl.train import UpdateRow, train
+from game.level import load_levels
 
 
 def run(

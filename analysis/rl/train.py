@@ -53,7 +53,7 @@ def collect(env: VirtualToolsEnv, agent: PPOAgent, n: int, generator: torch.Gene
         indices.append(env.level_index)
     actions, tools, positions, log_probs, values = agent.act(observations, generator)
     rewards = []
-    for i, action in zip(indices, actions):
+    for i, action in zip(indices, actions, strict=True):
         env.reset(options={"level": i})
         rewards.append(float(env.step(action)[1]))
     scene, tool_images = stack_obs(observations)
@@ -73,13 +73,14 @@ def train(
     env: VirtualToolsEnv,
     steps: int,
     out: str | Path,
-    config: PPOConfig = PPOConfig(),
+    config: PPOConfig | None = None,
     seed: int = 0,
     progress: Callable[[UpdateRow], None] | None = None,
 ) -> list[UpdateRow]:
     """Train for ``steps`` placements (rounded up to whole batches); write CSV, PNG and weights to ``out``."""
     if steps < 1:
         raise ValueError("steps must be at least 1")
+    config = config or PPOConfig()
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)

@@ -20,11 +20,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     t = inner.add_parser("train", help="train PPO on a template's generated levels; writes curves as CSV and PNG")
     t.add_argument("--template", required=True, help="Basic, Catapult, Shafts, Table_A or Table_B")
     t.add_argument("--steps", type=int, required=True, help="placements to train on (whole batches)")
-    t.add_argument("--levels-dir", type=Path, default=None, help="train on these generated levels instead of generating")
+    t.add_argument(
+        "--levels-dir", type=Path, default=None, help="train on these generated levels instead of generating"
+    )
     t.add_argument("--out", type=Path, default=None, help="output folder (default runs/rl/TEMPLATE-sSEED)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--n-levels", type=int, default=100, help="levels to generate when --levels-dir is not given")
-    t.add_argument("--base-levels", type=Path, default=Path("levels"), help="folder of the base levels (default levels)")
+    t.add_argument(
+        "--base-levels", type=Path, default=Path("levels"), help="folder of the base levels (default levels)"
+    )
     t.add_argument("--scene-size", type=int, default=84, help="scene image side in pixels (>= 36)")
     t.add_argument("--tool-size", type=int, default=32, help="tool image side in pixels (>= 16)")
     t.add_argument("--batch-size", type=int, default=128)
@@ -67,5 +71,7 @@ def run_train(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CommandError(str(exc)) from None
     first, last = rows[0], rows[-1]
-    print(f"{args.template}: {last.steps} placements, mean reward {first.mean_reward:.2f} (first update) -> {last.mean_reward:.2f} (last)")
+    print(
+        f"{args.template}: {last.steps} placements, mean reward {first.mean_reward:.2f} (first update) -> {last.mean_reward:.2f} (last)"
+    )
     return 0
