@@ -1,9 +1,13 @@
 """The Sample-Simulate-Remember (SSR) model of Virtual Tools play, and its ablations.
 
 Modules: ``params`` (every parameter, one frozen value), ``variants`` (full, ps, pm, sm, prior,
-guess), ``prior`` (object-based and uniform priors), ``memory`` (Gaussian-process memory with
-Expected Improvement), ``agent`` (the SSR loop), ``runner`` (many runs; process pool or Dask),
-``records`` (the model CSV layout).
+guess, and ssup), ``prior`` (object-based and uniform priors), ``memory`` (Gaussian-process memory
+with Expected Improvement), ``policy`` (SSUP's policy-gradient memory), ``agent`` (the SSR loop),
+``runner`` (many runs; process pool or Dask), ``records`` (the model CSV layout).
+
+Speed: call ``analysis.model.runner.single_thread()`` once in any process that runs the model
+(the runner's workers do): with several BLAS threads on a busy machine the GP's small linear
+algebra becomes many times slower.
 
 Play a level::
 

@@ -24,11 +24,13 @@ import numpy as np
 
 from analysis.model.memory import GPMemory
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
+from analysis.model.policy import PolicyMemory
 from analysis.model.prior import Prior, make_prior
 from analysis.model.variants import Variant, get_variant
 from game.level import Level
 from game.simulate import Placement, Result, simulate
 
+Memory = GPMemory | PolicyMemory
 Simulator = Callable[..., Result]
 """Anything with ``game.simulate``'s signature (tests inject counting wrappers)."""
 
@@ -58,16 +60,20 @@ class Choice:
     n_rollouts: int
 
 
-def propose(prior: Prior, memory: GPMemory | None, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
-    """One legal proposal (tool index, x, y): a prior sample, or the best legal EI candidate."""
+def propose(prior: Prior, memory: Memory | None, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+    """One legal proposal (tool index, x, y): a prior sample, the best legal EI candidate, or (SSUP)
+    a sample of the policy."""
+    if isinstance(memory, PolicyMemory):
+        return memory.propose(prior, rng)
     if memory is None or len(memory) == 0:
         return prior.sample(rng)
     candidates = prior.sample_raw(params.n_candidates, rng)
     ei = memory.expected_improvement(candidates)
     # check legality lazily in EI order: most of the best candidates are legal, and a check costs ~0.2 ms
     for i in np.argsort(-ei, kind="stable"):
-        if prior.is_legal(*candidates[i]):
-            return candidates[i]
+        tool, x, y = candidates[i]
+        if prior.is_legal(int(tool), float(x), float(y)):
+            return np.asarray(candidates[i])
     return prior.sample(rng)
 
 
@@ -92,7 +98,12 @@ class ModelState:
         kind = self.variant.prior
         self.prior = make_prior(level, kind, params.sigma_x, params.sigma_y, params.max_redraws)
         self.tools = self.prior.tools
-        self.memory = GPMemory(len(self.tools), params) if self.variant.memory else None
+        self.memory: Memory | None = None
+        if self.variant.policy:
+            self.memory = PolicyMemory(self.prior, params)
+        elif self.variant.memory:
+            self.memory = GPMemory(len(self.tools), params)
+        self.n_rollouts = params.ssup_rollouts if self.variant.policy else params.n_rollouts
         self.n_real = 0
 
     def tool_index(self, tool: str | int | float) -> int:
@@ -102,7 +113,7 @@ class ModelState:
             return self.tools.index(tool)
         return int(tool)
 
-    def propose(self, rng: np.random.Generator, memory: GPMemory | None = None) -> np.ndarray:
+    def propose(self, rng: np.random.Generator, memory: Memory | None = None) -> np.ndarray:
         """One proposal from this state's prior and memory (or the given memory)."""
         return propose(self.prior, self.memory if memory is None else memory, self.params, rng)
 
@@ -110,8 +121,8 @@ class ModelState:
         """Rewards of ``n_rollouts`` noisy simulations of ``action`` (1.0 = an imagined success)."""
         p = self.params
         placement = Placement(self.tools[int(action[0])], float(action[1]), float(action[2]))
-        rewards = np.empty(p.n_rollouts)
-        for k in range(p.n_rollouts):
+        rewards = np.empty(self.n_rollouts)
+        for k in range(self.n_rollouts):
             res = self.simulator(
                 self.level,
                 placement,
@@ -124,22 +135,34 @@ class ModelState:
             rewards[k] = res.reward if res.reward is not None else 0.0
         return rewards
 
-    def _choose(self, memory: GPMemory | None, rng: np.random.Generator) -> Choice:
+    def _initialise_policy(self, memory: Memory | None, rng: np.random.Generator) -> int:
+        """SSUP starts by imagining a few prior samples per tool; returns the rollouts spent."""
+        if not isinstance(memory, PolicyMemory) or memory.initialised:
+            return 0
+        for tool in range(len(self.tools)):
+            for _ in range(self.params.ssup_init):
+                a = self.prior.sample(rng, tool)
+                memory.add(tool, float(a[1]), float(a[2]), float(np.mean(self.imagine(a, rng))), real=False)
+        memory.initialised = True
+        return len(self.tools) * self.params.ssup_init * self.n_rollouts
+
+    def _choose(self, memory: Memory | None, rng: np.random.Generator) -> Choice:
         p = self.params
         if not self.variant.simulate:
             return Choice(propose(self.prior, memory, p, rng), None, 1, 0)
+        spent = self._initialise_policy(memory, rng)
         best: tuple[float, np.ndarray] | None = None
         for k in range(1, p.n_proposals + 1):
             action = propose(self.prior, memory, p, rng)
             estimate = float(np.mean(self.imagine(action, rng)))
             if memory is not None:
-                memory.add(*action, estimate, real=False)
+                memory.add(int(action[0]), float(action[1]), float(action[2]), estimate, real=False)
             if estimate >= p.act_threshold:
-                return Choice(action, estimate, k, k * p.n_rollouts)
+                return Choice(action, estimate, k, spent + k * self.n_rollouts)
             if best is None or estimate > best[0]:
                 best = (estimate, action)
         assert best is not None
-        return Choice(best[1], best[0], p.n_proposals, p.n_proposals * p.n_rollouts)
+        return Choice(best[1], best[0], p.n_proposals, spent + p.n_proposals * self.n_rollouts)
 
     def choose(self, rng: np.random.Generator) -> Choice:
         """Decide the next real action; imagined outcomes are remembered (this state changes)."""
@@ -158,6 +181,7 @@ class ModelState:
         Each draw runs the whole proposal loop (with its imagined rollouts) on a private copy of the
         memory, so this state is left unchanged.
         """
+        self._initialise_policy(self.memory, rng)  # once, shared by all draws (as in a real run)
         out = np.empty((n, 3))
         for i in range(n):
             memory = self.memory.copy() if self.memory is not None else None

@@ -150,4 +150,4 @@ class GPMemory:
         gain = mean - self.incumbent() - self.params.ei_xi
         std = np.maximum(std, 1e-12)
         z = gain / std
-        return gain * norm.cdf(z) + std * norm.pdf(z)
+        return np.asarray(gain * norm.cdf(z) + std * norm.pdf(z))

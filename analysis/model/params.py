@@ -42,6 +42,9 @@ class ModelParams:
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     settings:         engine settings of every simulation, imagined and real.
+    ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
+                      imagined prior samples per tool to initialise it, probability of a prior
+                      proposal, learning rate, weight of a real outcome, initial spread (units).
     """
 
     act_threshold: float = 0.6
@@ -62,6 +65,12 @@ class ModelParams:
     noise_imagined: float = 0.02
     noise_real: float = 0.005
     rest_time: float = 1.0
+    ssup_rollouts: int = 4
+    ssup_init: int = 3
+    ssup_epsilon: float = 0.3
+    ssup_lr: float = 0.5
+    ssup_real_weight: float = 2.0
+    ssup_sigma_init: float = 50.0
     settings: WorldSettings = field(default=ORIGINAL)
 
     @property
@@ -71,13 +80,23 @@ class ModelParams:
 
     def validate(self) -> ModelParams:
         """Return self, or raise ValueError naming the first bad parameter and its allowed range."""
-        for name in ("n_proposals", "n_rollouts", "max_attempts", "n_candidates"):
+        for name in ("n_proposals", "n_rollouts", "max_attempts", "n_candidates", "ssup_rollouts", "ssup_init"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"model parameter {name} must be an integer >= 1, got {value!r}")
         if not isinstance(self.max_redraws, int) or self.max_redraws < 0:
             raise ValueError(f"model parameter max_redraws must be an integer >= 0, got {self.max_redraws!r}")
-        for name in ("sigma_x", "sigma_y", "gp_length_scale", "gp_amplitude", "noise_imagined", "noise_real"):
+        for name in (
+            "sigma_x",
+            "sigma_y",
+            "gp_length_scale",
+            "gp_amplitude",
+            "noise_imagined",
+            "noise_real",
+            "ssup_lr",
+            "ssup_real_weight",
+            "ssup_sigma_init",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"model parameter {name} must be a finite number > 0, got {value!r}")
@@ -87,6 +106,8 @@ class ModelParams:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
+        if not (0 <= self.ssup_epsilon <= 1):
+            raise ValueError(f"model parameter ssup_epsilon must be a probability in [0, 1], got {self.ssup_epsilon!r}")
         for name in ("gp_length_bounds", "gp_amplitude_bounds"):
             lo, hi = getattr(self, name)
             if not (0 < lo <= hi):

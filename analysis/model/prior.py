@@ -77,10 +77,11 @@ class Prior:
     def _uniform_positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return np.column_stack([rng.uniform(0.0, self.width, size=n), rng.uniform(0.0, self.height, size=n)])
 
-    def sample(self, rng: np.random.Generator) -> np.ndarray:
-        """One legal action. The tool is drawn once (so it stays uniform over the three); its
-        position is redrawn while illegal, then drawn uniformly over the scene."""
-        tool = int(rng.integers(0, len(self.tools)))
+    def sample(self, rng: np.random.Generator, tool: int | None = None) -> np.ndarray:
+        """One legal action. The tool (unless given) is drawn once, so it stays uniform over the
+        three; its position is redrawn while illegal, then drawn uniformly over the scene."""
+        if tool is None:
+            tool = int(rng.integers(0, len(self.tools)))
         for _ in range(self.max_redraws + 1):
             x, y = self._positions(1, rng)[0]
             if self.is_legal(tool, x, y):

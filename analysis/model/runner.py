@@ -139,17 +139,17 @@ def _run_dask(tasks: list[RunTask], scheduler: str, progress: Progress | None) -
             "(or pip install 'dask[distributed]')"
         ) from None
     try:
-        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)  # type: ignore[no-untyped-call]
     except OSError as exc:
         raise RuntimeError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     try:
         futures = client.map(run_task, tasks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         out: list[list[ModelRecord] | None] = [None] * len(tasks)
-        for fut in dask_completed(futures):
+        for fut in dask_completed(futures):  # type: ignore[no-untyped-call]
             out[index[fut.key]] = fut.result()
             if progress:
                 progress(1)
     finally:
-        client.close()
+        client.close()  # type: ignore[no-untyped-call]
     return [rows for rows in out if rows is not None]

@@ -8,6 +8,7 @@
 | sm    | uniform | yes        | GP     |  S+M: no object prior
 | prior | object  | none       | none   |  acts on prior samples
 | guess | uniform | none       | none   |  random placements
+| ssup  | object  | yes        | policy |  the later SSUP form: a policy learned by REINFORCE
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ class Variant:
     memory: bool
     label: str
     description: str
+    policy: bool = False  # the memory is SSUP's policy instead of the GP
 
 
 VARIANTS: dict[str, Variant] = {
@@ -37,6 +39,7 @@ VARIANTS: dict[str, Variant] = {
         Variant("sm", "uniform", True, True, "S+M", "uniform prior over the scene, simulation and memory"),
         Variant("prior", "object", False, False, "Prior", "acts on object-prior samples"),
         Variant("guess", "uniform", False, False, "Guess", "uniformly random legal placements"),
+        Variant("ssup", "object", True, True, "SSUP", "object prior, simulation, policy-gradient memory", True),
     )
 }
 

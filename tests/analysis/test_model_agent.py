@@ -47,6 +47,7 @@ def memory_adds(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
     return seen
 
 
+@pytest.mark.slow
 def test_full_model_needs_fewer_attempts_than_guessing() -> None:
     level = push_level(block=False)
     full = [len(run_model(level, "full", FAST, np.random.default_rng(s))) for s in range(12)]
