@@ -27,8 +27,11 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _serve(db_url: str, experiment: Path, port: int, log: Path) -> subprocess.Popen[bytes]:
-    env = dict(os.environ, VTLAB_ADMIN_TOKEN=ADMIN, VTLAB_PLACEMENT_RATE="1000", VTLAB_PLACEMENT_BURST="1000")
+def _serve(db_url: str, experiment: Path, port: int, log: Path, token: str | None = ADMIN) -> subprocess.Popen[bytes]:
+    env = dict(os.environ, VTLAB_PLACEMENT_RATE="1000", VTLAB_PLACEMENT_BURST="1000")
+    env.pop("VTLAB_ADMIN_TOKEN", None)
+    if token is not None:
+        env["VTLAB_ADMIN_TOKEN"] = token
     cmd = [sys.executable, "-m", "vtlab.cli", "serve", "--database", db_url, "--experiment", str(experiment),
            "--levels", str(experiment.parent.parent), "--port", str(port), "--workers", "1"]
     # its own process group, so SIGKILL takes the simulation workers down with it, like a crashed machine
@@ -60,7 +63,13 @@ def test_sigkill_loses_no_acknowledged_attempt(db_url: str, tmp_path: Path) -> N
     port = _free_port()
     base = f"http://127.0.0.1:{port}"
     log = tmp_path / "serve.log"
-    proc = _serve(db_url, experiment, port, log)
+    proc = _serve(db_url, experiment, port, log, token=None)
+    # without VTLAB_ADMIN_TOKEN the server made one up and printed it, once
+    printed = [line for line in log.read_text().splitlines() if "experimenter token" in line]
+    assert len(printed) == 1
+    generated = printed[0].rsplit(" ", 1)[1]
+    assert len(generated) >= 43
+    assert httpx.get(f"{base}/api/admin/sessions", headers={"Authorization": f"Bearer {generated}"}).status_code == 200
     acked: dict[str, list[tuple[str, int]]] = {}
     stop = threading.Event()
     errors: list[str] = []
@@ -99,6 +108,7 @@ def test_sigkill_loses_no_acknowledged_attempt(db_url: str, tmp_path: Path) -> N
     assert len(acked) == 4 and sum(len(v) for v in acked.values()) >= 40
 
     proc = _serve(db_url, experiment, port, log)
+    assert sum("experimenter token" in line for line in log.read_text().splitlines()) == 1  # a set one is not shown
     try:
         with httpx.Client(base_url=base, timeout=10) as c:
             for token, attempts in acked.items():
