@@ -141,6 +141,7 @@ export class LevelScreen {
         this.draw();
       }
     });
+    this.on(c, 'keydown', (e) => this.key(e));
     this.on(this.el.reset, 'click', () => this.reset());
     this.on(this.el.next, 'click', () => this.next());
     this.on(window, 'resize', () => this.layout());
@@ -230,6 +231,33 @@ export class LevelScreen {
     const box = { left: r.left + c.clientLeft, top: r.top + c.clientTop, width: c.clientWidth, height: c.clientHeight };
     const [x, y] = clientToWorld(e.clientX, e.clientY, box, this.viewport);
     this.updateGhost(x, y);
+    this.draw();
+  }
+
+  /**
+   * Keyboard placement on the focused scene: arrow keys move the ghost (10 units, 1 with Shift),
+   * Enter or Space places the tool there.
+   */
+  key(e) {
+    const step = e.shiftKey ? 1 : 10;
+    const moves = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, step], ArrowDown: [0, -step] };
+    if (!(e.key in moves) && e.key !== 'Enter' && e.key !== ' ') return;
+    e.preventDefault();
+    if (!this.selected) {
+      this.say('Choose a tool first: click one of the three tools.', 'warn');
+      return;
+    }
+    const { width, height } = this.level.world;
+    const at = this.ghost ? [this.ghost.x, this.ghost.y] : [width / 2, height / 2];
+    if (e.key === 'Enter' || e.key === ' ') {
+      this.clickAt(at);
+      return;
+    }
+    const [dx, dy] = moves[e.key];
+    const x = Math.min(width, Math.max(0, at[0] + dx));
+    const y = Math.min(height, Math.max(0, at[1] + dy));
+    this.updateGhost(x, y);
+    this.say(`Tool at (${Math.round(x)}, ${Math.round(y)}): ${this.ghost.legal ? 'it can go here; press Enter to place it' : 'it cannot go here'}.`);
     this.draw();
   }
 

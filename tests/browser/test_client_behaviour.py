@@ -119,13 +119,31 @@ def test_touch_at_200_percent_zoom_with_the_keyboard(browser: Any, server: Serve
         assert size[0] == size[1] and size[2] == 2 * size[0], size
         screenshot(page, "13-zoom-200")
 
+        # the keyboard places a tool too: arrows move the ghost from the centre, Enter places, Enter on Reset resets
+        tool, fx, fy = levels.FAILING_PLACEMENT
+        page.focus(f"button.tool[data-tool={tool}]")
+        page.keyboard.press("Enter")
+        page.focus(SCENE)
+        for key, n in (("ArrowRight", round((fx - 300) / 10)), ("ArrowDown", round((300 - fy) / 10))):
+            for _ in range(n):
+                page.keyboard.press(key)
+        assert "can go here" in page.text_content("[data-role=status]")
+        page.keyboard.press("Enter")
+        wait_mode(page, "playing")
+        page.focus("[data-role=reset]")
+        page.keyboard.press("Enter")
+        wait_mode(page, "ready")
+        page.focus("button.tool[data-tool=obj1]")
+        page.keyboard.press("Enter")
+
         # a tap places the tool
         sol = levels.practice_level().solutions[0]
         px, py = page.evaluate(TO_PAGE, [sol.x, sol.y])
         page.touchscreen.tap(px, py)
         wait_mode(page, "shown")
         assert "Solved" in page.text_content("[data-role=status]")
-        row = attempts_of(server, state(server, page)["session_id"])[0]
+        first, row = sorted(attempts_of(server, state(server, page)["session_id"]), key=lambda r: int(r["AttemptNum"]))
+        assert (first["Tool"], float(first["PosX"]), float(first["PosY"])) == (tool, fx, fy), "keyboard steps are exact"
         # one CSS pixel is 600/size world units at this zoom
         tol = 1.5 * 600 / size[0]
         assert abs(float(row["PosX"]) - sol.x) <= tol and abs(float(row["PosY"]) - sol.y) <= tol, row
