@@ -102,6 +102,16 @@ class EventRecord(BaseModel):
     data_json: str = _d("event details as JSON")
 
 
+# Where each stored attempt column goes in the export: nothing the database records about an attempt is left
+# out of the attempts table (a test checks this against the ORM model).
+ATTEMPT_COLUMN_TO_FIELD = {
+    "attempt_num": "AttemptNum", "tool": "Tool", "x": "PosX", "y": "PosY", "client_time_ms": "Time",
+    "outcome": "SuccessPlace", "client_attempt_id": "attempt_id", "server_time": "server_time",
+    "elapsed_ms": "server_elapsed_ms", "remaining_ms": "remaining_ms", "success_time": "success_time_s",
+    "reward": "reward", "level_hash": "level_hash", "engine_version": "engine_version", "settings": "engine_settings",
+    "session_id": "ID", "trial_id": "Trial",
+}
+
 TABLES: dict[str, type[BaseModel]] = {"attempts": AttemptRecord, "sessions": SessionRecord, "events": EventRecord}
 
 

@@ -73,3 +73,12 @@ def test_json_export_and_offline_cli_agree(client, settings, tmp_path) -> None:
 def test_export_cli_explains_an_empty_database(tmp_path, capsys) -> None:
     assert vtlab(["export", "attempts", "--database", f"sqlite:///{tmp_path}/none.db", "--out", "-"]) == 2
     assert "vtlab db upgrade" in capsys.readouterr().err
+
+
+def test_every_stored_attempt_column_is_exported() -> None:
+    from server.models import AttemptRow
+    from server.records import ATTEMPT_COLUMN_TO_FIELD
+
+    stored = {c.name for c in AttemptRow.__table__.columns} - {"id"}
+    assert stored == set(ATTEMPT_COLUMN_TO_FIELD)
+    assert set(ATTEMPT_COLUMN_TO_FIELD.values()) <= set(header(AttemptRecord))
