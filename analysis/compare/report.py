@@ -95,12 +95,16 @@ def _write_csv(path: Path, rows: list[dict[str, object]]) -> Path:
     return path
 
 
-def _level_rows(human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes]]) -> list[dict[str, object]]:
+def _level_rows(human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes]],
+                comparisons: list[Comparison]) -> list[dict[str, object]]:
+    """Per level and variant: both sides' values, with 95 % bootstrap intervals on shared levels."""
+    cis = {c.variant: c for c in comparisons}
     rows: list[dict[str, object]] = []
     for variant, groups in models.items():
+        c = cis.get(variant)
         for lv in sorted(set(human) | set(groups)):
             h, m = human.get(lv), groups.get(lv)
-            rows.append({
+            row: dict[str, object] = {
                 "level": lv, "variant": variant,
                 "participants": len(h) if h else 0,
                 "human_attempts": h.mean_attempts if h else "", "human_accuracy": h.accuracy if h else "",
@@ -108,7 +112,15 @@ def _level_rows(human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes
                 "runs": len(m) if m else 0,
                 "model_attempts": m.mean_attempts if m else "", "model_accuracy": m.accuracy if m else "",
                 "model_auccess": auccess(m) if m else "",
-            })
+            }
+            if c is not None and lv in c.levels:
+                j = c.levels.index(lv)
+                for side, ci in (("human", c.human_level_ci), ("model", c.model_level_ci)):
+                    for measure in ("attempts", "accuracy"):
+                        if measure in ci:
+                            row[f"{side}_{measure}_low"] = float(ci[measure][0][j])
+                            row[f"{side}_{measure}_high"] = float(ci[measure][1][j])
+            rows.append(row)
     return rows
 
 
@@ -156,7 +168,7 @@ def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels
         report.notes.append(f"levels without model data: {', '.join(only_human)}")
 
     files = report.files
-    files.append(_write_csv(out / "levels.csv", _level_rows(human, models)))
+    files.append(_write_csv(out / "levels.csv", _level_rows(human, models, report.comparisons)))
     summary = []
     for row in ablation_rows(report.comparisons):
         cells: dict[str, object] = {"label": label(str(row["variant"]))}

@@ -49,6 +49,8 @@ def test_report_folder_holds_pictures_and_tables(tmp_path: Path, inputs: tuple[P
     per_level = _read(out / "levels.csv")
     row = next(r for r in per_level if r["level"] == "B" and r["variant"] == "full")
     assert float(row["human_attempts"]) == pytest.approx(16 / 3) and row["runs"] == "2"
+    assert float(row["human_attempts_low"]) <= 16 / 3 <= float(row["human_attempts_high"])
+    assert float(row["model_accuracy_low"]) == float(row["model_accuracy_high"]) == 1.0  # every run on B solved
     curve = [r for r in _read(out / "cumulative.csv") if r["group"] == "Human"]
     assert [int(r["k"]) for r in curve] == list(range(1, 11))
     text = (out / "report.md").read_text(encoding="utf-8")
