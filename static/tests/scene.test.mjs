@@ -69,3 +69,16 @@ test('drawScene draws through the viewport (recorded on a fake context)', () => 
   assert.deepEqual(arc.slice(1, 4), [150, 50, 5], 'the ball is drawn at its pose, y flipped, scaled');
   assert.ok(calls.some((c) => c[0] === 'moveTo' && c[1] === 0 && c[2] === 50), 'the forbidden region');
 });
+
+test('the instructions example is a well-formed trajectory of the example level', async () => {
+  const { DEMO_LEVEL, demoTrajectory } = await import('../js/demo.js');
+  const traj = demoTrajectory();
+  const n = traj.times.length;
+  assert.ok(n > 20);
+  for (const flat of Object.values(traj.bodies)) assert.equal(flat.length, 3 * n);
+  const scene = buildScene(DEMO_LEVEL);
+  assert.deepEqual(scene.bodies.map((b) => b.name).sort(), ['Ball', 'Cup', 'Ground', 'Ledge']);
+  // the ball ends inside the cup's points polygon
+  const [x, y] = traj.bodies.Ball.slice(-3);
+  assert.ok(x > 400 && x < 540 && y > 12 && y < 110, `${x}, ${y}`);
+});

@@ -161,6 +161,8 @@ def mixed_level_steps(page: Any, browser: Any, server: Server) -> float:
 def test_full_participant_run(browser: Any, server: Server, page: Any) -> None:
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    requested: list[str] = []
+    page.on("request", lambda r: requested.append(r.url))
     page.goto(server.url + "/?PROLIFIC_PID=e2e-1&STUDY_ID=study-1&SESSION_ID=sess-1")
     page.wait_for_selector("#screen-consent:not([hidden])")
     screenshot(page, "01-consent")
@@ -192,6 +194,8 @@ def test_full_participant_run(browser: Any, server: Server, page: Any) -> None:
     assert page.get_attribute("#completion-link", "href") == "https://example.invalid/complete?cc=BROWSER-OK"
     screenshot(page, "11-debrief")
     assert errors == []
+    foreign = [u for u in requested if not u.startswith(server.url) and not u.startswith(("data:", "blob:"))]
+    assert foreign == [], "every asset and request is served by vtlab itself"
 
     # the database holds exactly the three attempts, with the positions clicked and plausible times
     session_id = state(server, page)["session_id"]
