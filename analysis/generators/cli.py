@@ -20,8 +20,16 @@ class GenerateError(Exception):
     """A user error of the generate command (shown as one line, no traceback)."""
 
 
-def register_generate(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:  # type: ignore[type-arg]
-    """Add ``generate`` to the subparsers ``sub``; returns the new parser."""
+def register_generate(
+    sub: argparse._SubParsersAction,  # type: ignore[type-arg]
+    error: type[Exception] | None = None,
+) -> argparse.ArgumentParser:
+    """Add ``generate`` to the subparsers ``sub``; returns the new parser.
+
+    ``error``: the exception type the host CLI shows as a one-line user error (``vtlab`` passes
+    ``vtlab.cli.CommandError``); a GenerateError is re-raised as it. Wire ``vtlab levels generate``
+    with ``register_generate(levels_subparsers, error=CommandError)``.
+    """
     p = sub.add_parser(
         "generate",
         help="generate random solvable levels from a template",
@@ -35,7 +43,17 @@ def register_generate(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--levels", type=Path, default=Path("levels"), help="folder of the base levels (default: levels)")
     p.add_argument("--max-draws", type=int, default=None, help="give up after this many draws (default 20 n)")
     p.add_argument("--json", action="store_true", help="print the generation report as JSON")
-    p.set_defaults(func=run_generate)
+    if error is None:
+        p.set_defaults(func=run_generate)
+    else:
+
+        def run(args: argparse.Namespace) -> int:
+            try:
+                return run_generate(args)
+            except GenerateError as exc:
+                raise error(str(exc)) from None
+
+        p.set_defaults(func=run)
     return p
 
 

@@ -138,6 +138,12 @@ def test_register_generate_adds_a_working_subcommand(tmp_path: Path, capsys: pyt
     report = json.loads(capsys.readouterr().out)
     assert report["kept"] == 1 and report["template"] == "Basic"
     assert len(load_levels(tmp_path / "out")) == 1
+    # a host CLI gets user errors as its own exception type
+    hosted = argparse.ArgumentParser(prog="levels")
+    register_generate(hosted.add_subparsers(dest="cmd"), error=KeyError)
+    bad = hosted.parse_args(["generate", "Basic", "--n", "0", "--out", str(tmp_path / "x")])
+    with pytest.raises(KeyError, match="--n must be at least 1"):
+        bad.func(bad)
 
 
 def test_vtlab_generate_reports_user_errors_without_a_traceback(

@@ -14,13 +14,4 @@ from vtlab.cli import CommandError
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     from analysis.generators.cli import register_generate
 
-    register_generate(sub).set_defaults(func=run)
-
-
-def run(args: argparse.Namespace) -> int:
-    from analysis.generators.cli import GenerateError, run_generate
-
-    try:
-        return run_generate(args)
-    except GenerateError as exc:
-        raise CommandError(str(exc)) from None
+    register_generate(sub, error=CommandError)
