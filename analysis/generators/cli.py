@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from analysis.generators.generate import generate
+from analysis.generators.generate import GenerationReport, generate
 from analysis.generators.templates import TEMPLATES, get_template
 
 
@@ -68,7 +68,13 @@ def run_generate(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise GenerateError(str(exc)) from None
     bases = template.load_bases(args.levels)
-    _, report = generate(template, bases, args.n, args.seed, out=args.out, max_draws=args.max_draws)
+    step = max(1, args.n // 10)
+
+    def progress(r: GenerationReport) -> None:
+        if r.kept % step == 0 and r.kept < args.n:
+            print(f"{template.name}: {r.kept}/{args.n} levels ({r.draws} draws)", file=sys.stderr, flush=True)
+
+    _, report = generate(template, bases, args.n, args.seed, out=args.out, max_draws=args.max_draws, progress=progress)
     data = report.to_json()
     if args.json:
         print(json.dumps(data))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -169,8 +169,12 @@ def generate(
     seed: int,
     out: str | Path | None = None,
     max_draws: int | None = None,
+    progress: Callable[[GenerationReport], None] | None = None,
 ) -> tuple[list[Level], GenerationReport]:
-    """Generate ``n`` levels; with ``out``, write each as ``<id>.json`` plus ``_generation.json``."""
+    """Generate ``n`` levels; with ``out``, write each as ``<id>.json`` plus ``_generation.json``.
+
+    ``progress`` is called with the running report after every kept level.
+    """
     levels: list[Level] = []
     report = GenerationReport(template.name, seed)
     outdir = Path(out) if out is not None else None
@@ -180,6 +184,8 @@ def generate(
         levels.append(level)
         if outdir is not None:
             write_level(level, outdir / f"{level.id}.json")
+        if progress is not None:
+            progress(report)
     if outdir is not None:
         meta = report.to_json() | {"bases": {b.id: b.content_hash for b in bases}, "requested": n}
         # the leading underscore keeps load_levels from reading the manifest as a level
