@@ -77,6 +77,8 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if isinstance(exc.__cause__, _TooLarge):  # FastAPI wraps errors while reading the body in a 400
+            return error_response(413, "body_too_large", str(exc.__cause__), {"limit": exc.__cause__.limit})
         code = _HTTP_CODES.get(exc.status_code, "http_error")
         message = str(exc.detail) if exc.detail else code.replace("_", " ")
         if exc.status_code == 404:
@@ -122,7 +124,7 @@ class BodyLimit:
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.limit:
-                    raise _TooLarge()
+                    raise _TooLarge(self.limit)
             return message
 
         try:
@@ -137,4 +139,6 @@ class BodyLimit:
 
 
 class _TooLarge(Exception):
-    pass
+    def __init__(self, limit: int):
+        super().__init__(f"the request body is over the limit of {limit} bytes")
+        self.limit = limit

@@ -136,3 +136,26 @@ def test_a_changed_level_or_another_experiment_is_refused_not_mixed(db_url, samp
         assert_error(c.get(p.url()), 409, "other_experiment")
         p.client = c
         assert_error(p.post("/placements", GOOD), 409, "other_experiment")
+
+
+def test_oversized_streamed_body_without_length_is_refused(client) -> None:
+    p = Participant.start(client)
+
+    def chunks():
+        yield b'{"events": [{"type": "other", "data": {"blob": "'
+        for _ in range(100):
+            yield b"x" * 1000
+        yield b'"}}]}'
+
+    r = client.post(p.url("/events"), content=chunks(), headers={"Content-Type": "application/json"})
+    assert_error(r, 413, "body_too_large")
+
+
+def test_rate_limiter_refills() -> None:
+    from server.context import RateLimiter
+
+    lim = RateLimiter(rate=2.0, burst=2)
+    assert lim.take(1, 0.0) == 0 and lim.take(1, 0.0) == 0
+    assert lim.take(1, 0.0) == pytest.approx(0.5)
+    assert lim.take(1, 0.5) == 0  # half a second later one token is back
+    assert lim.take(2, 0.5) == 0  # buckets are per session
