@@ -157,9 +157,9 @@ def stop_server(server: Server) -> None:
         server.process.wait()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """A real `vtlab serve` for the module's tests."""
+    """One real `vtlab serve` for all browser tests (each test uses its own participant and session)."""
     try:
         srv = start_server(tmp_path_factory.mktemp("vtlab-serve"))
     except RuntimeError as exc:
