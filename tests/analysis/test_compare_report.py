@@ -95,3 +95,13 @@ def test_cli_reports_bad_rows_without_traceback(tmp_path: Path, inputs: tuple[Pa
     code = main(["analysis", "compare", "--human", str(tmp_path / "missing.csv"), "--model", str(models[0]),
                  "--out", str(tmp_path / "o")])
     assert code == 2 and "no such file" in capsys.readouterr().err
+
+
+def test_no_shared_levels_is_reported_not_a_crash(tmp_path: Path) -> None:
+    human = data.write_human(tmp_path / "human.csv")
+    rows = [{**r, "Trial": "X"} for r in data.model_rows() if r["Trial"] == "A"]
+    model = data.write_csv(tmp_path / "other.csv", rows)
+    report = build_report(human, [model], tmp_path / "out", reps=10, heatmap_levels=[])
+    assert any("levels without human data" in n and "X" in n for n in report.notes)
+    assert any("r is undefined" in n for n in report.notes)
+    assert (tmp_path / "out" / "cumulative.png").exists() and (tmp_path / "out" / "report.md").exists()
