@@ -97,9 +97,18 @@ class FitResult:
 class Fitter:
     """Evaluates parameter points on levels (cached, in parallel) for the search strategies."""
 
-    def __init__(self, levels: Mapping[str, Level], firsts: Mapping[str, list[tuple[str, float, float]]], *,
-                 base: ModelParams = DEFAULT_PARAMS, n_samples: int = 100, seed: int = 0, workers: int = 1,
-                 density: DensitySettings = DEFAULT_DENSITY, progress: bool = False):
+    def __init__(
+        self,
+        levels: Mapping[str, Level],
+        firsts: Mapping[str, list[tuple[str, float, float]]],
+        *,
+        base: ModelParams = DEFAULT_PARAMS,
+        n_samples: int = 100,
+        seed: int = 0,
+        workers: int = 1,
+        density: DensitySettings = DEFAULT_DENSITY,
+        progress: bool = False,
+    ):
         self.levels = {lv: levels[lv] for lv in sorted(firsts) if lv in levels}
         if not self.levels:
             raise ValueError("no level with both a level file and people's first placements")
@@ -119,16 +128,24 @@ class Fitter:
     def evaluate(self, points: Sequence[Point]) -> list[float]:
         """Total log-likelihood of each point (new points are computed, in parallel)."""
         todo = [p for p in dict.fromkeys(points) if p not in self.surface]
-        tasks = [EvalTask(self.levels[lv], self.params(p), self.firsts[lv], self.n_samples, self.seed, self.density)
-                 for p in todo for lv in self.levels]
+        tasks = [
+            EvalTask(self.levels[lv], self.params(p), self.firsts[lv], self.n_samples, self.seed, self.density)
+            for p in todo
+            for lv in self.levels
+        ]
         values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=self.progress, desc="fit"))
         for p in todo:
             self.surface[p] = {lv: next(values) for lv in self.levels}
         return [float(sum(self.surface[p].values())) for p in points]
 
     def _result(self, best: Point, sweeps: list[tuple[int, str, list[float], list[float]]]) -> FitResult:
-        return FitResult(dict(zip(FIT_PARAMS, best, strict=True)), float(sum(self.surface[best].values())),
-                         sum(len(f) for f in self.firsts.values()), dict(self.surface), sweeps)
+        return FitResult(
+            dict(zip(FIT_PARAMS, best, strict=True)),
+            float(sum(self.surface[best].values())),
+            sum(len(f) for f in self.firsts.values()),
+            dict(self.surface),
+            sweeps,
+        )
 
     def coordinate(self, grid: Mapping[str, Sequence[float]], rounds: int = 2) -> FitResult:
         """Sweep each parameter over its grid in turn, keeping the best; stop early when a round changes nothing."""
@@ -139,7 +156,7 @@ class Fitter:
             moved = False
             for i, name in enumerate(FIT_PARAMS):
                 xs = sorted(set(float(v) for v in grid.get(name, ())) | {current[i]})
-                points = [current[:i] + (x,) + current[i + 1:] for x in xs]
+                points = [current[:i] + (x,) + current[i + 1 :] for x in xs]
                 lls = self.evaluate(points)
                 sweeps.append((rnd, name, xs, lls))
                 j = int(np.argmax(lls))
@@ -157,7 +174,9 @@ class Fitter:
         return self._result(points[int(np.argmax(lls))], [])
 
 
-def parse_grid(specs: Sequence[str], base: Mapping[str, Sequence[float]] = DEFAULT_GRID) -> dict[str, tuple[float, ...]]:
+def parse_grid(
+    specs: Sequence[str], base: Mapping[str, Sequence[float]] = DEFAULT_GRID
+) -> dict[str, tuple[float, ...]]:
     """``name=v1,v2,...`` options on top of ``base``; ValueError naming the bad one."""
     grid = {k: tuple(v) for k, v in base.items()}
     for spec in specs:
@@ -179,9 +198,14 @@ def surface_rows(result: FitResult) -> list[dict[str, Any]]:
     rows = []
     for point, per_level in sorted(result.surface.items(), key=lambda kv: -sum(kv[1].values())):
         total = float(sum(per_level.values()))
-        rows.append({**dict(zip(FIT_PARAMS, point, strict=True)), "log_lik": total,
-                     "mean_log_lik": total / max(1, result.n_placements),
-                     **{f"log_lik_{lv}": v for lv, v in per_level.items()}})
+        rows.append(
+            {
+                **dict(zip(FIT_PARAMS, point, strict=True)),
+                "log_lik": total,
+                "mean_log_lik": total / max(1, result.n_placements),
+                **{f"log_lik_{lv}": v for lv, v in per_level.items()},
+            }
+        )
     return rows
 
 
@@ -214,8 +238,10 @@ def write_fit(result: FitResult, out: Path) -> list[Path]:
     from analysis.sessions.summary import write_csv
 
     fitted = [{"parameter": n, "value": v} for n, v in result.best.items()]
-    fitted += [{"parameter": "log_lik", "value": result.best_log_lik},
-               {"parameter": "first_placements", "value": result.n_placements}]
+    fitted += [
+        {"parameter": "log_lik", "value": result.best_log_lik},
+        {"parameter": "first_placements", "value": result.n_placements},
+    ]
     paths = [write_csv(out / "fitted.csv", fitted), write_csv(out / "surface.csv", surface_rows(result))]
     if result.sweeps:
         paths.append(plot_sweeps(result, out / "surface.png"))
@@ -225,18 +251,33 @@ def write_fit(result: FitResult, out: Path) -> list[Path]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``vtlab model fit`` (for the command module that registers it)."""
     p.add_argument("--human", type=Path, required=True, help="human attempts CSV (published layout or export)")
-    p.add_argument("--levels", type=Path, action="append", required=True,
-                   help="folder of level files, vtlab or original format (may be repeated)")
+    p.add_argument(
+        "--levels",
+        type=Path,
+        action="append",
+        required=True,
+        help="folder of level files, vtlab or original format (may be repeated)",
+    )
     p.add_argument("--level", action="append", default=None, metavar="ID", help="only these levels")
     p.add_argument("--method", choices=("coordinate", "grid"), default="coordinate")
-    p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
-                   help=f"values to try for a parameter (defaults: {'; '.join(f'{k}={v}' for k, v in DEFAULT_GRID.items())})")
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=V1,V2,...",
+        help=f"values to try for a parameter (defaults: {'; '.join(f'{k}={v}' for k, v in DEFAULT_GRID.items())})",
+    )
     p.add_argument("--rounds", type=int, default=2, help="coordinate-search rounds (default 2)")
     p.add_argument("--samples", type=int, default=100, help="model first placements per level and point")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
-                   help="fixed model parameter (the starting point for the fitted ones)")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=None,
+        metavar="NAME=VALUE",
+        help="fixed model parameter (the starting point for the fitted ones)",
+    )
     p.add_argument("--out", type=Path, default=Path("model-fit"), help="folder for the results (default model-fit)")
     p.add_argument("--no-progress", action="store_true")
 
@@ -267,13 +308,22 @@ def main(args: argparse.Namespace) -> int:
     for note in table_notes + problems + ([f"no level file for {', '.join(skipped)}: left out"] if skipped else []):
         print(f"note: {note}")
     try:
-        fitter = Fitter(levels, firsts, base=base, n_samples=args.samples, seed=args.seed, workers=workers,
-                        progress=not args.no_progress)
+        fitter = Fitter(
+            levels,
+            firsts,
+            base=base,
+            n_samples=args.samples,
+            seed=args.seed,
+            workers=workers,
+            progress=not args.no_progress,
+        )
     except ValueError as exc:
         raise CommandError(str(exc)) from None
     result = fitter.coordinate(grid, args.rounds) if args.method == "coordinate" else fitter.full_grid(grid)
-    print(f"fitted on {result.n_placements} first placements, {len(fitter.levels)} level(s), "
-          f"{len(result.surface)} points: log-likelihood {result.best_log_lik:.2f}")
+    print(
+        f"fitted on {result.n_placements} first placements, {len(fitter.levels)} level(s), "
+        f"{len(result.surface)} points: log-likelihood {result.best_log_lik:.2f}"
+    )
     for name, value in result.best.items():
         print(f"  {name} = {value:g}")
     for path in write_fit(result, args.out):

@@ -37,8 +37,20 @@ def write_people(path: Path, records: list) -> None:
         w = csv.writer(f)
         w.writerow(HUMAN)
         for r in records:
-            w.writerow([f"s{r.idx}", r.trial, r.attempt_num, r.tool, r.pos_x, r.pos_y, 1000 * (r.attempt_num + 1),
-                        (r.trial, r.idx) in solved, 1, r.success])
+            w.writerow(
+                [
+                    f"s{r.idx}",
+                    r.trial,
+                    r.attempt_num,
+                    r.tool,
+                    r.pos_x,
+                    r.pos_y,
+                    1000 * (r.attempt_num + 1),
+                    (r.trial, r.idx) in solved,
+                    1,
+                    r.success,
+                ]
+            )
 
 
 def main() -> None:
@@ -62,12 +74,20 @@ def main() -> None:
     write_records(args.out / "guess.csv", guess)
 
     t = time.perf_counter()
-    report = build_report(args.out / "people.csv", [args.out / "full.csv", args.out / "guess.csv"], args.out / "report",
-                          levels_dirs=[args.levels], reps=1000, seed=0)
+    report = build_report(
+        args.out / "people.csv",
+        [args.out / "full.csv", args.out / "guess.csv"],
+        args.out / "report",
+        levels_dirs=[args.levels],
+        reps=1000,
+        seed=0,
+    )
     print(f"compare (1000 reps, {len(report.files)} files): {time.perf_counter() - t:.1f} s")
     for c in report.comparisons:
-        print(f"  {c.variant}: placements {c.mean_attempts.fmt() if c.mean_attempts else 'n/a'}, "
-              f"RMSE {c.rmse['attempts'].fmt()}, r(accuracy) {c.r['accuracy'].fmt()}")
+        print(
+            f"  {c.variant}: placements {c.mean_attempts.fmt() if c.mean_attempts else 'n/a'}, "
+            f"RMSE {c.rmse['attempts'].fmt()}, r(accuracy) {c.r['accuracy'].fmt()}"
+        )
 
     rows = read_human(args.out / "people.csv")
     by_level = {lv.id: lv for lv in levels}
@@ -76,8 +96,10 @@ def main() -> None:
         t = time.perf_counter()
         scores = score_session(by_level[levels[0].id], session, variant, n_samples=20, rng=np.random.default_rng(0))
         dt = (time.perf_counter() - t) / max(1, len(scores))
-        print(f"sessions, {variant}, 20 samples: {dt:.2f} s per predicted placement "
-              f"(mean log-lik {np.mean([s.log_lik for s in scores]):.2f})")
+        print(
+            f"sessions, {variant}, 20 samples: {dt:.2f} s per predicted placement "
+            f"(mean log-lik {np.mean([s.log_lik for s in scores]):.2f})"
+        )
 
     firsts = first_placements(rows)
     t = time.perf_counter()

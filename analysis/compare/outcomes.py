@@ -143,8 +143,9 @@ def solving_actions(rows: Iterable[ModelAttempt]) -> dict[str, list[ModelAttempt
     return out
 
 
-def human_first_and_solving(rows: Iterable[HumanAttempt]) -> tuple[dict[str, list[HumanAttempt]],
-                                                                   dict[str, list[HumanAttempt]]]:
+def human_first_and_solving(
+    rows: Iterable[HumanAttempt],
+) -> tuple[dict[str, list[HumanAttempt]], dict[str, list[HumanAttempt]]]:
     """Per level: each participant's first placement, and their first successful placement."""
     first: dict[tuple[str, str], HumanAttempt] = {}
     solving: dict[tuple[str, str], HumanAttempt] = {}

@@ -72,8 +72,9 @@ def scatter(cmp: Comparison, path: Path) -> Path:
     return _save(fig, path)
 
 
-def cumulative(human: Mapping[str, Outcomes], models: Mapping[str, Mapping[str, Outcomes]], levels: list[str],
-               path: Path) -> Path:
+def cumulative(
+    human: Mapping[str, Outcomes], models: Mapping[str, Mapping[str, Outcomes]], levels: list[str], path: Path
+) -> Path:
     """Share of levels' players solved after k placements (k = 1..10), averaged over ``levels``."""
     fig = _figure(6, 4.5)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.12, top=0.9)
@@ -93,8 +94,14 @@ def cumulative(human: Mapping[str, Outcomes], models: Mapping[str, Mapping[str, 
     return _save(fig, path)
 
 
-def _heat_panel(ax: Axes, level: Level | None, world: tuple[float, float], model: Sequence[ModelAttempt],
-                human: Sequence[HumanAttempt], title: str) -> None:
+def _heat_panel(
+    ax: Axes,
+    level: Level | None,
+    world: tuple[float, float],
+    model: Sequence[ModelAttempt],
+    human: Sequence[HumanAttempt],
+    title: str,
+) -> None:
     w, h = world
     if level is not None:
         draw_scene(ax, level)
@@ -110,8 +117,17 @@ def _heat_panel(ax: Axes, level: Level | None, world: tuple[float, float], model
         pts = [(r.PosX, r.PosY) for r in human if r.Tool == tool]
         if pts:
             px, py = zip(*pts, strict=True)
-            ax.scatter(px, py, marker=TOOL_MARKERS[i % len(TOOL_MARKERS)], s=18, facecolors="none",
-                       edgecolors="tab:cyan", linewidths=1, zorder=2, label=f"people, {tool}")
+            ax.scatter(
+                px,
+                py,
+                marker=TOOL_MARKERS[i % len(TOOL_MARKERS)],
+                s=18,
+                facecolors="none",
+                edgecolors="tab:cyan",
+                linewidths=1,
+                zorder=2,
+                label=f"people, {tool}",
+            )
     ax.set_xlim(0, w)
     ax.set_ylim(0, h)
     ax.set_aspect("equal")
@@ -120,9 +136,16 @@ def _heat_panel(ax: Axes, level: Level | None, world: tuple[float, float], model
         ax.legend(fontsize=6, loc="upper right")
 
 
-def heatmap(level_id: str, variant: str, level: Level | None, model_first: Sequence[ModelAttempt],
-            model_solving: Sequence[ModelAttempt], human_first: Sequence[HumanAttempt],
-            human_solving: Sequence[HumanAttempt], path: Path) -> Path:
+def heatmap(
+    level_id: str,
+    variant: str,
+    level: Level | None,
+    model_first: Sequence[ModelAttempt],
+    model_solving: Sequence[ModelAttempt],
+    human_first: Sequence[HumanAttempt],
+    human_solving: Sequence[HumanAttempt],
+    path: Path,
+) -> Path:
     """Two panels over the scene: the model's first actions with people's first placements, and the
     model's solving actions with people's solving placements."""
     world = (level.world.width, level.world.height) if level is not None else (600.0, 600.0)

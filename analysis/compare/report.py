@@ -41,8 +41,15 @@ from game.level import Level
 
 DEFAULT_HEATMAPS = 4
 # quoted from the model reference (ssr-model.md §1), to read the table above against
-PUBLISHED = ("Human 4.48", "Full 4.88 / 2.17 / 0.75", "P+S 4.86 / 2.35 / 0.59", "P+M 6.46 / 2.74 / 0.65",
-             "S+M 5.83 / 2.81 / 0.70", "Prior 8.2 / 4.6 / 0.60", "Guess 8.85 / 4.87 / 0.67")
+PUBLISHED = (
+    "Human 4.48",
+    "Full 4.88 / 2.17 / 0.75",
+    "P+S 4.86 / 2.35 / 0.59",
+    "P+M 6.46 / 2.74 / 0.65",
+    "S+M 5.83 / 2.81 / 0.70",
+    "Prior 8.2 / 4.6 / 0.60",
+    "Guess 8.85 / 4.87 / 0.67",
+)
 
 
 @dataclass
@@ -95,8 +102,9 @@ def _write_csv(path: Path, rows: list[dict[str, object]]) -> Path:
     return path
 
 
-def _level_rows(human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes]],
-                comparisons: list[Comparison]) -> list[dict[str, object]]:
+def _level_rows(
+    human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes]], comparisons: list[Comparison]
+) -> list[dict[str, object]]:
     """Per level and variant: both sides' values, with 95 % bootstrap intervals on shared levels."""
     cis = {c.variant: c for c in comparisons}
     rows: list[dict[str, object]] = []
@@ -105,12 +113,16 @@ def _level_rows(human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes
         for lv in sorted(set(human) | set(groups)):
             h, m = human.get(lv), groups.get(lv)
             row: dict[str, object] = {
-                "level": lv, "variant": variant,
+                "level": lv,
+                "variant": variant,
                 "participants": len(h) if h else 0,
-                "human_attempts": h.mean_attempts if h else "", "human_accuracy": h.accuracy if h else "",
-                "human_accuracy10": h.accuracy_within if h else "", "human_auccess": auccess(h) if h else "",
+                "human_attempts": h.mean_attempts if h else "",
+                "human_accuracy": h.accuracy if h else "",
+                "human_accuracy10": h.accuracy_within if h else "",
+                "human_auccess": auccess(h) if h else "",
                 "runs": len(m) if m else 0,
-                "model_attempts": m.mean_attempts if m else "", "model_accuracy": m.accuracy if m else "",
+                "model_attempts": m.mean_attempts if m else "",
+                "model_accuracy": m.accuracy if m else "",
                 "model_auccess": auccess(m) if m else "",
             }
             if c is not None and lv in c.levels:
@@ -138,9 +150,18 @@ def _fmt(v: object) -> str:
     return "" if v is None else str(v)
 
 
-def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels_dirs: list[Path] | None = None,
-                 heatmap_levels: list[str] | None = None, reps: int = 1000, seed: int = 0,
-                 pictures: bool = True, kinds: list[str] | None = None) -> Report:
+def build_report(
+    human_path: Path,
+    model_paths: list[Path],
+    out: Path,
+    *,
+    levels_dirs: list[Path] | None = None,
+    heatmap_levels: list[str] | None = None,
+    reps: int = 1000,
+    seed: int = 0,
+    pictures: bool = True,
+    kinds: list[str] | None = None,
+) -> Report:
     """Compare every model variant in ``model_paths`` with the people in ``human_path``; write into ``out``.
 
     levels_dirs: folders of level files (vtlab or original format) to draw the scenes under heat maps.
@@ -193,8 +214,14 @@ def build_report(human_path: Path, model_paths: list[Path], out: Path, *, levels
     return report
 
 
-def _heatmaps(report: Report, human_rows: list[HumanAttempt], model_rows: dict[str, list[ModelAttempt]], all_levels: list[str],
-              levels_dirs: list[Path] | None, chosen: list[str] | None) -> list[Path]:
+def _heatmaps(
+    report: Report,
+    human_rows: list[HumanAttempt],
+    model_rows: dict[str, list[ModelAttempt]],
+    all_levels: list[str],
+    levels_dirs: list[Path] | None,
+    chosen: list[str] | None,
+) -> list[Path]:
     scenes: dict[str, Level] = {}
     if levels_dirs:
         scenes, problems = load_level_dirs(levels_dirs)
@@ -213,39 +240,90 @@ def _heatmaps(report: Report, human_rows: list[HumanAttempt], model_rows: dict[s
             if not level_rows and lv not in h_first:
                 continue
             path = report.out / f"heatmap_{_slug(lv)}_{_slug(variant)}.png"
-            paths.append(plots.heatmap(lv, variant, scenes.get(lv), first_actions(level_rows).get(lv, []),
-                                       solving_actions(level_rows).get(lv, []), h_first.get(lv, []),
-                                       h_solving.get(lv, []), path))
+            paths.append(
+                plots.heatmap(
+                    lv,
+                    variant,
+                    scenes.get(lv),
+                    first_actions(level_rows).get(lv, []),
+                    solving_actions(level_rows).get(lv, []),
+                    h_first.get(lv, []),
+                    h_solving.get(lv, []),
+                    path,
+                )
+            )
     return paths
 
 
 def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: int, seed: int) -> Path:
-    lines = ["# Model-human comparison", "",
-             f"People: `{human_path}`. Models: {', '.join(f'`{p}`' for p in model_paths)}.",
-             f"Intervals: 95 % bootstrap, participants and model runs resampled within each level, "
-             f"{reps} repetitions, seed {seed}. Model attempts = min(TotalAttempts, {MAX_ATTEMPTS}); human "
-             "attempts = placements up to and including the first success (all if never solved).", ""]
+    lines = [
+        "# Model-human comparison",
+        "",
+        f"People: `{human_path}`. Models: {', '.join(f'`{p}`' for p in model_paths)}.",
+        f"Intervals: 95 % bootstrap, participants and model runs resampled within each level, "
+        f"{reps} repetitions, seed {seed}. Model attempts = min(TotalAttempts, {MAX_ATTEMPTS}); human "
+        "attempts = placements up to and including the first success (all if never solved).",
+        "",
+    ]
     if report.notes:
         lines += ["## Notes", ""] + [f"- {n}" for n in report.notes] + [""]
     rows = ablation_rows(report.comparisons)
     lines += ["## Ablation table", ""]
-    header = ["variant", "levels", "placements", "RMSE placements", "r placements", "r accuracy",
-              "RMSE accuracy", "r solved within 10", "AUCCESS"]
-    keys = ["variant", "levels", "mean_attempts", "rmse_attempts", "r_attempts", "r_accuracy", "rmse_accuracy",
-            "r_accuracy10", "auccess"]
+    header = [
+        "variant",
+        "levels",
+        "placements",
+        "RMSE placements",
+        "r placements",
+        "r accuracy",
+        "RMSE accuracy",
+        "r solved within 10",
+        "AUCCESS",
+    ]
+    keys = [
+        "variant",
+        "levels",
+        "mean_attempts",
+        "rmse_attempts",
+        "r_attempts",
+        "r_accuracy",
+        "rmse_accuracy",
+        "r_accuracy10",
+        "auccess",
+    ]
     body = [[label(str(r["variant"]))] + [_fmt(r.get(k)) for k in keys[1:]] for r in rows]
     lines += _md_table(header, body) + [""]
     lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv).", ""]
-    lines += ["For orientation, the published results (Allen, Smith & Tenenbaum, workshop version, 20 levels; "
-              "placements / RMSE of placements / accuracy r): " + "; ".join(PUBLISHED) + ".", ""]
+    lines += [
+        "For orientation, the published results (Allen, Smith & Tenenbaum, workshop version, 20 levels; "
+        "placements / RMSE of placements / accuracy r): " + "; ".join(PUBLISHED) + ".",
+        "",
+    ]
     lines += ["## Per level", ""]
     for c in report.comparisons:
         lines += [f"### {c.variant}", ""]
-        body = [[lv, f"{c.human['attempts'][i]:.2f}", f"{c.model['attempts'][i]:.2f}",
-                 f"{c.human['accuracy'][i]:.2f}", f"{c.human['accuracy10'][i]:.2f}", f"{c.model['accuracy'][i]:.2f}"]
-                for i, lv in enumerate(c.levels)]
-        lines += _md_table(["level", "people placements", "model placements", "people accuracy",
-                            "people solved within 10", "model accuracy"], body) + [""]
+        body = [
+            [
+                lv,
+                f"{c.human['attempts'][i]:.2f}",
+                f"{c.model['attempts'][i]:.2f}",
+                f"{c.human['accuracy'][i]:.2f}",
+                f"{c.human['accuracy10'][i]:.2f}",
+                f"{c.model['accuracy'][i]:.2f}",
+            ]
+            for i, lv in enumerate(c.levels)
+        ]
+        lines += _md_table(
+            [
+                "level",
+                "people placements",
+                "model placements",
+                "people accuracy",
+                "people solved within 10",
+                "model accuracy",
+            ],
+            body,
+        ) + [""]
     lines += ["## Pictures", ""]
     for p in report.files:
         if p.suffix == ".png":

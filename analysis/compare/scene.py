@@ -66,7 +66,6 @@ def _draw_polygons(ax: Axes, level: Level) -> None:
         elif isinstance(obj, Segment):
             ax.plot([obj.p1[0], obj.p2[0]], [obj.p1[1], obj.p2[1]], color=colour, linewidth=2, **kw)
         elif isinstance(obj, Container):
-            ax.add_patch(Polygon(obj.points, closed=True, color=_colour(obj.inner_color, "green"), alpha=0.3,
-                                 zorder=0))
+            ax.add_patch(Polygon(obj.points, closed=True, color=_colour(obj.inner_color, "green"), alpha=0.3, zorder=0))
             xs, ys = zip(*obj.points, strict=True)
             ax.plot(xs, ys, color=_colour(obj.outer_color, "black"), linewidth=2, **kw)

@@ -61,8 +61,9 @@ def pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.asarray(np.where(ok, num / denom, np.nan))
 
 
-def resample_levels(groups: Mapping[str, Outcomes], levels: list[str], measure: str, reps: int,
-                    rng: np.random.Generator) -> np.ndarray:
+def resample_levels(
+    groups: Mapping[str, Outcomes], levels: list[str], measure: str, reps: int, rng: np.random.Generator
+) -> np.ndarray:
     """Bootstrap level values: shape (reps, len(levels)), players resampled within each level."""
     out = np.empty((reps, len(levels)))
     for j, level in enumerate(levels):
@@ -103,7 +104,7 @@ class Comparison:
 
     variant: str
     levels: list[str]
-    human: dict[str, np.ndarray]   # measure -> level values
+    human: dict[str, np.ndarray]  # measure -> level values
     model: dict[str, np.ndarray]
     rmse: dict[str, Estimate] = field(default_factory=dict)
     r: dict[str, Estimate] = field(default_factory=dict)
@@ -120,17 +121,26 @@ def common_levels(human: Mapping[str, Outcomes], model: Mapping[str, Outcomes]) 
     return sorted(set(human) & set(model))
 
 
-def compare(human: Mapping[str, Outcomes], model: Mapping[str, Outcomes], variant: str = "model", *,
-            reps: int = 1000, seed: int = 0) -> Comparison:
+def compare(
+    human: Mapping[str, Outcomes],
+    model: Mapping[str, Outcomes],
+    variant: str = "model",
+    *,
+    reps: int = 1000,
+    seed: int = 0,
+) -> Comparison:
     """RMSE and Pearson r across levels for every measure, with 95 % bootstrap intervals.
 
     The same ``seed`` gives the same intervals. Human resamples depend only on the seed, so
     several variants compared with one seed share them.
     """
     levels = common_levels(human, model)
-    cmp = Comparison(variant, levels,
-                     human={m: np.array([level_value(human[lv], m) for lv in levels]) for m in MEASURES},
-                     model={m: np.array([level_value(model[lv], m) for lv in levels]) for m in MEASURES})
+    cmp = Comparison(
+        variant,
+        levels,
+        human={m: np.array([level_value(human[lv], m) for lv in levels]) for m in MEASURES},
+        model={m: np.array([level_value(model[lv], m) for lv in levels]) for m in MEASURES},
+    )
     if not levels:
         return cmp
     # separate streams, so human resamples do not depend on how many model runs there are
@@ -142,8 +152,12 @@ def compare(human: Mapping[str, Outcomes], model: Mapping[str, Outcomes], varian
         h, mo = cmp.human[m], cmp.model[m]
         cmp.rmse[m] = _interval(float(rmse(h, mo)), rmse(hb, mb))
         cmp.r[m] = _interval(float(pearson(h, mo)), pearson(hb, mb))
-        cmp.human_level_ci[m] = np.percentile(hb, [2.5, 97.5], axis=0) if reps > 0 else np.full((2, len(levels)), np.nan)
-        cmp.model_level_ci[m] = np.percentile(mb, [2.5, 97.5], axis=0) if reps > 0 else np.full((2, len(levels)), np.nan)
+        cmp.human_level_ci[m] = (
+            np.percentile(hb, [2.5, 97.5], axis=0) if reps > 0 else np.full((2, len(levels)), np.nan)
+        )
+        cmp.model_level_ci[m] = (
+            np.percentile(mb, [2.5, 97.5], axis=0) if reps > 0 else np.full((2, len(levels)), np.nan)
+        )
         if m == "attempts":
             cmp.mean_attempts = _interval(float(mo.mean()), mb.mean(axis=1))
             cmp.human_mean_attempts = _interval(float(h.mean()), hb.mean(axis=1))
@@ -177,8 +191,17 @@ def mean_auccess(groups: Mapping[str, Outcomes], levels: list[str]) -> float:
     return float(np.mean([auccess(groups[lv]) for lv in levels])) if levels else float("nan")
 
 
-ABLATION_COLUMNS = ("variant", "levels", "mean_attempts", "rmse_attempts", "r_attempts", "r_accuracy",
-                    "rmse_accuracy", "r_accuracy10", "auccess")
+ABLATION_COLUMNS = (
+    "variant",
+    "levels",
+    "mean_attempts",
+    "rmse_attempts",
+    "r_attempts",
+    "r_accuracy",
+    "rmse_accuracy",
+    "r_accuracy10",
+    "auccess",
+)
 
 
 def ablation_rows(comparisons: list[Comparison]) -> list[dict[str, object]]:
@@ -188,13 +211,26 @@ def ablation_rows(comparisons: list[Comparison]) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = []
     if comparisons and comparisons[0].human_mean_attempts is not None:
         c0 = comparisons[0]
-        rows.append({"variant": "Human", "levels": len(c0.levels), "mean_attempts": c0.human_mean_attempts,
-                     "auccess": c0.human_auccess})
+        rows.append(
+            {
+                "variant": "Human",
+                "levels": len(c0.levels),
+                "mean_attempts": c0.human_mean_attempts,
+                "auccess": c0.human_auccess,
+            }
+        )
     for c in comparisons:
-        rows.append({
-            "variant": c.variant, "levels": len(c.levels), "mean_attempts": c.mean_attempts,
-            "rmse_attempts": c.rmse.get("attempts"), "r_attempts": c.r.get("attempts"),
-            "r_accuracy": c.r.get("accuracy"), "rmse_accuracy": c.rmse.get("accuracy"),
-            "r_accuracy10": c.r.get("accuracy10"), "auccess": c.auccess,
-        })
+        rows.append(
+            {
+                "variant": c.variant,
+                "levels": len(c.levels),
+                "mean_attempts": c.mean_attempts,
+                "rmse_attempts": c.rmse.get("attempts"),
+                "r_attempts": c.r.get("attempts"),
+                "r_accuracy": c.r.get("accuracy"),
+                "rmse_accuracy": c.rmse.get("accuracy"),
+                "r_accuracy10": c.r.get("accuracy10"),
+                "auccess": c.auccess,
+            }
+        )
     return rows

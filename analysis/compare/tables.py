@@ -22,8 +22,18 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 
-HUMAN_COLUMNS = ("ID", "Trial", "AttemptNum", "Tool", "PosX", "PosY", "Time", "SuccessTrial", "TrialOrder",
-                 "SuccessPlace")
+HUMAN_COLUMNS = (
+    "ID",
+    "Trial",
+    "AttemptNum",
+    "Tool",
+    "PosX",
+    "PosY",
+    "Time",
+    "SuccessTrial",
+    "TrialOrder",
+    "SuccessPlace",
+)
 MODEL_COLUMNS = ("Trial", "Idx", "AttemptNum", "TotalAttempts", "Tool", "PosX", "PosY")
 MODEL_OPTIONAL = ("variant", "seed", "success", "reward")
 # a model run stops after 10 real attempts; TotalAttempts = 11 marks a run that never solved the level
@@ -130,13 +140,17 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
             raise TableError(f"{path}: the file is empty; expected a header line {','.join(required)}")
         missing = [c for c in required if c not in header]
         if missing:
-            raise TableError(f"{path}:1: missing column(s) {', '.join(missing)}; expected a header with "
-                             f"{','.join(required)} (found {','.join(h or '?' for h in header)})")
+            raise TableError(
+                f"{path}:1: missing column(s) {', '.join(missing)}; expected a header with "
+                f"{','.join(required)} (found {','.join(h or '?' for h in header)})"
+            )
         try:
             for row in reader:
                 if None in row:  # more cells than header columns
-                    raise TableError(f"{path}:{reader.line_num}: {len(header) + len(row[None])} cells for "
-                                     f"{len(header)} columns; check for an unquoted comma")
+                    raise TableError(
+                        f"{path}:{reader.line_num}: {len(header) + len(row[None])} cells for "
+                        f"{len(header)} columns; check for an unquoted comma"
+                    )
                 if all((v or "").strip() == "" for v in row.values()):
                     continue
                 yield reader.line_num, row
@@ -168,8 +182,13 @@ def _read(path: str | Path, model: type[_Row], required: tuple[str, ...]) -> lis
     return out
 
 
-def read_human(path: str | Path, *, include_practice: bool = False, kinds: Collection[str] | None = None,
-               notes: list[str] | None = None) -> list[HumanAttempt]:
+def read_human(
+    path: str | Path,
+    *,
+    include_practice: bool = False,
+    kinds: Collection[str] | None = None,
+    notes: list[str] | None = None,
+) -> list[HumanAttempt]:
     """All placements of a human attempt table (published layout or vtlab's export).
 
     Rows of vtlab's practice level (``practice`` = True) are left out unless ``include_practice``.
@@ -186,8 +205,9 @@ def read_human(path: str | Path, *, include_practice: bool = False, kinds: Colle
             raise TableError(f"{path}: every row is a practice placement; nothing to analyse")
     if kinds is not None:
         if any(r.session_kind is None for r in rows):
-            raise TableError(f"{path}: no session_kind column (or empty cells); only vtlab's export can be "
-                             "filtered by session kind")
+            raise TableError(
+                f"{path}: no session_kind column (or empty cells); only vtlab's export can be filtered by session kind"
+            )
         rows = [r for r in rows if r.session_kind in kinds]
         if not rows:
             raise TableError(f"{path}: no rows of session kind {', '.join(sorted(kinds))}")
@@ -220,8 +240,10 @@ def _dedupe(rows: list[HumanAttempt], path: str, notes: list[str] | None) -> lis
         kept.append(r)
     if notes is not None:
         if repeated_blocks:
-            notes.append(f"{path}: {len(repeated_blocks)} participant-level pair(s) appear under two TrialOrders; "
-                         "the first-played one is used")
+            notes.append(
+                f"{path}: {len(repeated_blocks)} participant-level pair(s) appear under two TrialOrders; "
+                "the first-played one is used"
+            )
         if duplicates:
             notes.append(f"{path}: {duplicates} row(s) repeat an attempt number of the same play; the first is kept")
     return kept
@@ -235,14 +257,18 @@ def read_model(path: str | Path) -> list[ModelAttempt]:
     for r in rows:
         key = (r.variant, r.Trial, r.Idx)
         if totals.setdefault(key, r.TotalAttempts) != r.TotalAttempts:
-            raise TableError(f"{path}: run {r.Idx} on {r.Trial!r} has rows with TotalAttempts {totals[key]} and "
-                             f"{r.TotalAttempts}; every row of a run must carry the same total")
+            raise TableError(
+                f"{path}: run {r.Idx} on {r.Trial!r} has rows with TotalAttempts {totals[key]} and "
+                f"{r.TotalAttempts}; every row of a run must carry the same total"
+            )
         counts[key] = counts.get(key, 0) + 1
     for key, n in counts.items():
         expected = min(totals[key], MAX_ATTEMPTS)
         if n > expected:
-            raise TableError(f"{path}: run {key[2]} on {key[1]!r} has {n} rows but TotalAttempts {totals[key]} "
-                             f"allows at most {expected}")
+            raise TableError(
+                f"{path}: run {key[2]} on {key[1]!r} has {n} rows but TotalAttempts {totals[key]} "
+                f"allows at most {expected}"
+            )
     return rows
 
 

@@ -28,8 +28,8 @@ import numpy as np
 class DensitySettings:
     """How the density is estimated from samples."""
 
-    alpha: float = 0.5          # add-alpha smoothing of the tool probabilities
-    floor: float = 0.01         # weight of the uniform component over the scene
+    alpha: float = 0.5  # add-alpha smoothing of the tool probabilities
+    floor: float = 0.01  # weight of the uniform component over the scene
     min_bandwidth: float = 5.0  # world units
     bandwidth: float | None = None  # fixed bandwidth (world units) instead of Scott's rule
 
@@ -55,8 +55,9 @@ class Score:
 class PlacementDensity:
     """The density estimated from an (n, 3) array of samples (tool index, x, y)."""
 
-    def __init__(self, samples: np.ndarray, n_tools: int, world: tuple[float, float],
-                 settings: DensitySettings = DEFAULT_DENSITY):
+    def __init__(
+        self, samples: np.ndarray, n_tools: int, world: tuple[float, float], settings: DensitySettings = DEFAULT_DENSITY
+    ):
         s = np.atleast_2d(np.asarray(samples, dtype=float))
         if s.shape[1] != 3 or len(s) == 0:
             raise ValueError(f"samples must be a non-empty (n, 3) array of (tool, x, y), got shape {s.shape}")

@@ -33,8 +33,9 @@ def _one_thread() -> None:
     threadpool_limits(1)
 
 
-def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int = 1, progress: bool = False,
-              desc: str = "tasks") -> Iterator[R]:
+def run_tasks(
+    fn: Callable[[T], R], tasks: Sequence[T], *, workers: int = 1, progress: bool = False, desc: str = "tasks"
+) -> Iterator[R]:
     """``fn(task)`` for every task, yielded in task order. ``fn`` must be a module-level function."""
     bar: Any = tqdm(total=len(tasks), desc=desc, disable=not progress, unit="task")
     try:

@@ -42,8 +42,15 @@ def session_seed(seed: int, level: str, participant: str) -> np.random.SeedSeque
 def _score(task: SessionTask) -> list[AttemptScore] | str:
     rng = np.random.default_rng(session_seed(task.seed, task.level.id, task.participant))
     try:
-        return score_session(task.level, task.rows, task.variant, params=task.params, n_samples=task.n_samples,
-                             rng=rng, density=task.density)
+        return score_session(
+            task.level,
+            task.rows,
+            task.variant,
+            params=task.params,
+            n_samples=task.n_samples,
+            rng=rng,
+            density=task.density,
+        )
     except ValueError as exc:  # a session that does not fit its level is reported, not fatal
         return f"{task.variant}: {exc}"
 
@@ -55,10 +62,20 @@ class SessionsResult:
     variants: list[str] = field(default_factory=list)
 
 
-def replay_sessions(rows: Iterable[HumanAttempt], levels: dict[str, Level], variants: Sequence[str], *,
-                    params: ModelParams = DEFAULT_PARAMS, n_samples: int = 50, seed: int = 0, workers: int = 1,
-                    participants: Sequence[str] | None = None, level_ids: Sequence[str] | None = None,
-                    density: DensitySettings = DEFAULT_DENSITY, progress: bool = False) -> SessionsResult:
+def replay_sessions(
+    rows: Iterable[HumanAttempt],
+    levels: dict[str, Level],
+    variants: Sequence[str],
+    *,
+    params: ModelParams = DEFAULT_PARAMS,
+    n_samples: int = 50,
+    seed: int = 0,
+    workers: int = 1,
+    participants: Sequence[str] | None = None,
+    level_ids: Sequence[str] | None = None,
+    density: DensitySettings = DEFAULT_DENSITY,
+    progress: bool = False,
+) -> SessionsResult:
     """Score every session in ``rows`` (optionally only some participants / levels) under each variant."""
     for v in variants:
         get_variant(v)  # unknown names fail before any work
@@ -75,8 +92,12 @@ def replay_sessions(rows: Iterable[HumanAttempt], levels: dict[str, Level], vari
     missing = sorted({lv for lv, _ in sessions if lv not in levels})
     if missing:
         result.notes.append(f"no level file for {', '.join(missing)}: their sessions are skipped")
-    tasks = [SessionTask(levels[lv], pid, tuple(rs), v, params, n_samples, seed, density)
-             for (lv, pid), rs in sorted(sessions.items()) if lv in levels for v in variants]
+    tasks = [
+        SessionTask(levels[lv], pid, tuple(rs), v, params, n_samples, seed, density)
+        for (lv, pid), rs in sorted(sessions.items())
+        if lv in levels
+        for v in variants
+    ]
     for out in run_tasks(_score, tasks, workers=workers, progress=progress, desc="sessions"):
         if isinstance(out, str):
             result.notes.append(out)

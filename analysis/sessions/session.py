@@ -48,15 +48,15 @@ class AttemptScore:
     participant: str
     level: str
     variant: str
-    attempt: int          # 0-based position in the participant's sequence on the level
-    memory: int           # real outcomes the model had observed before predicting this placement
+    attempt: int  # 0-based position in the participant's sequence on the level
+    memory: int  # real outcomes the model had observed before predicting this placement
     tool: str
     x: float
     y: float
     log_lik: float
     percentile: float
     p_tool: float
-    reward: float         # the placement's re-simulated reward (what went into the memory afterwards)
+    reward: float  # the placement's re-simulated reward (what went into the memory afterwards)
     solved: bool
     recorded_success: bool
 
@@ -76,14 +76,23 @@ def real_outcome(level: Level, p: HumanAttempt, params: ModelParams) -> tuple[fl
     Legality is not re-checked: the participant's browser accepted the placement, and a touching
     tie that our legality test would call illegal must still be replayed (its reward counts).
     """
-    res = simulate(level, Placement(p.Tool, p.PosX, p.PosY), settings=params.settings, record_every=0,
-                   check_legality=False)
+    res = simulate(
+        level, Placement(p.Tool, p.PosX, p.PosY), settings=params.settings, record_every=0, check_legality=False
+    )
     return (res.reward if res.reward is not None else 0.0), res.solved
 
 
-def score_session(level: Level, rows: Sequence[HumanAttempt], variant: str, *, params: ModelParams = DEFAULT_PARAMS,
-                  n_samples: int = 50, rng: np.random.Generator, density: DensitySettings = DEFAULT_DENSITY,
-                  state_factory: StateFactory = model_state) -> list[AttemptScore]:
+def score_session(
+    level: Level,
+    rows: Sequence[HumanAttempt],
+    variant: str,
+    *,
+    params: ModelParams = DEFAULT_PARAMS,
+    n_samples: int = 50,
+    rng: np.random.Generator,
+    density: DensitySettings = DEFAULT_DENSITY,
+    state_factory: StateFactory = model_state,
+) -> list[AttemptScore]:
     """Score every placement of one participant on one level under ``variant``."""
     placements = session_placements(rows)
     if not placements:
@@ -91,8 +100,10 @@ def score_session(level: Level, rows: Sequence[HumanAttempt], variant: str, *, p
     state = state_factory(level, variant, params)
     for p in placements:
         if p.Tool not in state.tools:
-            raise ValueError(f"participant {p.ID} on {level.id}: tool {p.Tool!r} is not one of the level's "
-                             f"tools ({', '.join(state.tools)}); is this the level they played?")
+            raise ValueError(
+                f"participant {p.ID} on {level.id}: tool {p.Tool!r} is not one of the level's "
+                f"tools ({', '.join(state.tools)}); is this the level they played?"
+            )
     world = (level.world.width, level.world.height)
     scores: list[AttemptScore] = []
     for k, p in enumerate(placements):
@@ -101,8 +112,24 @@ def score_session(level: Level, rows: Sequence[HumanAttempt], variant: str, *, p
         samples = state.sample_next(n_samples, rng)
         s = PlacementDensity(samples, len(state.tools), world, density).score(state.tool_index(p.Tool), p.PosX, p.PosY)
         reward, solved = real_outcome(level, p, params)
-        scores.append(AttemptScore(p.ID, level.id, variant, k, state.n_real, p.Tool, p.PosX, p.PosY, s.log_lik,
-                                   s.percentile, s.p_tool, reward, solved, p.SuccessPlace))
+        scores.append(
+            AttemptScore(
+                p.ID,
+                level.id,
+                variant,
+                k,
+                state.n_real,
+                p.Tool,
+                p.PosX,
+                p.PosY,
+                s.log_lik,
+                s.percentile,
+                s.p_tool,
+                reward,
+                solved,
+                p.SuccessPlace,
+            )
+        )
         if k + 1 < len(placements):  # nothing is predicted after the last placement
             state.observe_real(p.Tool, p.PosX, p.PosY, reward)
     return scores

@@ -17,8 +17,9 @@ from analysis.sessions.session import AttemptScore
 Row = dict[str, object]
 
 
-def _group(scores: Sequence[AttemptScore], key: Callable[[AttemptScore], tuple[object, ...]],
-           names: tuple[str, ...]) -> list[Row]:
+def _group(
+    scores: Sequence[AttemptScore], key: Callable[[AttemptScore], tuple[object, ...]], names: tuple[str, ...]
+) -> list[Row]:
     groups: dict[tuple[object, ...], list[AttemptScore]] = {}
     for s in scores:
         groups.setdefault(key(s), []).append(s)
@@ -26,10 +27,17 @@ def _group(scores: Sequence[AttemptScore], key: Callable[[AttemptScore], tuple[o
     for k, ss in sorted(groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
         ll = np.array([s.log_lik for s in ss])
         pct = np.array([s.percentile for s in ss])
-        rows.append({**dict(zip(names, k, strict=True)),
-                     "sessions": len({(s.participant, s.level) for s in ss}), "attempts": len(ss),
-                     "total_log_lik": float(ll.sum()), "mean_log_lik": float(ll.mean()),
-                     "mean_percentile": float(pct.mean()), "median_percentile": float(np.median(pct))})
+        rows.append(
+            {
+                **dict(zip(names, k, strict=True)),
+                "sessions": len({(s.participant, s.level) for s in ss}),
+                "attempts": len(ss),
+                "total_log_lik": float(ll.sum()),
+                "mean_log_lik": float(ll.mean()),
+                "mean_percentile": float(pct.mean()),
+                "median_percentile": float(np.median(pct)),
+            }
+        )
     return rows
 
 
@@ -65,8 +73,15 @@ def best_variants(scores: Sequence[AttemptScore], variants: Sequence[str]) -> li
         totals = {v: sum(levels[lv][v] for lv in shared) for v in variants}
         ranked = sorted(totals.items(), key=lambda kv: -kv[1])
         margin = ranked[0][1] - ranked[1][1] if len(ranked) > 1 else float("nan")
-        rows.append({"participant": pid, "levels": len(shared), "best": ranked[0][0], "margin_log_lik": margin,
-                     **{f"log_lik_{v}": t for v, t in totals.items()}})
+        rows.append(
+            {
+                "participant": pid,
+                "levels": len(shared),
+                "best": ranked[0][0],
+                "margin_log_lik": margin,
+                **{f"log_lik_{v}": t for v, t in totals.items()},
+            }
+        )
     return rows
 
 
@@ -100,8 +115,10 @@ def format_summary(scores: Sequence[AttemptScore], variants: Sequence[str]) -> s
     for v in variants:
         ss = [s for s in scores if s.variant == v]
         if ss:
-            lines.append(f"{v:<8} {len(ss):>8} {np.mean([s.log_lik for s in ss]):>13.3f} "
-                         f"{np.mean([s.percentile for s in ss]):>9.1f}")
+            lines.append(
+                f"{v:<8} {len(ss):>8} {np.mean([s.log_lik for s in ss]):>13.3f} "
+                f"{np.mean([s.percentile for s in ss]):>9.1f}"
+            )
     if len(variants) > 1:
         best = best_variants(scores, variants)
         counts = best_counts(best, variants)

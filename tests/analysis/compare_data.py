@@ -31,8 +31,18 @@ HUMAN_WITHIN10 = {"A": F(2, 3), "B": F(2, 3), "C": F(2, 3)}  # p1 on B needed 13
 MODEL_ATTEMPTS = {"A": F(2 + 10 + 5, 3), "B": F(1 + 3, 2), "C": F(4 + 10 + 10 + 1, 4)}
 MODEL_ACCURACY = {"A": F(2, 3), "B": F(1), "C": F(2, 4)}
 
-HUMAN_HEADER = ["ID", "Trial", "AttemptNum", "Tool", "PosX", "PosY", "Time", "SuccessTrial", "TrialOrder",
-                "SuccessPlace"]
+HUMAN_HEADER = [
+    "ID",
+    "Trial",
+    "AttemptNum",
+    "Tool",
+    "PosX",
+    "PosY",
+    "Time",
+    "SuccessTrial",
+    "TrialOrder",
+    "SuccessPlace",
+]
 MODEL_HEADER = ["Trial", "Idx", "AttemptNum", "TotalAttempts", "Tool", "PosX", "PosY"]
 
 
@@ -44,9 +54,16 @@ def human_rows(extra: bool = False) -> list[dict[str, object]]:
             solved = "S" in seq
             for k in reversed(range(len(seq))):
                 row: dict[str, object] = {
-                    "ID": pid, "Trial": level, "AttemptNum": k, "Tool": f"obj{k % 3 + 1}",
-                    "PosX": 100.0 + 10 * k, "PosY": 300.0 + order, "Time": 1500 * (k + 1),
-                    "SuccessTrial": solved, "TrialOrder": order, "SuccessPlace": seq[k] == "S",
+                    "ID": pid,
+                    "Trial": level,
+                    "AttemptNum": k,
+                    "Tool": f"obj{k % 3 + 1}",
+                    "PosX": 100.0 + 10 * k,
+                    "PosY": 300.0 + order,
+                    "Time": 1500 * (k + 1),
+                    "SuccessTrial": solved,
+                    "TrialOrder": order,
+                    "SuccessPlace": seq[k] == "S",
                 }
                 if extra:  # vtlab's export: the same ten columns first, then its own
                     row.update({"level_hash": "abc", "engine": "1"})
@@ -59,11 +76,19 @@ def model_rows(variant: str | None = None) -> list[dict[str, object]]:
     for level, totals in MODEL.items():
         for idx, total in enumerate(totals):
             for k in range(min(total, 10)):
-                row: dict[str, object] = {"Trial": level, "Idx": idx, "AttemptNum": k, "TotalAttempts": total,
-                                          "Tool": f"obj{k % 3 + 1}", "PosX": 200.0 + k, "PosY": 250.0 - k}
+                row: dict[str, object] = {
+                    "Trial": level,
+                    "Idx": idx,
+                    "AttemptNum": k,
+                    "TotalAttempts": total,
+                    "Tool": f"obj{k % 3 + 1}",
+                    "PosX": 200.0 + k,
+                    "PosY": 250.0 - k,
+                }
                 if variant is not None:
-                    row.update({"variant": variant, "seed": 7, "success": total <= 10 and k == total - 1,
-                                "reward": 0.5})
+                    row.update(
+                        {"variant": variant, "seed": 7, "success": total <= 10 and k == total - 1, "reward": 0.5}
+                    )
                 rows.append(row)
     return rows
 
@@ -98,8 +123,10 @@ def ball_level(level_id: str) -> dict[str, object]:
             "Shelf": {**wall, "vertices": [[250, 360], [250, 370], [350, 370], [350, 360]]},
             "Goal": {"type": "Goal", "color": "green", "vertices": [[450, 10], [450, 60], [550, 60], [550, 10]]},
         },
-        "tools": {"obj1": [[[-10, -10], [-10, 10], [10, 10], [10, -10]]],
-                  "obj2": [[[-30, -5], [-30, 5], [30, 5], [30, -5]]],
-                  "obj3": [[[-10, 0], [10, 0], [0, 15]]]},
+        "tools": {
+            "obj1": [[[-10, -10], [-10, 10], [10, 10], [10, -10]]],
+            "obj2": [[[-30, -5], [-30, 5], [30, 5], [30, -5]]],
+            "obj3": [[[-10, 0], [10, 0], [0, 15]]],
+        },
         "goal": {"type": "SpecificInGoal", "goal": "Goal", "object": "Ball", "duration": 1},
     }

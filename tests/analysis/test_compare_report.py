@@ -34,8 +34,17 @@ def test_report_folder_holds_pictures_and_tables(tmp_path: Path, inputs: tuple[P
     out = tmp_path / "out"
     report = build_report(human, models, out, levels_dirs=[levels], heatmap_levels=["A", "C"], reps=30, seed=3)
     names = {p.name for p in out.iterdir()}
-    assert {"report.md", "levels.csv", "summary.csv", "cumulative.csv", "cumulative.png",
-            "scatter_full.png", "scatter_guess.png", "heatmap_A_full.png", "heatmap_C_guess.png"} <= names
+    assert {
+        "report.md",
+        "levels.csv",
+        "summary.csv",
+        "cumulative.csv",
+        "cumulative.png",
+        "scatter_full.png",
+        "scatter_guess.png",
+        "heatmap_A_full.png",
+        "heatmap_C_guess.png",
+    } <= names
     for p in report.files:
         assert p.exists() and p.stat().st_size > 0
         if p.suffix == ".png":
@@ -74,8 +83,19 @@ def test_same_seed_same_summary(tmp_path: Path, inputs: tuple[Path, list[Path], 
 def test_cli_compare(tmp_path: Path, inputs: tuple[Path, list[Path], Path], capsys: pytest.CaptureFixture[str]) -> None:
     human, models, levels = inputs
     out = tmp_path / "cli"
-    argv = ["analysis", "compare", "--human", str(human), "--out", str(out), "--reps", "20", "--levels", str(levels),
-            "--no-pictures"]
+    argv = [
+        "analysis",
+        "compare",
+        "--human",
+        str(human),
+        "--out",
+        str(out),
+        "--reps",
+        "20",
+        "--levels",
+        str(levels),
+        "--no-pictures",
+    ]
     for m in models:
         argv += ["--model", str(m)]
     assert main(argv) == 0
@@ -84,16 +104,27 @@ def test_cli_compare(tmp_path: Path, inputs: tuple[Path, list[Path], Path], caps
     assert (out / "report.md").exists() and (out / "summary.csv").exists() and not list(out.glob("*.png"))
 
 
-def test_cli_reports_bad_rows_without_traceback(tmp_path: Path, inputs: tuple[Path, list[Path], Path],
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_reports_bad_rows_without_traceback(
+    tmp_path: Path, inputs: tuple[Path, list[Path], Path], capsys: pytest.CaptureFixture[str]
+) -> None:
     _, models, _ = inputs
     bad = tmp_path / "bad.csv"
     bad.write_text(",".join(data.HUMAN_HEADER) + "\np,A,0,obj1,1,2,0,yes,0,nope\n", encoding="utf-8")
     code = main(["analysis", "compare", "--human", str(bad), "--model", str(models[0]), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and f"{bad}:2: SuccessPlace" in err and "Traceback" not in err
-    code = main(["analysis", "compare", "--human", str(tmp_path / "missing.csv"), "--model", str(models[0]),
-                 "--out", str(tmp_path / "o")])
+    code = main(
+        [
+            "analysis",
+            "compare",
+            "--human",
+            str(tmp_path / "missing.csv"),
+            "--model",
+            str(models[0]),
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert code == 2 and "no such file" in capsys.readouterr().err
 
 

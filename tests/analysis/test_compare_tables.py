@@ -30,10 +30,17 @@ def test_reads_vtlab_export_with_extra_columns(tmp_path: Path) -> None:
 
 
 def test_booleans_and_integers_in_common_spellings(tmp_path: Path) -> None:
-    text = ",".join(HUMAN_HEADER) + "\n" + "\n".join([
-        "p,L,0.0,obj1,1.5,2,,FALSE,3.0,0",
-        "p,L,1,obj2,1.5,2,100,true,,1",
-    ]) + "\n\n"
+    text = (
+        ",".join(HUMAN_HEADER)
+        + "\n"
+        + "\n".join(
+            [
+                "p,L,0.0,obj1,1.5,2,,FALSE,3.0,0",
+                "p,L,1,obj2,1.5,2,100,true,,1",
+            ]
+        )
+        + "\n\n"
+    )
     rows = read_human(_write(tmp_path / "h.csv", text))
     assert [r.SuccessPlace for r in rows] == [False, True]
     assert rows[0].AttemptNum == 0 and rows[0].TrialOrder == 3 and rows[0].Time is None
@@ -76,13 +83,20 @@ def test_malformed_human_rows(tmp_path: Path, row: str, problem: str) -> None:
 
 
 def test_repeated_plays_and_duplicate_rows_keep_the_first(tmp_path: Path) -> None:
-    text = ",".join(HUMAN_HEADER) + "\n" + "\n".join([
-        "p,L,0,obj1,1,2,0,True,5,False",
-        "p,L,1,obj1,1,2,0,True,5,True",
-        "p,L,0,obj2,9,9,0,True,6,True",    # the same level again, later in the session
-        "p,L,1,obj3,1,2,0,True,5,True",    # attempt 1 of the first play twice
-        "q,L,0,obj1,1,2,0,True,2,True",
-    ]) + "\n"
+    text = (
+        ",".join(HUMAN_HEADER)
+        + "\n"
+        + "\n".join(
+            [
+                "p,L,0,obj1,1,2,0,True,5,False",
+                "p,L,1,obj1,1,2,0,True,5,True",
+                "p,L,0,obj2,9,9,0,True,6,True",  # the same level again, later in the session
+                "p,L,1,obj3,1,2,0,True,5,True",  # attempt 1 of the first play twice
+                "q,L,0,obj1,1,2,0,True,2,True",
+            ]
+        )
+        + "\n"
+    )
     notes: list[str] = []
     rows = read_human(_write(tmp_path / "h.csv", text), notes=notes)
     assert [(r.ID, r.AttemptNum, r.Tool) for r in rows] == [("p", 0, "obj1"), ("p", 1, "obj1"), ("q", 0, "obj1")]
@@ -169,18 +183,38 @@ def test_reads_what_the_server_exports(tmp_path: Path) -> None:
 
     def record(pid: str, level: str, num: int, solved: bool, practice: bool = False) -> list[object]:
         values = {name: "" for name in header(AttemptRecord)}
-        values.update(ID=pid, Trial=level, AttemptNum=num, Tool="obj2", PosX=101.5, PosY=355.25, Time=2345.0,
-                      SuccessTrial=solved, TrialOrder=0 if practice else 1, SuccessPlace=solved, practice=practice,
-                      session_kind="live", success_time_s=None if not solved else 3.2, reward=0.4,
-                      server_elapsed_ms=2400, remaining_ms=50000, trial_index=1)
+        values.update(
+            ID=pid,
+            Trial=level,
+            AttemptNum=num,
+            Tool="obj2",
+            PosX=101.5,
+            PosY=355.25,
+            Time=2345.0,
+            SuccessTrial=solved,
+            TrialOrder=0 if practice else 1,
+            SuccessPlace=solved,
+            practice=practice,
+            session_kind="live",
+            success_time_s=None if not solved else 3.2,
+            reward=0.4,
+            server_elapsed_ms=2400,
+            remaining_ms=50000,
+            trial_index=1,
+        )
         return ["" if v is None else v for v in values.values()]
 
     path = tmp_path / "export.csv"
     with path.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\r\n")  # the server writes RFC 4180 line ends
         w.writerow(header(AttemptRecord))
-        w.writerows([record("s1", "Practice", 0, True, practice=True), record("s1", "Basic", 0, False),
-                     record("s1", "Basic", 1, True)])
+        w.writerows(
+            [
+                record("s1", "Practice", 0, True, practice=True),
+                record("s1", "Basic", 0, False),
+                record("s1", "Basic", 1, True),
+            ]
+        )
     rows = read_human(path, kinds={"live"})
     assert [(r.Trial, r.AttemptNum, r.SuccessPlace) for r in rows] == [("Basic", 0, False), ("Basic", 1, True)]
     assert rows[0].PosX == 101.5 and rows[0].Tool == "obj2"

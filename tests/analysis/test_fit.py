@@ -30,8 +30,7 @@ from game.level import Level, parse_level
 # act_threshold below any reward: the model acts on its first proposal after one rollout, so its first
 # placement is a prior sample and the prior spread is what the data identify. The search starts far
 # from the truth (sigma 80), and must find sigma 10.
-BASE = ModelParams().with_(n_rollouts=1, n_proposals=1, n_candidates=20, act_threshold=-1.0, sigma_x=80.0,
-                           sigma_y=80.0)
+BASE = ModelParams().with_(n_rollouts=1, n_proposals=1, n_candidates=20, act_threshold=-1.0, sigma_x=80.0, sigma_y=80.0)
 GRID = {"sigma_x": (10.0, 80.0), "sigma_y": (10.0, 80.0)}
 
 
@@ -49,8 +48,20 @@ def people(level: Level) -> list[HumanAttempt]:
     for i, (t, x, y) in enumerate(samples):
         tool = list(level.tools)[int(t)]
         for k, (px, py) in enumerate([(x, y), (50.0, 500.0)]):
-            rows.append(HumanAttempt(ID=f"p{i}", Trial="Shelf", AttemptNum=k, Tool=tool, PosX=px, PosY=py,
-                                     Time=0.0, SuccessTrial=False, TrialOrder=0, SuccessPlace=False))
+            rows.append(
+                HumanAttempt(
+                    ID=f"p{i}",
+                    Trial="Shelf",
+                    AttemptNum=k,
+                    Tool=tool,
+                    PosX=px,
+                    PosY=py,
+                    Time=0.0,
+                    SuccessTrial=False,
+                    TrialOrder=0,
+                    SuccessPlace=False,
+                )
+            )
     return rows
 
 
@@ -89,8 +100,9 @@ def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt
     assert {p: again.surface[p] for p in first.surface} == first.surface
 
 
-def test_outputs_and_cli(tmp_path: Path, level: Level, people: list[HumanAttempt],
-                         capsys: pytest.CaptureFixture[str]) -> None:
+def test_outputs_and_cli(
+    tmp_path: Path, level: Level, people: list[HumanAttempt], capsys: pytest.CaptureFixture[str]
+) -> None:
     levels = tmp_path / "levels"
     levels.mkdir()
     (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
@@ -98,11 +110,37 @@ def test_outputs_and_cli(tmp_path: Path, level: Level, people: list[HumanAttempt
     parser = argparse.ArgumentParser()
     add_arguments(parser)
     out = tmp_path / "fit"
-    args = parser.parse_args(["--human", str(human), "--levels", str(levels), "--samples", "10", "--rounds", "1",
-                              "--workers", "1", "--no-progress", "--out", str(out),
-                              "--grid", "sigma_x=10,40", "--grid", "sigma_y=20", "--grid", "act_threshold=-1",
-                              "--grid", "collision_direction=0.2", "--grid", "collision_elasticity=0.2",
-                              "--param", "n_rollouts=1", "--param", "n_proposals=1"])
+    args = parser.parse_args(
+        [
+            "--human",
+            str(human),
+            "--levels",
+            str(levels),
+            "--samples",
+            "10",
+            "--rounds",
+            "1",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+            "--grid",
+            "sigma_x=10,40",
+            "--grid",
+            "sigma_y=20",
+            "--grid",
+            "act_threshold=-1",
+            "--grid",
+            "collision_direction=0.2",
+            "--grid",
+            "collision_elasticity=0.2",
+            "--param",
+            "n_rollouts=1",
+            "--param",
+            "n_proposals=1",
+        ]
+    )
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "sigma_x =" in printed

@@ -31,8 +31,21 @@ def level() -> Level:
 
 def _session(pid: str = "p1", level_id: str = "Shelf") -> list[HumanAttempt]:
     spots = [("obj1", 300.0, 450.0), ("obj2", 150.0, 200.0), ("obj3", 400.0, 500.0), ("obj1", 320.0, 440.0)]
-    return [HumanAttempt(ID=pid, Trial=level_id, AttemptNum=k, Tool=t, PosX=x, PosY=y, Time=1000.0 * k,
-                         SuccessTrial=False, TrialOrder=0, SuccessPlace=False) for k, (t, x, y) in enumerate(spots)]
+    return [
+        HumanAttempt(
+            ID=pid,
+            Trial=level_id,
+            AttemptNum=k,
+            Tool=t,
+            PosX=x,
+            PosY=y,
+            Time=1000.0 * k,
+            SuccessTrial=False,
+            TrialOrder=0,
+            SuccessPlace=False,
+        )
+        for k, (t, x, y) in enumerate(spots)
+    ]
 
 
 def test_density_is_a_density_and_never_minus_infinity() -> None:
@@ -97,8 +110,9 @@ def test_memory_before_attempt_k_holds_exactly_the_k_earlier_outcomes(level: Lev
         return states[-1]
 
     rows = _session()
-    scores = score_session(level, rows, "guess", params=FAST, n_samples=8, rng=np.random.default_rng(1),
-                           state_factory=factory)
+    scores = score_session(
+        level, rows, "guess", params=FAST, n_samples=8, rng=np.random.default_rng(1), state_factory=factory
+    )
     (state,) = states
     assert len(scores) == len(rows) == len(state.memory_at_sample)
     for k, memory in enumerate(state.memory_at_sample):
@@ -120,8 +134,15 @@ class CountingModelState(ModelState):
 
 def test_full_model_memory_holds_only_real_outcomes_between_predictions(level: Level) -> None:
     CountingModelState.seen = []
-    score_session(level, _session()[:3], "full", params=FAST, n_samples=3, rng=np.random.default_rng(3),
-                  state_factory=lambda lv, v, p: CountingModelState(lv, v, p))
+    score_session(
+        level,
+        _session()[:3],
+        "full",
+        params=FAST,
+        n_samples=3,
+        rng=np.random.default_rng(3),
+        state_factory=lambda lv, v, p: CountingModelState(lv, v, p),
+    )
     # imagined rollouts of the samples stay in private copies: the memory has exactly k real points
     assert CountingModelState.seen == [(0, 0), (1, 1), (2, 2)]
 
@@ -159,8 +180,9 @@ def test_replay_sessions_reproducible_and_summarised(level: Level) -> None:
     parts = by_participant(a.scores)
     p1_guess = next(r for r in parts if r["participant"] == "p1" and r["variant"] == "guess")
     assert p1_guess["attempts"] == 4
-    assert p1_guess["total_log_lik"] == pytest.approx(sum(s.log_lik for s in a.scores
-                                                         if s.participant == "p1" and s.variant == "guess"))
+    assert p1_guess["total_log_lik"] == pytest.approx(
+        sum(s.log_lik for s in a.scores if s.participant == "p1" and s.variant == "guess")
+    )
     assert {r["level"] for r in by_level(a.scores)} == {"Shelf"}
     best = best_variants(a.scores, ["guess", "prior"])
     for r in best:
@@ -175,11 +197,34 @@ def test_cli_sessions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
     attempts = data.write_csv(tmp_path / "h.csv", [r.model_dump() for r in _session()[:2]], data.HUMAN_HEADER)
     out = tmp_path / "out"
-    code = main(["analysis", "sessions", "--attempts", str(attempts), "--levels", str(levels), "--variant", "guess",
-                 "--variant", "prior", "--samples", "4", "--workers", "1", "--out", str(out)])
+    code = main(
+        [
+            "analysis",
+            "sessions",
+            "--attempts",
+            str(attempts),
+            "--levels",
+            str(levels),
+            "--variant",
+            "guess",
+            "--variant",
+            "prior",
+            "--samples",
+            "4",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 0 and "participants best explained" in printed
-    assert {p.name for p in out.iterdir()} == {"attempts.csv", "participants.csv", "levels.csv", "by_attempt.csv",
-                                               "best_variant.csv"}
+    assert {p.name for p in out.iterdir()} == {
+        "attempts.csv",
+        "participants.csv",
+        "levels.csv",
+        "by_attempt.csv",
+        "best_variant.csv",
+    }
     code = main(["analysis", "sessions", "--attempts", str(attempts), "--levels", str(levels), "--param", "sigma_x"])
     assert code == 2 and "name=value" in capsys.readouterr().err

@@ -17,21 +17,40 @@ from vtlab.cli import CommandError
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("compare", help="compare model attempts with people's: statistics, pictures, report")
-    p.add_argument("--human", type=Path, required=True,
-                   help="human attempts CSV (published layout or vtlab's export)")
-    p.add_argument("--model", type=Path, action="append", required=True,
-                   help="model attempts CSV (Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY[,variant,...]); "
-                        "repeat for several variants")
+    p.add_argument("--human", type=Path, required=True, help="human attempts CSV (published layout or vtlab's export)")
+    p.add_argument(
+        "--model",
+        type=Path,
+        action="append",
+        required=True,
+        help="model attempts CSV (Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY[,variant,...]); "
+        "repeat for several variants",
+    )
     p.add_argument("--out", type=Path, required=True, help="folder for report.md, PNGs and CSV tables")
-    p.add_argument("--levels", type=Path, action="append", default=None,
-                   help="folder of level files to draw scenes under the heat maps (may be repeated)")
-    p.add_argument("--heatmap", action="append", default=None, metavar="LEVEL",
-                   help="level to draw heat maps for (repeatable; 'all' for every level; default: the first four)")
+    p.add_argument(
+        "--levels",
+        type=Path,
+        action="append",
+        default=None,
+        help="folder of level files to draw scenes under the heat maps (may be repeated)",
+    )
+    p.add_argument(
+        "--heatmap",
+        action="append",
+        default=None,
+        metavar="LEVEL",
+        help="level to draw heat maps for (repeatable; 'all' for every level; default: the first four)",
+    )
     p.add_argument("--reps", type=int, default=1000, help="bootstrap repetitions (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     p.add_argument("--no-pictures", action="store_true", help="write the tables and report.md only")
-    p.add_argument("--session-kind", action="append", default=None, choices=("live", "test", "pilot"),
-                   help="vtlab export only: keep sessions of this kind (repeatable; default: all)")
+    p.add_argument(
+        "--session-kind",
+        action="append",
+        default=None,
+        choices=("live", "test", "pilot"),
+        help="vtlab export only: keep sessions of this kind (repeatable; default: all)",
+    )
     p.set_defaults(func=run)
 
 
@@ -45,9 +64,17 @@ def run(args: argparse.Namespace) -> int:
         if not folder.is_dir():
             raise CommandError(f"--levels {folder}: not a folder")
     try:
-        report = build_report(args.human, args.model, args.out, levels_dirs=args.levels,
-                              heatmap_levels=args.heatmap, reps=args.reps, seed=args.seed,
-                              pictures=not args.no_pictures, kinds=args.session_kind)
+        report = build_report(
+            args.human,
+            args.model,
+            args.out,
+            levels_dirs=args.levels,
+            heatmap_levels=args.heatmap,
+            reps=args.reps,
+            seed=args.seed,
+            pictures=not args.no_pictures,
+            kinds=args.session_kind,
+        )
     except TableError as exc:
         raise CommandError(str(exc)) from None
     for row in ablation_rows(report.comparisons):

@@ -38,21 +38,40 @@ def parse_params(pairs: list[str] | None) -> ModelParams:
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("sessions", help="replay participants' sessions against the model, attempt by attempt")
     p.add_argument("--attempts", type=Path, required=True, help="human attempts CSV (published layout or export)")
-    p.add_argument("--levels", type=Path, action="append", required=True,
-                   help="folder of level files, vtlab or original format (may be repeated)")
-    p.add_argument("--variant", action="append", choices=list(VARIANTS), default=None,
-                   help="model variant to test (repeatable; default: full). Give several to see which "
-                        "explains each participant best")
-    p.add_argument("--samples", type=int, default=50,
-                   help="model samples per predicted placement (default 50; each runs the full proposal loop)")
+    p.add_argument(
+        "--levels",
+        type=Path,
+        action="append",
+        required=True,
+        help="folder of level files, vtlab or original format (may be repeated)",
+    )
+    p.add_argument(
+        "--variant",
+        action="append",
+        choices=list(VARIANTS),
+        default=None,
+        help="model variant to test (repeatable; default: full). Give several to see which "
+        "explains each participant best",
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=50,
+        help="model samples per predicted placement (default 50; each runs the full proposal loop)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--participant", action="append", default=None, metavar="ID", help="only these participants")
     p.add_argument("--level", action="append", default=None, metavar="ID", help="only these levels")
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE", help="model parameter")
     p.add_argument("--bandwidth", type=float, default=None, help="fixed KDE bandwidth (default: Scott's rule)")
-    p.add_argument("--session-kind", action="append", default=None, choices=("live", "test", "pilot"),
-                   help="vtlab export only: keep sessions of this kind (repeatable; default: all)")
+    p.add_argument(
+        "--session-kind",
+        action="append",
+        default=None,
+        choices=("live", "test", "pilot"),
+        help="vtlab export only: keep sessions of this kind (repeatable; default: all)",
+    )
     p.add_argument("--out", type=Path, default=None, help="folder for attempts.csv and the summary CSVs")
     p.set_defaults(func=run)
 
@@ -71,11 +90,22 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     levels, problems = load_level_dirs(args.levels)
     if not levels:
-        raise CommandError("no usable level in " + ", ".join(map(str, args.levels))
-                           + (": " + "; ".join(problems) if problems else ""))
-    result = replay_sessions(rows, levels, variants, params=params, n_samples=args.samples, seed=args.seed,
-                             workers=workers, participants=args.participant, level_ids=args.level, density=density,
-                             progress=True)
+        raise CommandError(
+            "no usable level in " + ", ".join(map(str, args.levels)) + (": " + "; ".join(problems) if problems else "")
+        )
+    result = replay_sessions(
+        rows,
+        levels,
+        variants,
+        params=params,
+        n_samples=args.samples,
+        seed=args.seed,
+        workers=workers,
+        participants=args.participant,
+        level_ids=args.level,
+        density=density,
+        progress=True,
+    )
     for note in table_notes + problems + result.notes:
         print(f"note: {note}")
     if not result.scores:
