@@ -154,3 +154,25 @@ def test_touch_at_200_percent_zoom_with_the_keyboard(browser: Any, server: Serve
         assert page.get_attribute(SCENE, "data-ghost") == "none"
     finally:
         ctx.close()
+
+
+def test_refusals_are_plain_pages(browser: Any, server: Server) -> None:
+    """A second session for the same recruiter id, and an MTurk preview, get a clear page and no session."""
+    for query, expected in (
+        ("PROLIFIC_PID=twice-1&STUDY_ID=s&SESSION_ID=a", None),
+        ("PROLIFIC_PID=twice-1&STUDY_ID=s&SESSION_ID=b", "already taken part"),
+        ("assignmentId=ASSIGNMENT_ID_NOT_AVAILABLE&hitId=h1&workerId=w1", "accept the HIT"),
+    ):
+        ctx = browser.new_context()  # a new browser: no stored session token
+        try:
+            page = ctx.new_page()
+            page.goto(f"{server.url}/?{query}")
+            if expected is None:
+                page.wait_for_selector("#screen-consent:not([hidden])")
+                continue
+            page.wait_for_selector("#screen-message:not([hidden])")
+            assert expected in page.text_content("#message-text")
+            assert page.evaluate("localStorage.getItem('vtlab.token')") is None
+            screenshot(page, "15-refused" if "PROLIFIC" in query else "16-mturk-preview")
+        finally:
+            ctx.close()
