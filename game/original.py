@@ -73,7 +73,7 @@ def from_original(data: dict[str, Any], level_id: str, source: str = "<original>
             "tools": data["tools"],
             "goal": _goal_from_original(w["gcond"]),
         }
-    except (KeyError, TypeError, IndexError) as exc:
+    except (KeyError, TypeError, IndexError, AttributeError) as exc:
         raise LevelError(f"{source}: not a Virtual Tools level file (missing or malformed {exc})") from None
     return parse_level(converted, source)
 
