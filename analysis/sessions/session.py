@@ -8,6 +8,7 @@ placement is sampled (``ModelState.sample_next``) and evaluated at the placement
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -59,6 +60,7 @@ class AttemptScore:
     reward: float  # the placement's re-simulated reward (what went into the memory afterwards)
     solved: bool
     recorded_success: bool
+    uniform_log_lik: float  # log-likelihood of the same placement under uniformly random play (a baseline)
 
 
 def session_placements(rows: Sequence[HumanAttempt]) -> list[HumanAttempt]:
@@ -105,6 +107,7 @@ def score_session(
                 f"tools ({', '.join(state.tools)}); is this the level they played?"
             )
     world = (level.world.width, level.world.height)
+    uniform = -math.log(len(state.tools)) - math.log(world[0] * world[1])
     scores: list[AttemptScore] = []
     for k, p in enumerate(placements):
         if state.n_real != k:  # the contract of the replay: memory = exactly the k earlier outcomes
@@ -128,6 +131,7 @@ def score_session(
                 reward,
                 solved,
                 p.SuccessPlace,
+                uniform,
             )
         )
         if k + 1 < len(placements):  # nothing is predicted after the last placement

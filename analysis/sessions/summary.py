@@ -34,6 +34,8 @@ def _group(
                 "attempts": len(ss),
                 "total_log_lik": float(ll.sum()),
                 "mean_log_lik": float(ll.mean()),
+                # > 0: the model predicts these placements better than uniformly random play
+                "mean_gain_over_uniform": float(ll.mean() - np.mean([s.uniform_log_lik for s in ss])),
                 "mean_percentile": float(pct.mean()),
                 "median_percentile": float(np.median(pct)),
             }
@@ -111,12 +113,13 @@ def attempt_rows(scores: Sequence[AttemptScore]) -> list[Row]:
 
 def format_summary(scores: Sequence[AttemptScore], variants: Sequence[str]) -> str:
     """A short text report for the terminal."""
-    lines = [f"{'variant':<8} {'attempts':>8} {'mean log-lik':>13} {'mean pct':>9}"]
+    lines = [f"{'variant':<8} {'attempts':>8} {'mean log-lik':>13} {'vs uniform':>11} {'mean pct':>9}"]
     for v in variants:
         ss = [s for s in scores if s.variant == v]
         if ss:
             lines.append(
                 f"{v:<8} {len(ss):>8} {np.mean([s.log_lik for s in ss]):>13.3f} "
+                f"{np.mean([s.log_lik - s.uniform_log_lik for s in ss]):>+11.3f} "
                 f"{np.mean([s.percentile for s in ss]):>9.1f}"
             )
     if len(variants) > 1:

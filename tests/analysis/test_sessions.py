@@ -161,6 +161,7 @@ def test_scores_are_finite_percentiles_in_range(level: Level, variant: str) -> N
     for s in scores:
         assert math.isfinite(s.log_lik) and 0.0 <= s.percentile <= 100.0 and 0.0 < s.p_tool < 1.0
         assert s.variant == variant and math.isfinite(s.reward)
+        assert s.uniform_log_lik == pytest.approx(-math.log(3) - math.log(600 * 600))
 
 
 def test_unknown_tool_is_a_clear_error(level: Level) -> None:
@@ -184,6 +185,8 @@ def test_replay_sessions_reproducible_and_summarised(level: Level) -> None:
         sum(s.log_lik for s in a.scores if s.participant == "p1" and s.variant == "guess")
     )
     assert {r["level"] for r in by_level(a.scores)} == {"Shelf"}
+    gain = p1_guess["mean_gain_over_uniform"]
+    assert gain == pytest.approx(p1_guess["mean_log_lik"] + math.log(3) + math.log(600 * 600))  # type: ignore[operator]
     best = best_variants(a.scores, ["guess", "prior"])
     for r in best:
         totals = {v: r[f"log_lik_{v}"] for v in ("guess", "prior")}
