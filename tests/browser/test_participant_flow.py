@@ -14,6 +14,7 @@ import io
 import json
 import time
 import urllib.request
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -93,6 +94,11 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
         admin.wait_for_selector(row, timeout=10000)
         assert "e2e-1" in admin.text_content(row)
         screenshot(admin, "08-dashboard")
+        # the export buttons download with the token (a plain link could not carry it)
+        with admin.expect_download() as download:
+            admin.click("[data-export='attempts.csv']")
+        header = Path(download.value.path()).read_text(encoding="utf-8").splitlines()[0]
+        assert header.startswith("ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace")
     finally:
         ctx.close()
 
