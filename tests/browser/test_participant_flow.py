@@ -152,7 +152,8 @@ def mixed_level_steps(page: Any, browser: Any, server: Server) -> float:
     page.wait_for_selector("#screen-game:not([hidden])")
     page.wait_for_function("document.querySelector('[data-role=timer]').dataset.remainingMs !== undefined")
     after = remaining_ms(page)
-    assert 0 <= left - after < 2500, (left, after)
+    # the client counts down from its last answer, so it may run a network latency behind the server
+    assert -500 <= left - after < 3000, (left, after)
     screenshot(page, "07-after-reload")
 
     check_dashboard(browser, server, state(server, page)["session_id"])
