@@ -146,6 +146,7 @@ class OriginalContactPoints:
 
     def __init__(self, world: World):
         space = world.space
+        self.slop = space.collision_slop
         self.static = space.static_body._body
         self.vertices: set[tuple[float, float]] = set()
         self.circles: set[Any] = set()
@@ -166,7 +167,8 @@ class OriginalContactPoints:
         _lib.cpArbiterGetBodies(h, self._ba, self._bb)
         a_static = self._ba[0] == self.static
         if a_static == (self._bb[0] == self.static):
-            return  # two dynamic bodies: no exact match possible
+            self._dynamic_pair(h)
+            return
         _lib.cpArbiterGetShapes(h, self._sa, self._sb)
         dynamic = self._sb[0] if a_static else self._sa[0]
         cps = _lib.cpArbiterGetContactPointSet(h)
@@ -190,6 +192,25 @@ class OriginalContactPoints:
                 else:
                     pt.pointA = key
                     pt.pointB = (key[0] + nx * d, key[1] + ny * d)
+                changed = True
+        if changed:
+            _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
+
+    def _dynamic_pair(self, h: Any) -> None:
+        """A ball against another dynamic body: the original acts at the middle of the overlap on
+        both. Both points can be put there only while the depth is within the collision slop,
+        where neither engine corrects the overlap (no bias), so the depth is then not needed."""
+        _lib.cpArbiterGetShapes(h, self._sa, self._sb)
+        if self._sa[0] not in self.circles and self._sb[0] not in self.circles:
+            return
+        cps = _lib.cpArbiterGetContactPointSet(h)
+        changed = False
+        for i in range(cps.count):
+            pt = cps.points[i]
+            if pt.distance + self.slop > 0:
+                mid = ((pt.pointA.x + pt.pointB.x) * 0.5, (pt.pointA.y + pt.pointB.y) * 0.5)
+                pt.pointA = mid
+                pt.pointB = mid
                 changed = True
         if changed:
             _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
