@@ -30,7 +30,7 @@ def register_generate(
     ``vtlab.cli.CommandError``); a GenerateError is re-raised as it. Wire ``vtlab levels generate``
     with ``register_generate(levels_subparsers, error=CommandError)``.
     """
-    p = sub.add_parser(
+    p: argparse.ArgumentParser = sub.add_parser(
         "generate",
         help="generate random solvable levels from a template",
         description="Draw random variations of a template's base level, keep those its prototypical strategy "

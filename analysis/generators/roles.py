@@ -143,6 +143,8 @@ def analyse(level: Level) -> Scene:
 def _outline(shape: pymunk.Shape, n_circle: int = 32) -> list[tuple[float, float]]:
     """Points on a shape's outline: polygon corners and points along the edges, or a circle's rim."""
     body = shape.body
+    if body is None:
+        return []
     if isinstance(shape, pymunk.Circle):
         c = body.local_to_world(shape.offset)
         r = shape.radius
@@ -150,7 +152,7 @@ def _outline(shape: pymunk.Shape, n_circle: int = 32) -> list[tuple[float, float
         return [(c.x + r * math.cos(a), c.y + r * math.sin(a)) for a in angles]
     if isinstance(shape, pymunk.Poly):
         pts = [body.local_to_world(v) for v in shape.get_vertices()]
-        out = []
+        out: list[tuple[float, float]] = []
         for i, a in enumerate(pts):
             b = pts[(i + 1) % len(pts)]
             # about every 10 units along each edge, so a ball on a long plank is seen

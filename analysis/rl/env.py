@@ -85,7 +85,7 @@ class VirtualToolsEnv(gym.Env[dict[str, np.ndarray], dict[str, Any]]):
         # a scene at rest stays at rest, so ending such runs early changes no reward (see game.simulate)
         self.stop_at_rest = stop_at_rest
         self.render_mode = render_mode
-        self.observation_space = spaces.Dict(
+        self.observation_space = spaces.Dict(  # type: ignore[assignment]
             {
                 "scene": spaces.Box(0, 255, (scene_size, scene_size, 3), np.uint8),
                 "tools": spaces.Box(0, 255, (3, tool_size, tool_size, 3), np.uint8),
@@ -160,7 +160,7 @@ class VirtualToolsEnv(gym.Env[dict[str, np.ndarray], dict[str, Any]]):
         assert self._index is not None
         return self._observe(self._index), reward, True, False, info
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self._index is None:
             return None
         return render_scene(self.level, max(self.scene_size, 256))

@@ -145,7 +145,7 @@ class PPOAgent:
         tool = torch.multinomial(tool_dist.probs, 1, generator=generator).squeeze(-1)
         noise = torch.randn(pos_dist.mean.shape, generator=generator)
         position = pos_dist.mean + pos_dist.stddev * noise
-        log_prob = tool_dist.log_prob(tool) + pos_dist.log_prob(position).sum(-1)
+        log_prob = tool_dist.log_prob(tool) + pos_dist.log_prob(position).sum(-1)  # type: ignore[no-untyped-call]
         clipped = position.clamp(0.0, 1.0).numpy().astype(np.float32)
         actions = [{"tool": int(k), "position": clipped[i]} for i, k in enumerate(tool.tolist())]
         return actions, tool, position, log_prob, value
@@ -168,13 +168,13 @@ class PPOAgent:
             for start in range(0, n, cfg.minibatch_size):
                 idx = order[start : start + cfg.minibatch_size]
                 pos_dist, tool_dist, value = self.net.distributions(batch.scene[idx], batch.tools[idx])
-                log_prob = tool_dist.log_prob(batch.tool[idx]) + pos_dist.log_prob(batch.position[idx]).sum(-1)
+                log_prob = tool_dist.log_prob(batch.tool[idx]) + pos_dist.log_prob(batch.position[idx]).sum(-1)  # type: ignore[no-untyped-call]
                 adv = advantage[idx]
                 ratio = torch.exp(log_prob - batch.log_prob[idx])
                 surrogate = torch.min(ratio * adv, torch.clamp(ratio, 1 - cfg.clip, 1 + cfg.clip) * adv)
                 policy_loss = -surrogate.mean()
                 value_loss = (value - target[idx]).pow(2).mean()
-                entropy = (tool_dist.entropy() + pos_dist.entropy().sum(-1)).mean()
+                entropy = (tool_dist.entropy() + pos_dist.entropy().sum(-1)).mean()  # type: ignore[no-untyped-call]
                 loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy
                 self.optimizer.zero_grad()
                 loss.backward()
