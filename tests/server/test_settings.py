@@ -14,7 +14,8 @@ def test_every_setting_is_documented() -> None:
         assert f"`VTLAB_{name.upper()}`" in doc, f"VTLAB_{name.upper()} is not in docs/server.md"
 
 
-def test_placeholder_admin_token_refused_outside_development() -> None:
+def test_placeholder_admin_token_refused_outside_development(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("VTLAB_ENVIRONMENT", raising=False)
     with pytest.raises(ValidationError, match="placeholder"):
         Settings(admin_token="changeme")
     assert Settings(admin_token="changeme", environment="development").admin_token is not None
