@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Mapping
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -280,10 +282,16 @@ class Level(_Strict):
     def canonical_json(self) -> str:
         return json.dumps(self.model_dump(mode="json"), separators=(",", ":"), ensure_ascii=False)
 
-    @property
+    @cached_property
     def content_hash(self) -> str:
-        """SHA-256 of the canonical form: identifies this version of the level."""
+        """SHA-256 of the canonical form: identifies this version of the level (computed once)."""
         return hashlib.sha256(self.canonical_json().encode("utf-8")).hexdigest()
+
+    def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> Level:
+        """A copy; the cached content hash is dropped because ``update`` may change the content."""
+        copy = super().model_copy(update=update, deep=deep)
+        copy.__dict__.pop("content_hash", None)
+        return copy
 
     def public_dict(self) -> dict[str, Any]:
         """What a participant's browser may see: no reference solutions, no solution notes."""

@@ -161,3 +161,11 @@ def test_malformed_levels_raise_level_error_only(path: list[object], value: obje
         parse_level(data, "fuzz.json")
     except LevelError as exc:
         assert str(exc).startswith("fuzz.json: ")
+
+
+def test_content_hash_follows_a_copy_with_changes() -> None:
+    level = parse_level(table_level())
+    original = level.content_hash
+    moved = level.model_copy(update={"instruction": "Something else"})
+    assert moved.content_hash != original
+    assert level.model_copy().content_hash == original
