@@ -18,7 +18,9 @@ import pymunk
 from game.legality import check_placement
 from game.level import Level
 from game.settings import ORIGINAL
-from game.world import build_world, tool_polygons
+from game.world import build_world
+
+_BATCH = 16  # prior positions drawn at once while redrawing
 
 
 class NoLegalPlacement(RuntimeError):
@@ -38,7 +40,19 @@ class Prior:
         self.height = float(level.world.height)
         self.max_redraws = max_redraws
         self._scene = build_world(level, ORIGINAL)
-        self._probe_body = pymunk.Body(body_type=pymunk.Body.STATIC)
+        self._filter = pymunk.ShapeFilter()
+        # one probe per tool, moved to each candidate: building pymunk shapes per check was a third
+        # of the legality cost
+        self._probes: list[tuple[pymunk.Body, list[pymunk.Poly], bool]] = []
+        for name in self.tools:
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            shapes = [pymunk.Poly(body, poly) for poly in level.tools[name]]
+            for shape in shapes:
+                shape.sensor = True
+                shape.cache_bb()
+            # a click inside its own tool: a click point inside an object is then surely illegal
+            covers_click = any(shape.point_query((0.0, 0.0)).distance < 0 for shape in shapes)
+            self._probes.append((body, shapes, covers_click))
 
     def is_legal(self, tool: int, x: float, y: float) -> bool:
         """Whether the action is a legal placement (``game.check_placement`` has the last word)."""
@@ -48,21 +62,28 @@ class Prior:
         return check_placement(self.level, self.tools[tool], x, y).legal
 
     def _maybe_legal(self, tool: int, x: float, y: float) -> bool:
-        """The same overlap test as ``game.check_placement`` on a scene kept here.
+        """The same overlap test as ``game.check_placement``, on a scene kept here, cheapest first.
 
-        ``check_placement`` hashes the whole level to find its cached scene (~0.14 ms a call); EI
-        search may test hundreds of candidates per proposal, so this pre-filter skips the hash.
+        ``check_placement`` hashes the whole level to find its cached scene (~0.14 ms a call), and
+        an exact shape query builds contact sets for every hit; EI search and prior redraws may test
+        hundreds of candidates per proposal. So: bounds; a click point inside an object (surely
+        illegal when the tool covers its click point); no object near the tool's bounding box
+        (surely legal); only then the exact shape query.
         """
         if not (0 < x < self.width and 0 < y < self.height):
             return False
-        query = self._scene.space.shape_query
-        for poly in tool_polygons(self.level, self.tools[tool], x, y):
-            probe = pymunk.Poly(self._probe_body, poly)
-            probe.sensor = True
-            probe.cache_bb()
-            if query(probe):
-                return False
-        return True
+        space = self._scene.space
+        body, shapes, covers_click = self._probes[tool]
+        if covers_click and space.point_query_nearest((x, y), 0.0, self._filter) is not None:
+            return False
+        body.position = (x, y)
+        bb = None
+        for shape in shapes:
+            shape_bb = shape.cache_bb()
+            bb = shape_bb if bb is None else bb.merge(shape_bb)
+        if bb is None or not space.bb_query(bb, self._filter):
+            return True
+        return not any(space.shape_query(shape) for shape in shapes)
 
     def sample_raw(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` actions as an (n, 3) array, legal or not (cheap: used as EI candidates)."""
@@ -82,10 +103,13 @@ class Prior:
         three; its position is redrawn while illegal, then drawn uniformly over the scene."""
         if tool is None:
             tool = int(rng.integers(0, len(self.tools)))
-        for _ in range(self.max_redraws + 1):
-            x, y = self._positions(1, rng)[0]
-            if self.is_legal(tool, x, y):
-                return np.array([tool, x, y], dtype=float)
+        left = self.max_redraws + 1
+        while left > 0:  # draws in batches: one numpy call per position was most of a redraw's cost
+            batch = self._positions(min(left, _BATCH), rng)
+            left -= len(batch)
+            for x, y in batch:
+                if self.is_legal(tool, float(x), float(y)):
+                    return np.array([tool, x, y], dtype=float)
         for k in range(self.uniform_tries):
             t = (
                 tool if k < self.uniform_tries // 2 else int(rng.integers(0, len(self.tools)))

@@ -74,7 +74,8 @@ def test_no_legal_placement_is_reported_not_looped_forever() -> None:
 def test_fast_legality_prefilter_agrees_with_the_game() -> None:
     level = push_level()
     prior = UniformPrior(level)
-    candidates = prior.sample_raw(400, np.random.default_rng(3))
+    near = ObjectPrior(level, 30.0, 30.0).sample_raw(400, np.random.default_rng(4))  # many near misses
+    candidates = np.vstack([prior.sample_raw(400, np.random.default_rng(3)), near])
     for tool, x, y in candidates:
         expected = check_placement(level, prior.tools[int(tool)], x, y).legal
         assert prior._maybe_legal(int(tool), float(x), float(y)) == expected
