@@ -63,4 +63,5 @@ def run(
         say(f"update {row.update:4d}  steps {row.steps:6d}  reward {row.mean_reward:6.2f}  solved {row.success_rate:.2f}"
             f"  illegal {row.illegal_rate:.2f}  {row.seconds:7.1f} s")  # fmt: skip
 
-    return train(env, steps, outdir, config, seed=seed, progress=progress)
+    title = f"PPO on {len(levels)} generated {template} levels"
+    return train(env, steps, outdir, config, seed=seed, progress=progress, title=title)

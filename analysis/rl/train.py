@@ -76,6 +76,7 @@ def train(
     config: PPOConfig | None = None,
     seed: int = 0,
     progress: Callable[[UpdateRow], None] | None = None,
+    title: str = "PPO on generated levels",
 ) -> list[UpdateRow]:
     """Train for ``steps`` placements (rounded up to whole batches); write CSV, PNG and weights to ``out``."""
     if steps < 1:
@@ -116,8 +117,18 @@ def train(
             if progress is not None:
                 progress(row)
     torch.save(net.state_dict(), outdir / "policy.pt")
-    plot(rows, outdir / PNG_NAME)
+    plot(rows, outdir / PNG_NAME, title)
     return rows
+
+
+def read_rows(path: str | Path) -> list[UpdateRow]:
+    """The rows of a ``training.csv`` written by ``train`` (e.g. to re-plot a finished run)."""
+    ints = {"update", "steps"}
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        return [
+            UpdateRow(**{k: int(v) if k in ints else float(v) for k, v in row.items()})  # type: ignore[arg-type]
+            for row in csv.DictReader(fh)
+        ]
 
 
 def plot(rows: list[UpdateRow], path: str | Path, title: str = "PPO on generated levels") -> None:
@@ -140,7 +151,7 @@ def plot(rows: list[UpdateRow], path: str | Path, title: str = "PPO on generated
     ax.legend(loc="lower right")
     ax2.plot(steps, [r.success_rate for r in rows], label="solved")
     ax2.plot(steps, [r.illegal_rate for r in rows], label="illegal")
-    ax2.plot(steps, [r.no_effect_rate for r in rows], label="no effect")
+    ax2.plot(steps, [r.no_effect_rate for r in rows], label="no effect or worse (-5)")
     ax2.set_xlabel("placements (environment steps)")
     ax2.set_ylabel("share of batch")
     ax2.set_ylim(-0.02, 1.02)

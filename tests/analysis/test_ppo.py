@@ -14,7 +14,7 @@ pytest.importorskip("gymnasium", reason="the PPO baseline needs the optional ext
 
 from analysis.rl.env import VirtualToolsEnv  # noqa: E402
 from analysis.rl.ppo import Batch, PolicyNet, PPOAgent, PPOConfig  # noqa: E402
-from analysis.rl.train import CSV_NAME, PNG_NAME, train  # noqa: E402
+from analysis.rl.train import CSV_NAME, PNG_NAME, read_rows, train  # noqa: E402
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -112,6 +112,7 @@ def test_a_tiny_training_run_writes_its_curves(tmp_path: Path) -> None:
     assert ((rewards >= -10) & (rewards <= 0)).all()
     assert (tmp_path / PNG_NAME).stat().st_size > 1000
     assert (tmp_path / "policy.pt").exists()
+    assert read_rows(tmp_path / CSV_NAME) == rows  # the CSV holds the whole curve
     again = train(env, 32, tmp_path / "again", config, seed=3)
     assert again[0].mean_reward == rows[0].mean_reward  # same seed, same first batch
 
