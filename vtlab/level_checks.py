@@ -101,19 +101,27 @@ def _static_checks(report: LevelReport, level: Level) -> None:
         report.problems.append("no reference solution (add one to 'solutions')")
     for sol in level.solutions:
         result = simulate(level, Placement(sol.tool, sol.x, sol.y), record_every=0)
-        entry = {"tool": sol.tool, "x": sol.x, "y": sol.y, "outcome": result.outcome.value,
-                 "success_time": result.success_time}
+        entry = {
+            "tool": sol.tool,
+            "x": sol.x,
+            "y": sol.y,
+            "outcome": result.outcome.value,
+            "success_time": result.success_time,
+        }
         report.solutions.append(entry)
         if not result.solved:
             why = f" ({result.reason})" if result.reason else ""
-            report.problems.append(f"reference solution {sol.tool} at ({sol.x:g}, {sol.y:g}) is {result.outcome.value}{why}")
+            report.problems.append(
+                f"reference solution {sol.tool} at ({sol.x:g}, {sol.y:g}) is {result.outcome.value}{why}"
+            )
     report.no_action_solved = simulate(level, None, record_every=0).solved
     if report.no_action_solved:
         report.problems.append("solved with no action (the level needs no tool)")
 
 
-def check_levels(paths: Iterable[str | Path], *, grid: int = DEFAULT_GRID, workers: int | None = None,
-                 max_chance: float = MAX_CHANCE) -> list[LevelReport]:
+def check_levels(
+    paths: Iterable[str | Path], *, grid: int = DEFAULT_GRID, workers: int | None = None, max_chance: float = MAX_CHANCE
+) -> list[LevelReport]:
     """Run every check on each level file; a file that does not load is reported, not raised."""
     reports: list[LevelReport] = []
     levels: list[tuple[LevelReport, Level]] = []
@@ -137,7 +145,7 @@ def check_levels(paths: Iterable[str | Path], *, grid: int = DEFAULT_GRID, worke
             futures = [pool.submit(_run_cells, *job) for _, job in jobs]
             outcomes = [f.result() for f in futures]
     tallies: dict[tuple[int, str], list[int]] = {}
-    for (i, (_, _, tool, _)), (legal, solved) in zip(jobs, outcomes):
+    for (i, (_, _, tool, _)), (legal, solved) in zip(jobs, outcomes, strict=True):
         t = tallies.setdefault((i, tool), [0, 0])
         t[0] += legal
         t[1] += solved
@@ -154,5 +162,6 @@ def check_levels(paths: Iterable[str | Path], *, grid: int = DEFAULT_GRID, worke
 
 def level_files(directory: str | Path) -> list[Path]:
     """The level files of a folder as ``load_levels`` sees them (no ``_*`` files, no schemas)."""
-    return sorted(p for p in Path(directory).glob("*.json")
-                  if not p.name.startswith("_") and not p.name.endswith(".schema.json"))
+    return sorted(
+        p for p in Path(directory).glob("*.json") if not p.name.startswith("_") and not p.name.endswith(".schema.json")
+    )

@@ -21,7 +21,7 @@ from game.world import TOOL_NAME, World, add_tool, build_world
 RGB = tuple[int, int, int]
 TARGET, GOAL, MOVABLE, STATIC, FORBIDDEN, TOOL = "red", "green", "blue", "black", "grey", "blue"
 # trajectory lines are drawn lighter than the bodies so the scene stays readable
-PATH_COLOURS: dict[str, RGB] = {"red": (235, 120, 120), "blue": (120, 150, 235), "other": (150, 150, 150)}
+PATH_COLOURS: dict[str, RGB] = {"target": (235, 120, 120), "tool": (120, 150, 235), "other": (150, 150, 150)}
 
 
 def rgb(color: Color | None, fallback: str) -> RGB:
@@ -65,6 +65,8 @@ def _role_colour(level: Level, name: str) -> str:
 
 def _draw_shape(canvas: _Canvas, shape: pymunk.Shape, fill: RGB | None, outline: RGB | None = None) -> None:
     body = shape.body
+    if body is None:
+        return
     if isinstance(shape, pymunk.Circle):
         canvas.circle(body.local_to_world(shape.offset), shape.radius, fill, outline)
     elif isinstance(shape, pymunk.Poly):
@@ -75,38 +77,41 @@ def _draw_shape(canvas: _Canvas, shape: pymunk.Shape, fill: RGB | None, outline:
         canvas.draw.line([canvas.point(a), canvas.point(b)], fill=fill or outline, width=width)
 
 
-def _draw_world(canvas: _Canvas, level: Level, world: World, ghost: bool = False) -> None:
-    """Regions first (goals, cup interiors, forbidden areas), then solids on top, in file order."""
-    if not ghost:
-        background = rgb(level.world.background, "white")
-        for region in level.forbidden.values():
-            # a light tint of the region's colour, so that what lies inside it stays visible
-            colour = rgb(region.color, FORBIDDEN)
-            tint = tuple((c + b) // 2 for c, b in zip(colour, background))
-            canvas.polygon(region.vertices, (tint[0], tint[1], tint[2]))
+def _draw_regions(canvas: _Canvas, level: Level, world: World) -> None:
+    """Forbidden areas (a light tint, so that what lies inside stays visible), goals and cup interiors."""
+    background = rgb(level.world.background, "white")
+    for region in level.forbidden.values():
+        colour = rgb(region.color, FORBIDDEN)
+        canvas.polygon(
+            region.vertices,
+            ((colour[0] + background[0]) // 2, (colour[1] + background[1]) // 2, (colour[2] + background[2]) // 2),
+        )
     for name, obj in level.objects.items():
-        if ghost:
-            break
         if isinstance(obj, Goal):
             canvas.polygon(obj.vertices, rgb(obj.color, GOAL))
         elif isinstance(obj, Container) and obj.inner_color is not None:
             _draw_shape(canvas, world.regions[name], rgb(obj.inner_color, GOAL))
+
+
+def _solid_colour(level: Level, name: str) -> RGB:
+    if name == TOOL_NAME:
+        return rgb(TOOL, TOOL)
+    obj = level.objects[name]
+    own = obj.outer_color if isinstance(obj, Container) and obj.outer_color else obj.color
+    return rgb(own, _role_colour(level, name))
+
+
+def _draw_solids(canvas: _Canvas, level: Level, world: World, outline_only: bool = False) -> None:
+    """Every solid shape in the order the bodies were added; ``outline_only`` draws the dynamic ones hollow."""
     for name, shapes in world.shapes.items():
-        if name == TOOL_NAME:
-            colour = rgb(TOOL, TOOL)
-        elif name in level.objects:
-            obj = level.objects[name]
-            if isinstance(obj, Goal):
-                continue
-            colour = rgb(obj.outer_color if isinstance(obj, Container) and obj.outer_color else obj.color,
-                         _role_colour(level, name))
-        else:
-            continue  # forbidden regions, drawn above
-        if ghost and name not in world.bodies:
+        if name != TOOL_NAME and (name not in level.objects or isinstance(level.objects[name], Goal)):
+            continue  # forbidden regions and goal regions are drawn by _draw_regions
+        if outline_only and name not in world.bodies:
             continue
+        colour = _solid_colour(level, name)
         for s in shapes:
             if not s.sensor:
-                _draw_shape(canvas, s, None if ghost else colour, colour if ghost else None)
+                _draw_shape(canvas, s, None if outline_only else colour, colour if outline_only else None)
 
 
 def _draw_paths(canvas: _Canvas, level: Level, result: Result) -> None:
@@ -116,12 +121,14 @@ def _draw_paths(canvas: _Canvas, level: Level, result: Result) -> None:
     for name, frames in traj.poses.items():
         if len(frames) < 2:
             continue
-        role = TARGET if name in level.target_names() else MOVABLE if name == TOOL_NAME else "other"
-        colour = PATH_COLOURS.get(role, PATH_COLOURS["other"])
+        role = "target" if name in level.target_names() else "tool" if name == TOOL_NAME else "other"
+        colour = PATH_COLOURS[role]
         canvas.draw.line([canvas.point(f) for f in frames], fill=colour, width=max(1, round(2 * canvas.scale)))
 
 
-def render_level(level: Level, placement: Placement | None = None, *, size: int = 600) -> tuple[Image.Image, Result | None]:
+def render_level(
+    level: Level, placement: Placement | None = None, *, size: int = 600
+) -> tuple[Image.Image, Result | None]:
     """The level's initial scene; with a placement, the tool, every body's path and final pose (outlined).
 
     Returns the picture and the simulation result (None without a placement). An illegal placement
@@ -131,12 +138,14 @@ def render_level(level: Level, placement: Placement | None = None, *, size: int 
     world = build_world(level, ORIGINAL)
     result: Result | None = None
     if placement is None:
-        _draw_world(canvas, level, world)
+        _draw_regions(canvas, level, world)
+        _draw_solids(canvas, level, world)
         return canvas.image, None
     result = simulate(level, placement, record_every=1)
     if placement.tool in level.tools:
         add_tool(world, level, placement.tool, placement.x, placement.y)
-    _draw_world(canvas, level, world)
+    _draw_regions(canvas, level, world)
+    _draw_solids(canvas, level, world)
     if result.legal and result.trajectory is not None:
         _draw_paths(canvas, level, result)
         for name, frames in result.trajectory.poses.items():
@@ -144,7 +153,7 @@ def render_level(level: Level, placement: Placement | None = None, *, size: int 
             x, y, angle = frames[-1]
             body.position = (x, y)
             body.angle = angle
-        _draw_world(canvas, level, world, ghost=True)
+        _draw_solids(canvas, level, world, outline_only=True)
     return canvas.image, result
 
 

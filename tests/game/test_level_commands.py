@@ -66,7 +66,9 @@ def test_check_reports_each_problem_and_fails(tmp_path: Path, capsys: pytest.Cap
     assert any("no action" in p for p in by_file["InTheCup"]["problems"])
     assert any("illegal" in p for p in by_file["BadSolution"]["problems"])
     assert not by_file["Broken"]["valid"]
-    assert any(e.endswith("objects.Ball.radius: must be > 0") and "Broken.json" in e for e in by_file["Broken"]["errors"])
+    assert any(
+        e.endswith("objects.Ball.radius: must be > 0") and "Broken.json" in e for e in by_file["Broken"]["errors"]
+    )
 
 
 def test_a_too_easy_level_fails_the_chance_threshold(tmp_path: Path) -> None:
@@ -154,7 +156,7 @@ def test_counter_clockwise_polygons_are_accepted_and_stored_clockwise(tmp_path: 
 
 
 JSON = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats() | st.text(max_size=8),
+    st.none() | st.booleans() | st.integers(-(10**6), 10**6) | st.floats() | st.text(max_size=8),
     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
     max_leaves=12,
 )
@@ -176,7 +178,9 @@ BASIC_PATHS = paths_into(basic())[1:]
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(where=st.sampled_from(BASIC_PATHS), value=JSON, drop=st.booleans())
-def test_malformed_level_files_raise_only_level_error(tmp_path: Path, where: tuple[Any, ...], value: Any, drop: bool) -> None:
+def test_malformed_level_files_raise_only_level_error(
+    tmp_path: Path, where: tuple[Any, ...], value: Any, drop: bool
+) -> None:
     data = basic()
     node = data
     for key in where[:-1]:
@@ -248,7 +252,9 @@ def test_schema_command_writes_the_generated_schema(tmp_path: Path, capsys: pyte
     assert main(["levels", "schema", "--out", str(out)]) == 0
     assert json.loads(out.read_text(encoding="utf-8")) == json_schema()
     published = json.loads((LEVELS / "level.schema.json").read_text(encoding="utf-8"))
-    assert published == json_schema(), "levels/level.schema.json is stale: run `vtlab levels schema --out levels/level.schema.json`"
+    assert published == json_schema(), (
+        "levels/level.schema.json is stale: run `vtlab levels schema --out levels/level.schema.json`"
+    )
     capsys.readouterr()
 
 

@@ -23,9 +23,26 @@ LEVELS = ROOT / "levels"
 CHECKSUMS = Path(__file__).with_name("level_checksums.json")
 
 EXPERIMENT_IDS = {
-    "Basic", "Bridge", "Catapult", "Chaining", "Gap", "SeeSaw", "Unbox", "Unsupport",
-    "Falling_A", "Falling_B", "Launch_A", "Launch_B", "Prevention_A", "Prevention_B",
-    "Shafts_A", "Shafts_B", "Table_A", "Table_B", "Towers_A", "Towers_B",
+    "Basic",
+    "Bridge",
+    "Catapult",
+    "Chaining",
+    "Gap",
+    "SeeSaw",
+    "Unbox",
+    "Unsupport",
+    "Falling_A",
+    "Falling_B",
+    "Launch_A",
+    "Launch_B",
+    "Prevention_A",
+    "Prevention_B",
+    "Shafts_A",
+    "Shafts_B",
+    "Table_A",
+    "Table_B",
+    "Towers_A",
+    "Towers_B",
 }
 WALLS = {
     "_LeftWall": (-1, -1, 1, 601),

@@ -1,11 +1,11 @@
 """``vtlab levels``: import/export the original format, check a level library, render pictures, write the schema.
 
-    vtlab levels import SRC... --out DIR        original game files -> vtlab level files
-    vtlab levels export SRC... --out DIR        vtlab level files -> original game files
-    vtlab levels check DIR [--json] [--grid N] [--workers N]
-    vtlab levels render LEVEL --out FILE.png [--tool NAME --x X --y Y]
-    vtlab levels render --all DIR --out SHEET.png
-    vtlab levels schema [--out FILE]
+vtlab levels import SRC... --out DIR        original game files -> vtlab level files
+vtlab levels export SRC... --out DIR        vtlab level files -> original game files
+vtlab levels check DIR [--json] [--grid N] [--workers N]
+vtlab levels render LEVEL --out FILE.png [--tool NAME --x X --y Y]
+vtlab levels render --all DIR --out SHEET.png
+vtlab levels schema [--out FILE]
 """
 
 from __future__ import annotations
@@ -42,11 +42,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     chk = lsub.add_parser("check", help="check every level of a folder (exit 1 when one fails)")
     chk.add_argument("directory", type=Path, metavar="DIR")
     chk.add_argument("--json", action="store_true", help="print one JSON report")
-    chk.add_argument("--grid", type=int, default=DEFAULT_GRID,
-                     help=f"chance grid size per axis, N x N placements per tool (default {DEFAULT_GRID})")
+    chk.add_argument(
+        "--grid",
+        type=int,
+        default=DEFAULT_GRID,
+        help=f"chance grid size per axis, N x N placements per tool (default {DEFAULT_GRID})",
+    )
     chk.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    chk.add_argument("--max-chance", type=float, default=MAX_CHANCE,
-                     help=f"a level fails at this chance rate or above (default {MAX_CHANCE})")
+    chk.add_argument(
+        "--max-chance",
+        type=float,
+        default=MAX_CHANCE,
+        help=f"a level fails at this chance rate or above (default {MAX_CHANCE})",
+    )
     chk.set_defaults(func=run_check)
 
     ren = lsub.add_parser("render", help="draw a level (optionally a placement and its paths) as a PNG")
@@ -141,8 +149,17 @@ def run_check(args: argparse.Namespace) -> int:
     reports = check_levels(paths, grid=args.grid, workers=workers, max_chance=args.max_chance)
     failed = [r for r in reports if not r.passed]
     if args.json:
-        print(json.dumps({"grid": args.grid, "max_chance": args.max_chance, "passed": not failed,
-                          "levels": [r.to_json() for r in reports]}, indent=1))
+        print(
+            json.dumps(
+                {
+                    "grid": args.grid,
+                    "max_chance": args.max_chance,
+                    "passed": not failed,
+                    "levels": [r.to_json() for r in reports],
+                },
+                indent=1,
+            )
+        )
     else:
         for r in reports:
             print(_report_line(r))
