@@ -32,7 +32,7 @@ from analysis.replay import load_level_dirs  # noqa: E402
 from game import NoiseParams, Placement, simulate  # noqa: E402
 from game.legality import check_placement  # noqa: E402
 from game.level import Level  # noqa: E402
-from game.settings import ORIGINAL  # noqa: E402
+from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
 from game.simulate import no_action_distance  # noqa: E402
 from game.world import build_world  # noqa: E402
 
@@ -53,17 +53,17 @@ def legal_placements(level: Level, limit: int = 50) -> list[Placement]:
     return found
 
 
-def placement_times(levels: dict[str, Level], reps: int) -> dict[str, float]:
+def placement_times(levels: dict[str, Level], reps: int, settings: WorldSettings = ORIGINAL) -> dict[str, float]:
     out: dict[str, float] = {}
     for lid, level in sorted(levels.items()):
         cands = legal_placements(level, limit=1)
         if not cands:
             continue
-        no_action_distance(level)
+        no_action_distance(level, settings)
         ts = []
         for _ in range(reps):
             t0 = time.process_time()
-            simulate(level, cands[0], record_every=1)
+            simulate(level, cands[0], record_every=1, settings=settings)
             ts.append(time.process_time() - t0)
         out[lid] = statistics.median(ts)
     return out
@@ -116,15 +116,21 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     dirs = args.levels or [d for d in (SHARED / "Original", SHARED / "Validation", ROOT / "levels") if d.is_dir()]
-    levels, problems = load_level_dirs(dirs)
-    for p in problems:
-        print(f"skipped: {p}", file=sys.stderr)
+    levels: dict[str, Level] = {}
+    for d in dirs:  # one folder at a time, so a vtlab level named like an original one is kept too
+        found, problems = load_level_dirs([d])
+        for p in problems:
+            print(f"skipped: {p}", file=sys.stderr)
+        for lid, lv in found.items():
+            levels[lid if lid not in levels else f"{lid} ({d.name}/)"] = lv
     times = placement_times(levels, args.reps)
-    busiest = max(levels.values(), key=lambda lv: (len(lv.dynamic_names()), lv.id))
+    faithful = placement_times(levels, args.reps, FAITHFUL)
+    busiest = max(levels.values(), key=lambda lv: len(lv.dynamic_names()))  # first of the busiest
     rate, p = noisy_rate(busiest, args.noisy_reps)
     bare, full, ratio = overhead(busiest, p, args.reps)
     result = {
         "placement_seconds": times,
+        "placement_seconds_faithful": faithful,
         "placement_median": statistics.median(times.values()),
         "placement_max": max(times.values()),
         "noisy_level": busiest.id,
@@ -138,10 +144,12 @@ def main() -> None:
     if args.json:
         print(json.dumps(result, indent=1))
         return
-    print("authoritative placement wall time (s), per level:")
+    print("authoritative placement time per level (CPU ms; ORIGINAL, FAITHFUL):")
     for lid, t in times.items():
-        print(f"  {lid:<14} {t * 1000:7.1f} ms")
-    print(f"  median {result['placement_median'] * 1000:.1f} ms, max {result['placement_max'] * 1000:.1f} ms")
+        print(f"  {lid:<14} {t * 1000:7.1f} {faithful[lid] * 1000:7.1f}")
+    print(f"  median {result['placement_median'] * 1000:.1f} ms, max {result['placement_max'] * 1000:.1f} ms "
+          f"(FAITHFUL: median {statistics.median(faithful.values()) * 1000:.1f} ms, "
+          f"max {max(faithful.values()) * 1000:.1f} ms)")
     print(f"noisy 20 s rollouts on {busiest.id} ({result['noisy_dynamic_bodies']} dynamic bodies incl. tool, "
           f"{p.tool} at ({p.x:g}, {p.y:g})): {rate:.1f} per second per core")
     print(f"overhead: full rollout {full * 1000:.1f} ms / bare space.step {bare * 1000:.1f} ms = {ratio:.2f}x")
