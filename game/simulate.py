@@ -185,8 +185,10 @@ def _run(
     stop_at_rest: float = 0.0,
 ) -> Result:
     world = _build(level, placement, settings, noise, rng)
-    run = RunState(level, world, noise, rng, late_contacts=settings.late_static_contacts,
-                   original_points=settings.original_contact_points)
+    # bodies moved by position noise are re-indexed on the first step in the original too, so
+    # none of their contacts is late
+    late = settings.late_static_contacts and not (noise.position > 0 and rng is not None)
+    run = RunState(level, world, noise, rng, late_contacts=late, original_points=settings.original_contact_points)
     dt = settings.substep
     n_sub = settings.steps_per_frame
     frame = settings.frame
