@@ -150,7 +150,6 @@ class OriginalContactPoints:
         self.static = space.static_body._body
         self.vertices: set[tuple[float, float]] = set()
         self.circles: set[Any] = set()
-        self.polys: dict[Any, tuple[pymunk.Body, list[tuple[float, float]]]] = {}  # dynamic ones
         for s in space.shapes:
             if s.sensor:
                 continue
@@ -158,8 +157,6 @@ class OriginalContactPoints:
                 self.vertices.update((v.x, v.y) for v in s.get_vertices())  # static: local = world
             elif isinstance(s, pymunk.Circle) and s.body is not space.static_body:
                 self.circles.add(s._shape)
-            elif isinstance(s, pymunk.Poly) and s.body is not None:
-                self.polys[s._shape] = (s.body, [(v.x, v.y) for v in s.get_vertices()])
         self._ba, self._bb = _ffi.new("cpBody *[1]"), _ffi.new("cpBody *[1]")
         self._sa, self._sb = _ffi.new("cpShape *[1]"), _ffi.new("cpShape *[1]")
 
@@ -176,83 +173,45 @@ class OriginalContactPoints:
         dynamic = self._sb[0] if a_static else self._sa[0]
         cps = _lib.cpArbiterGetContactPointSet(h)
         nx, ny = cps.normal.x, cps.normal.y
-        if dynamic in self.circles:  # the middle of the overlap, for both bodies
-            for i in range(cps.count):
-                pt = cps.points[i]
-                d = pt.distance
+        changed = False
+        for i in range(cps.count):
+            pt = cps.points[i]
+            d = pt.distance
+            if dynamic in self.circles:  # the middle of the overlap, for both bodies
                 mx, my = (pt.pointA.x + pt.pointB.x) * 0.5, (pt.pointA.y + pt.pointB.y) * 0.5
                 pt.pointA = (mx - nx * d * 0.5, my - ny * d * 0.5)
                 pt.pointB = (mx + nx * d * 0.5, my + ny * d * 0.5)
-            _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
-            return
-        # two polygons: every contact at a penetrating vertex, all with the deepest depth
-        d = min(cps.points[i].distance for i in range(cps.count))
-        changed = False
-        for i in range(cps.count):
-            pt = cps.points[i]
+                changed = True
+                continue
             sp = pt.pointA if a_static else pt.pointB
             key = (sp.x, sp.y)
             if key in self.vertices:  # a static vertex inside the body: the impulse acts there
-                dp = key
-            else:  # the body's own vertex, where Chipmunk 7 already put its point
-                dp = (pt.pointB.x, pt.pointB.y) if a_static else (pt.pointA.x, pt.pointA.y)
-            if a_static:
-                pt.pointB = dp
-                pt.pointA = (dp[0] - nx * d, dp[1] - ny * d)
-            else:
-                pt.pointA = dp
-                pt.pointB = (dp[0] + nx * d, dp[1] + ny * d)
-            changed = True
+                if a_static:
+                    pt.pointB = key
+                    pt.pointA = (key[0] - nx * d, key[1] - ny * d)
+                else:
+                    pt.pointA = key
+                    pt.pointB = (key[0] + nx * d, key[1] + ny * d)
+                changed = True
         if changed:
             _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
 
-    def _vertex_of(self, shape: Any, point: Any) -> tuple[float, float] | None:
-        """The vertex of a dynamic polygon at ``point`` (world), if the point is one."""
-        body, local = self.polys[shape]
-        c, s = body.rotation_vector
-        px, py = body.position
-        for x, y in local:
-            wx, wy = c * x - s * y + px, s * x + c * y + py
-            if abs(wx - point.x) < 1e-9 and abs(wy - point.y) < 1e-9:
-                return (wx, wy)
-        return None
-
     def _dynamic_pair(self, h: Any) -> None:
-        """Two dynamic bodies: the original acts at the middle of the overlap (a ball) or at the
-        penetrating vertex (two polygons) on both. Both points can be put there only while the
-        depth is within the collision slop, where neither engine corrects the overlap (no bias),
-        so the depth is then not needed."""
+        """A ball against another dynamic body: the original acts at the middle of the overlap on
+        both. Both points can be put there only while the depth is within the collision slop,
+        where neither engine corrects the overlap (no bias), so the depth is then not needed."""
         _lib.cpArbiterGetShapes(h, self._sa, self._sb)
-        sa, sb = self._sa[0], self._sb[0]
-        circle = sa in self.circles or sb in self.circles
-        if not circle and (sa not in self.polys or sb not in self.polys):
+        if self._sa[0] not in self.circles and self._sb[0] not in self.circles:
             return
         cps = _lib.cpArbiterGetContactPointSet(h)
         changed = False
-        deepest = min(cps.points[i].distance for i in range(cps.count))
-        nx, ny = cps.normal.x, cps.normal.y
         for i in range(cps.count):
             pt = cps.points[i]
-            if pt.distance + self.slop <= 0:
-                # deeper than the slop, the depth drives the position correction: keep a lever
-                # arm at the vertex and give every polygon contact the deepest depth
-                if not circle and pt.distance != deepest:
-                    if self._vertex_of(sa, pt.pointA) is not None:
-                        pt.pointB = (pt.pointA.x + nx * deepest, pt.pointA.y + ny * deepest)
-                    else:
-                        pt.pointA = (pt.pointB.x - nx * deepest, pt.pointB.y - ny * deepest)
-                    changed = True
-                continue
-            if circle:
-                p = ((pt.pointA.x + pt.pointB.x) * 0.5, (pt.pointA.y + pt.pointB.y) * 0.5)
-            else:  # two polygons: the original acts at the penetrating vertex, on both
-                vertex = self._vertex_of(sa, pt.pointA) or self._vertex_of(sb, pt.pointB)
-                if vertex is None:
-                    continue
-                p = vertex
-            pt.pointA = p
-            pt.pointB = p
-            changed = True
+            if pt.distance + self.slop > 0:
+                mid = ((pt.pointA.x + pt.pointB.x) * 0.5, (pt.pointA.y + pt.pointB.y) * 0.5)
+                pt.pointA = mid
+                pt.pointB = mid
+                changed = True
         if changed:
             _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
 
