@@ -8,6 +8,7 @@ Grid cells are independent simulations, so they are spread over a process pool.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -141,7 +142,8 @@ def check_levels(
     if n_workers == 1 or len(jobs) < 2:
         outcomes = [_run_cells(*job) for _, job in jobs]
     else:
-        with ProcessPoolExecutor(max_workers=n_workers) as pool:
+        # spawn, not fork: forking a process that may hold threads (pytest, a server) can deadlock
+        with ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = [pool.submit(_run_cells, *job) for _, job in jobs]
             outcomes = [f.result() for f in futures]
     tallies: dict[tuple[int, str], list[int]] = {}
