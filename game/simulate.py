@@ -146,9 +146,13 @@ REST_SPIN = 0.02
 
 
 def _still(bodies: list[pymunk.Body]) -> bool:
-    for b in bodies:
+    """Whether no body moves. A body found moving is moved to the front of ``bodies``: it is most
+    likely still moving next frame, so a busy scene costs one velocity read per frame, not one per body."""
+    for i, b in enumerate(bodies):
         v = b.velocity
         if abs(v.x) > REST_SPEED or abs(v.y) > REST_SPEED or abs(b.angular_velocity) > REST_SPIN:
+            if i:
+                bodies.insert(0, bodies.pop(i))
             return False
     return True
 
@@ -202,6 +206,7 @@ def _run(
     times: list[float] = []
     poses: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
     tracks = [(poses[n], b) for n, b in zip(names, bodies, strict=True)]
+    movers = list(bodies)  # reordered by _still
 
     def record(t: float) -> None:
         times.append(t)
@@ -237,7 +242,7 @@ def _run(
         if (success_time is not None and stop_on_success) or t >= max_time:
             break
         if stop_at_rest > 0:
-            if _still(bodies) and tracker.time_in(run.time) < 0:
+            if _still(movers) and tracker.time_in(run.time) < 0:
                 still_since = t if still_since is None else still_since
                 if t - still_since >= stop_at_rest - 1e-9:
                     break
