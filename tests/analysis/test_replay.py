@@ -130,3 +130,12 @@ def test_bad_inputs_are_one_line_errors(tmp_path: Path, data: dict[str, Any], ca
     assert main(["analysis", "replay", "--attempts", str(tmp_path / "none.csv"), "--levels", str(data["vt"])]) == 2
     assert main(["analysis", "replay", "--attempts", str(data["csv"]), "--levels", str(tmp_path)]) == 2
     assert "no usable level" in capsys.readouterr().err
+
+
+def test_engine_settings_can_be_changed(data: dict[str, Any], capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["analysis", "replay", "--attempts", str(data["csv"]), "--levels", str(data["vt"]), "--workers", "1", "--json"]
+    assert main(args + ["--set", "original_contact_points=true", "--set", "max_time=20"]) == 0
+    assert json.loads(capsys.readouterr().out)["total"]["n"] == len(PLACEMENTS)
+    assert main(args + ["--set", "no_such_setting=1"]) == 2
+    assert "settings are" in capsys.readouterr().err
+    assert main(args + ["--set", "frame"]) == 2
