@@ -77,16 +77,17 @@ def failing_placement(level: Level) -> Placement:
     raise SystemExit(f"{level.id}: no failing legal placement found on the grid")
 
 
-def noisy_rate(level: Level, reps: int) -> tuple[float, Placement]:
+def noisy_rate(level: Level, reps: int, stop_at_rest: float = 0.0) -> tuple[float, Placement]:
+    """Noisy rollouts per CPU second; with stop_at_rest > 0 runs end once the scene is still."""
     p = failing_placement(level)
     rng = np.random.default_rng(0)
     simulate(level, p, noise=NOISE, rng=rng, record_every=0)
     n = 0
     t0 = time.process_time()
     for _ in range(reps):
-        r = simulate(level, p, noise=NOISE, rng=rng, record_every=0)
+        r = simulate(level, p, noise=NOISE, rng=rng, record_every=0, stop_at_rest=stop_at_rest)
         n += 1
-        assert r.end_time >= ORIGINAL.max_time - 1e-6 or r.solved
+        assert stop_at_rest > 0 or r.end_time >= ORIGINAL.max_time - 1e-6 or r.solved
     return n / (time.process_time() - t0), p
 
 
@@ -127,6 +128,7 @@ def main() -> None:
     faithful = placement_times(levels, args.reps, FAITHFUL)
     busiest = max(levels.values(), key=lambda lv: len(lv.dynamic_names()))  # first of the busiest
     rate, p = noisy_rate(busiest, args.noisy_reps)
+    rate_rest, _ = noisy_rate(busiest, args.noisy_reps, stop_at_rest=1.0)
     bare, full, ratio = overhead(busiest, p, args.reps)
     result = {
         "placement_seconds": times,
@@ -137,6 +139,7 @@ def main() -> None:
         "noisy_dynamic_bodies": len(busiest.dynamic_names()) + 1,
         "noisy_placement": [p.tool, p.x, p.y],
         "noisy_rollouts_per_second": rate,
+        "noisy_rollouts_per_second_stop_at_rest_1s": rate_rest,
         "bare_step_seconds": bare,
         "full_rollout_seconds": full,
         "overhead_ratio": ratio,
@@ -151,7 +154,8 @@ def main() -> None:
           f"(FAITHFUL: median {statistics.median(faithful.values()) * 1000:.1f} ms, "
           f"max {max(faithful.values()) * 1000:.1f} ms)")
     print(f"noisy 20 s rollouts on {busiest.id} ({result['noisy_dynamic_bodies']} dynamic bodies incl. tool, "
-          f"{p.tool} at ({p.x:g}, {p.y:g})): {rate:.1f} per second per core")
+          f"{p.tool} at ({p.x:g}, {p.y:g})): {rate:.1f} per second per core "
+          f"({rate_rest:.1f} with stop_at_rest=1 s, which ends a run once the scene is still)")
     print(f"overhead: full rollout {full * 1000:.1f} ms / bare space.step {bare * 1000:.1f} ms = {ratio:.2f}x")
 
 
