@@ -9,6 +9,10 @@ simulation it acts on its first proposal. The real attempt is the noiseless auth
 ``game.simulate``; its reward goes into the memory (hyper-parameters are refitted then), and the run
 ends on success or after ``max_attempts``.
 
+The SSUP variant swaps the GP for a policy (``analysis.model.policy``): proposals are policy
+samples (or, with probability ssup_epsilon, prior samples), 4 rollouts each, and every outcome
+is a policy-gradient step.
+
 ``ModelState`` holds the model's knowledge between real attempts, so the same code plays a run
 (``run_model``) and predicts a participant's next placement from their earlier outcomes
 (``ModelState.sample_next``).
@@ -69,7 +73,8 @@ def propose(prior: Prior, memory: Memory | None, params: ModelParams, rng: np.ra
         return prior.sample(rng)
     candidates = prior.sample_raw(params.n_candidates, rng)
     ei = memory.expected_improvement(candidates)
-    # check legality lazily in EI order: most of the best candidates are legal, and a check costs ~0.2 ms
+    # check legality lazily in EI order: only the first legal one is needed, and candidates inside
+    # objects (where EI is high for lack of data) are rejected by the prior's cheap pre-filter
     for i in np.argsort(-ei, kind="stable"):
         tool, x, y = candidates[i]
         if prior.is_legal(int(tool), float(x), float(y)):
