@@ -13,6 +13,7 @@ import numpy as np
 import pymunk
 
 from game.broadphase import missing_static_pairs
+from game.contact_points import OriginalContactPoints
 from game.goals import make_tracker
 from game.level import Level
 from game.noise import NoiseParams, truncated_normal
@@ -49,7 +50,7 @@ class RunState:
         self.late: dict[str, set[pymunk.Shape]] = missing_static_pairs(level, world) if late_contacts else {}
         self._start = {n: (world.bodies[n].position, world.bodies[n].angle) for n in self.late}
         self._held: set[tuple[pymunk.Shape, pymunk.Shape]] = set()
-        self._points = OriginalContactPoints(world) if original_points and _lib is not None else None
+        self._points = OriginalContactPoints(world, level) if original_points and _lib is not None else None
         if self._points is not None:
             for a in (SOLID, PLACED):
                 space.on_collision(a, SOLID, pre_solve=self._points)
@@ -128,92 +129,6 @@ class RunState:
         if not self.late and not self._held:
             after = self._points if self._points is not None else pymunk.empty_callback
             self.world.space.on_collision(SOLID, SOLID, pre_solve=after)
-
-
-class OriginalContactPoints:
-    """A pre-solve callback that puts a dynamic body's contact points where the original put them.
-
-    For the same contact (same normal and depth), chipmunk-js applies the impulse of a polygon
-    contact at the penetrating vertex and of a circle contact at the middle of the overlap, for
-    both bodies; Chipmunk 7 applies it at a point on each body's own surface. Against a static
-    shape (infinite mass, so its own lever arm is irrelevant) the difference can be removed: the
-    dynamic body's point is moved to the original's and the static side's point keeps the
-    depth. The friction torque then matches the original's exactly while the contact counts
-    agree. Contacts the two engines count differently (chipmunk-js reports every penetrating
-    vertex, Chipmunk 7 at most two points) cannot be matched and are left alone.
-    A Python callback on every dynamic-static contact every step: several times slower.
-    """
-
-    def __init__(self, world: World):
-        space = world.space
-        self.slop = space.collision_slop
-        self.static = space.static_body._body
-        self.vertices: set[tuple[float, float]] = set()
-        self.circles: set[Any] = set()
-        for s in space.shapes:
-            if s.sensor:
-                continue
-            if s.body is space.static_body and isinstance(s, pymunk.Poly):
-                self.vertices.update((v.x, v.y) for v in s.get_vertices())  # static: local = world
-            elif isinstance(s, pymunk.Circle) and s.body is not space.static_body:
-                self.circles.add(s._shape)
-        self._ba, self._bb = _ffi.new("cpBody *[1]"), _ffi.new("cpBody *[1]")
-        self._sa, self._sb = _ffi.new("cpShape *[1]"), _ffi.new("cpShape *[1]")
-
-    def __call__(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        if not arb.process_collision:
-            return
-        h = arb._arbiter
-        _lib.cpArbiterGetBodies(h, self._ba, self._bb)
-        a_static = self._ba[0] == self.static
-        if a_static == (self._bb[0] == self.static):
-            self._dynamic_pair(h)
-            return
-        _lib.cpArbiterGetShapes(h, self._sa, self._sb)
-        dynamic = self._sb[0] if a_static else self._sa[0]
-        cps = _lib.cpArbiterGetContactPointSet(h)
-        nx, ny = cps.normal.x, cps.normal.y
-        changed = False
-        for i in range(cps.count):
-            pt = cps.points[i]
-            d = pt.distance
-            if dynamic in self.circles:  # the middle of the overlap, for both bodies
-                mx, my = (pt.pointA.x + pt.pointB.x) * 0.5, (pt.pointA.y + pt.pointB.y) * 0.5
-                pt.pointA = (mx - nx * d * 0.5, my - ny * d * 0.5)
-                pt.pointB = (mx + nx * d * 0.5, my + ny * d * 0.5)
-                changed = True
-                continue
-            sp = pt.pointA if a_static else pt.pointB
-            key = (sp.x, sp.y)
-            if key in self.vertices:  # a static vertex inside the body: the impulse acts there
-                if a_static:
-                    pt.pointB = key
-                    pt.pointA = (key[0] - nx * d, key[1] - ny * d)
-                else:
-                    pt.pointA = key
-                    pt.pointB = (key[0] + nx * d, key[1] + ny * d)
-                changed = True
-        if changed:
-            _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
-
-    def _dynamic_pair(self, h: Any) -> None:
-        """A ball against another dynamic body: the original acts at the middle of the overlap on
-        both. Both points can be put there only while the depth is within the collision slop,
-        where neither engine corrects the overlap (no bias), so the depth is then not needed."""
-        _lib.cpArbiterGetShapes(h, self._sa, self._sb)
-        if self._sa[0] not in self.circles and self._sb[0] not in self.circles:
-            return
-        cps = _lib.cpArbiterGetContactPointSet(h)
-        changed = False
-        for i in range(cps.count):
-            pt = cps.points[i]
-            if pt.distance + self.slop > 0:
-                mid = ((pt.pointA.x + pt.pointB.x) * 0.5, (pt.pointA.y + pt.pointB.y) * 0.5)
-                pt.pointA = mid
-                pt.pointB = mid
-                changed = True
-        if changed:
-            _lib.cpArbiterSetContactPointSet(h, _ffi.addressof(cps))
 
 
 def set_normal(arb: pymunk.Arbiter, normal: pymunk.Vec2d) -> None:

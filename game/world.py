@@ -63,6 +63,7 @@ class World:
     # every shape in the order it entered the space (owner name, shape); the original engine's
     # spatial index depends on this order (see game.broadphase)
     inserted: list[tuple[str, pymunk.Shape]] = field(default_factory=list)
+    tool_polys: list[list[tuple[float, float]]] = field(default_factory=list)  # placed, world coordinates
 
     def add(self, name: str, body: pymunk.Body | None, shapes: list[pymunk.Shape]) -> None:
         if body is not None:
@@ -237,7 +238,8 @@ def tool_polygons(level: Level, tool: str, x: float, y: float) -> list[list[tupl
 
 def add_tool(world: World, level: Level, tool: str, x: float, y: float) -> None:
     """Add the placed tool last, as a dynamic compound of density 1 at rest."""
-    body, shapes = _compound(tool_polygons(level, tool, x, y), TOOL_DENSITY, world.space.static_body)
+    world.tool_polys = tool_polygons(level, tool, x, y)
+    body, shapes = _compound(world.tool_polys, TOOL_DENSITY, world.space.static_body)
     assert body is not None
     d = level.defaults
     for s in shapes:

@@ -145,7 +145,7 @@ def test_original_contact_points_put_the_impulse_on_the_static_vertex() -> None:
     """chipmunk-js applies a vertex contact at the vertex for both bodies; Chipmunk 7 on each surface."""
     import pymunk
 
-    from game.contacts import OriginalContactPoints
+    from game.contact_points import OriginalContactPoints
     from game.world import World
 
     space = pymunk.Space()
