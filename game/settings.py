@@ -38,7 +38,7 @@ class WorldSettings:
                   it until it first moves. False = Chipmunk 7's behaviour (touch from the start).
     original_contact_points: apply contact impulses to a dynamic body where the original engine
                   did when it touches a static shape (game.contacts.OriginalContactPoints). Closer
-                  to the original (docs/fidelity.md) but 5-10x slower, so off by default;
+                  to the original (docs/fidelity.md) but about 10x slower, so off by default;
                   FAITHFUL turns it on.
     """
 
