@@ -184,3 +184,58 @@ def _hull(points: Sequence[Point]) -> Polygon:
             upper.pop()
         upper.append(p)
     return lower[:-1] + upper[:-1]
+
+
+# --- exact separations (touching = 0), used to confirm the engine's contact queries -----------
+
+
+def _projection(poly: Sequence[Sequence[float]], ax: float, ay: float) -> tuple[float, float]:
+    d = [p[0] * ax + p[1] * ay for p in poly]
+    return min(d), max(d)
+
+
+def polygon_separation(a: Sequence[Sequence[float]], b: Sequence[Sequence[float]]) -> float:
+    """Separating-axis gap of two convex polygons: > 0 apart, 0 touching, < 0 overlapping.
+
+    A polygon may be degenerate (two points: a segment); its one normal is then tested as well.
+    """
+    gap = -math.inf
+    for poly in (a, b):
+        n = len(poly)
+        for i in range(n if n > 2 else 1):
+            ex = poly[(i + 1) % n][0] - poly[i][0]
+            ey = poly[(i + 1) % n][1] - poly[i][1]
+            length = math.hypot(ex, ey)
+            if length == 0:
+                continue
+            ax, ay = -ey / length, ex / length
+            amin, amax = _projection(a, ax, ay)
+            bmin, bmax = _projection(b, ax, ay)
+            gap = max(gap, bmin - amax, amin - bmax)
+    return gap
+
+
+def _point_segment_distance(p: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2))
+    return math.hypot(p[0] - (a[0] + t * dx), p[1] - (a[1] + t * dy))
+
+
+def _edges(poly: Sequence[Sequence[float]]) -> list[tuple[Sequence[float], Sequence[float]]]:
+    n = len(poly)
+    return [(poly[i], poly[(i + 1) % n]) for i in range(n)]
+
+
+def capsule_polygon_separation(
+    p1: Sequence[float], p2: Sequence[float], radius: float, poly: Sequence[Sequence[float]]
+) -> float:
+    """Gap between a capsule (segment p1-p2 thickened by radius; a circle when p1 == p2) and a polygon."""
+    core = [p1] if (p1[0] == p2[0] and p1[1] == p2[1]) else [p1, p2]
+    crosses = point_in_convex(p1, poly) if len(core) == 1 else polygon_separation(core, poly) <= 0
+    if crosses:
+        return -radius
+    d = min(_point_segment_distance(c, a, b) for c in core for a, b in _edges(poly))
+    if len(core) == 2:
+        d = min(d, min(_point_segment_distance(v, p1, p2) for v in poly))
+    return d - radius

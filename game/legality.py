@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import pymunk
 
+from game.geometry import capsule_polygon_separation, polygon_separation
 from game.level import Level
 from game.settings import ORIGINAL
 from game.world import World, build_world, tool_polygons
@@ -42,6 +43,29 @@ def _scene(level: Level) -> World:
     return world
 
 
+# Chipmunk's GJK occasionally reports a contact for shapes that are clearly apart when an edge of
+# one lies exactly on the line of an edge of the other (seen at round click coordinates, e.g. 17
+# units apart). Every reported hit is therefore confirmed by an exact separating-axis test, with
+# touching (a gap of 0, up to rounding) still counting as a hit.
+_TOUCH_TOLERANCE = 1e-9
+
+
+def _really_touches(shape: pymunk.Shape, poly: list[tuple[float, float]]) -> bool:
+    body = shape.body
+    if body is None:
+        return True
+    if isinstance(shape, pymunk.Poly):
+        verts = [tuple(body.local_to_world(v)) for v in shape.get_vertices()]
+        return polygon_separation(verts, poly) <= _TOUCH_TOLERANCE
+    if isinstance(shape, pymunk.Circle):
+        c = tuple(body.local_to_world(shape.offset))
+        return capsule_polygon_separation(c, c, shape.radius, poly) <= _TOUCH_TOLERANCE
+    if isinstance(shape, pymunk.Segment):
+        a, b = tuple(body.local_to_world(shape.a)), tuple(body.local_to_world(shape.b))
+        return capsule_polygon_separation(a, b, shape.radius, poly) <= _TOUCH_TOLERANCE
+    return True
+
+
 def check_placement(level: Level, tool: str, x: float, y: float) -> Legality:
     """Whether ``tool`` may be placed with its origin at (x, y); never raises for bad input."""
     if not isinstance(tool, str) or tool not in level.tools:
@@ -64,7 +88,7 @@ def check_placement(level: Level, tool: str, x: float, y: float) -> Legality:
         probe.cache_bb()
         for info in world.space.shape_query(probe):
             name = world.owner.get(info.shape)
-            if name is not None and name not in hits:
+            if name is not None and name not in hits and _really_touches(info.shape, poly):
                 hits.append(name)
     if hits:
         return Legality(False, f"the tool would overlap or touch {', '.join(hits)}", tuple(hits))

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from game import check_placement, parse_level, simulate
+from game import check_placement, load_level, parse_level, simulate
 from game.geometry import container_walls
 from game.level import Ball, Compound, Container, Goal, Level, Poly
 from game.simulate import Outcome, Placement
@@ -150,3 +151,23 @@ def test_check_placement_never_raises(tool: str, x: object, y: object) -> None:
     verdict = check_placement(LEVEL, tool, x, y)  # type: ignore[arg-type]
     assert isinstance(verdict.legal, bool)
     assert verdict.legal or verdict.reason
+
+
+LIBRARY = Path(__file__).resolve().parents[2] / "levels"
+
+
+@pytest.mark.parametrize("level_id", ["Bridge", "Falling_A"])
+def test_legality_agrees_with_brute_force_on_a_grid_of_library_placements(level_id: str) -> None:
+    """Round click coordinates used to hit a Chipmunk quirk: a contact reported for shapes that are
+    several units apart when edges line up exactly. Every verdict must match the exact overlap."""
+    level = load_level(LIBRARY / f"{level_id}.json")
+    wrong = []
+    for tool in level.tools:
+        for x in range(10, 600, 10):
+            for y in range(10, 600, 10):
+                gap = min(scene_gaps(level, tool, x, y))
+                if abs(gap) < 1e-6:
+                    continue  # exact touching is a tie that floating point may decide either way
+                if check_placement(level, tool, x, y).legal != (gap > 0):
+                    wrong.append((tool, x, y, gap))
+    assert not wrong, wrong[:10]
