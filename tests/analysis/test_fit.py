@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -15,10 +14,8 @@ from analysis.fit import (
     FIT_PARAMS,
     EvalTask,
     Fitter,
-    add_arguments,
     evaluate_level,
     first_placements,
-    main,
     parse_grid,
     write_fit,
 )
@@ -26,6 +23,7 @@ from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
+from vtlab.cli import main as vtlab_main
 
 # act_threshold below any reward: the model acts on its first proposal after one rollout, so its first
 # placement is a prior sample and the prior spread is what the data identify. The search starts far
@@ -107,41 +105,39 @@ def test_outputs_and_cli(
     levels.mkdir()
     (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
     human = data.write_csv(tmp_path / "h.csv", [r.model_dump() for r in people[:20]], data.HUMAN_HEADER)
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
     out = tmp_path / "fit"
-    args = parser.parse_args(
-        [
-            "--human",
-            str(human),
-            "--levels",
-            str(levels),
-            "--samples",
-            "10",
-            "--rounds",
-            "1",
-            "--workers",
-            "1",
-            "--no-progress",
-            "--out",
-            str(out),
-            "--grid",
-            "sigma_x=10,40",
-            "--grid",
-            "sigma_y=20",
-            "--grid",
-            "act_threshold=-1",
-            "--grid",
-            "collision_direction=0.2",
-            "--grid",
-            "collision_elasticity=0.2",
-            "--param",
-            "n_rollouts=1",
-            "--param",
-            "n_proposals=1",
-        ]
-    )
-    assert main(args) == 0
+    argv = [
+        "model",
+        "fit",
+        "--human",
+        str(human),
+        "--levels",
+        str(levels),
+        "--samples",
+        "10",
+        "--rounds",
+        "1",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+        "--grid",
+        "sigma_x=10,40",
+        "--grid",
+        "sigma_y=20",
+        "--grid",
+        "act_threshold=-1",
+        "--grid",
+        "collision_direction=0.2",
+        "--grid",
+        "collision_elasticity=0.2",
+        "--param",
+        "n_rollouts=1",
+        "--param",
+        "n_proposals=1",
+    ]
+    assert vtlab_main(argv) == 0  # through the real command line: vtlab model fit
     printed = capsys.readouterr().out
     assert "sigma_x =" in printed
     assert {p.name for p in out.iterdir()} == {"fitted.csv", "surface.csv", "surface.png"}

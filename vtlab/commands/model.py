@@ -1,4 +1,4 @@
-"""``vtlab model run``: many runs of the SSR model (or an ablation) over levels, into a CSV.
+"""``vtlab model run`` and ``vtlab model fit``: many runs of the SSR model (or an ablation) over levels, into a CSV.
 
     vtlab model run --levels levels --variant full --runs 250 --seed 1 --out full.csv --workers 2
     vtlab model run --levels levels --level Basic --variant guess --runs 50 --seed 1 --out g.csv \\
@@ -29,6 +29,16 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     inner = p.add_subparsers(dest="model_command", metavar="SUBCOMMAND")
     inner.required = True
     _register_run(inner)
+    _register_fit(inner)
+
+
+def _register_fit(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from analysis.fit import add_arguments
+    from analysis.fit import main as fit_main
+
+    f = inner.add_parser("fit", help="fit epsilon, sigma_x/y and collision noise to people's first placements")
+    add_arguments(f)
+    f.set_defaults(func=fit_main)
 
 
 def _register_run(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
