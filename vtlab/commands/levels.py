@@ -25,9 +25,13 @@ from vtlab.level_checks import DEFAULT_GRID, MAX_CHANCE, LevelReport, check_leve
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("levels", help="import, export, check and render level files")
+    p = sub.add_parser("levels", help="import, export, check, render and generate level files")
     lsub = p.add_subparsers(dest="levels_command", metavar="SUBCOMMAND")
     lsub.required = True
+
+    from analysis.generators.cli import register_generate
+
+    register_generate(lsub, error=CommandError)  # vtlab levels generate TEMPLATE --n N --seed S --out DIR
 
     imp = lsub.add_parser("import", help="convert original Virtual Tools level files into vtlab's format")
     imp.add_argument("sources", nargs="+", type=Path, metavar="SRC", help="original .json files or folders of them")
