@@ -33,6 +33,7 @@ class Settings(BaseSettings):
     placement_rate: float = Field(default=2.0, gt=0, description="placements per second a session may sustain")
     placement_burst: int = Field(default=5, ge=1, description="placements a session may send at once")
     max_body_bytes: int = Field(default=64 * 1024, ge=1024)
+    predictions_public: bool = Field(default=False, description="serve model predictions without the admin token")
 
     @field_validator("admin_token")
     @classmethod

@@ -1,4 +1,5 @@
-"""What every request needs, built once per app: settings, experiment, database, simulator, clock, limiter."""
+"""What every request needs, built once per app: settings, experiment, database, simulator, clock, limiter,
+prediction worker."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from server.config import Settings
 from server.experiment import Experiment
+from server.predictions import Predictor
 from server.simulator import Simulator
 
 
@@ -58,3 +60,4 @@ class AppContext:
     admin_token: str
     clock: Clock = field(default_factory=SystemClock)
     limiter: RateLimiter = field(default_factory=lambda: RateLimiter(2.0, 5))
+    predictor: Predictor = field(default_factory=Predictor)  # started on the first prediction request

@@ -14,7 +14,8 @@ from server.context import AppContext, Clock, RateLimiter, SystemClock
 from server.db import make_engine, read_sessionmaker, write_sessionmaker
 from server.errors import BodyLimit, install_error_handlers
 from server.experiment import Experiment, load_experiment
-from server.routes import admin, events, export, pages, placements, sessions
+from server.predictions import Predictor
+from server.routes import admin, events, export, pages, placements, predictions, sessions
 from server.routes import experiment as experiment_routes
 from server.simulator import Simulator
 
@@ -25,17 +26,20 @@ def create_app(
     experiment: Experiment | None = None,
     simulator: Simulator | None = None,
     clock: Clock | None = None,
+    predictor: Predictor | None = None,
 ) -> FastAPI:
     """Build the app. The database must already be migrated (``vtlab serve`` does that first).
 
     A simulator passed in is shared and not closed by the app (tests reuse one pool); otherwise the app
-    starts its own pool of ``settings.workers`` processes and stops it on shutdown.
+    starts its own pool of ``settings.workers`` processes and stops it on shutdown. The same holds for the
+    prediction worker (``predictor``), which an app of its own starts only on the first prediction request.
     """
     settings = settings or get_settings()
     exp = experiment or load_experiment(settings.experiment, settings.levels_dir)
     engine = make_engine(settings.database_url)
     token = settings.admin_token.get_secret_value() if settings.admin_token else secrets.token_urlsafe(32)
     owned = simulator is None
+    owns_predictor = predictor is None
     ctx = AppContext(
         settings=settings,
         experiment=exp,
@@ -46,6 +50,7 @@ def create_app(
         admin_token=token,
         clock=clock or SystemClock(),
         limiter=RateLimiter(settings.placement_rate, settings.placement_burst),
+        predictor=predictor or Predictor(),
     )
 
     @asynccontextmanager
@@ -55,6 +60,8 @@ def create_app(
         finally:
             if owned:
                 ctx.simulator.close()
+            if owns_predictor:
+                ctx.predictor.close()
             engine.dispose()
 
     app = FastAPI(title="vtlab experiment server", version="1", lifespan=lifespan,
@@ -63,7 +70,7 @@ def create_app(
     app.state.ctx = ctx
     install_error_handlers(app)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
-    for module in (experiment_routes, sessions, placements, events, admin, export, pages):
+    for module in (experiment_routes, sessions, placements, events, admin, export, predictions, pages):
         app.include_router(module.router)
     if settings.static_dir.is_dir():
         app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")

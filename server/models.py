@@ -1,4 +1,4 @@
-"""Database tables (SQLAlchemy 2 declarative, ``Mapped[...]``): sessions, trials, attempts, events.
+"""Database tables (SQLAlchemy 2 declarative, ``Mapped[...]``): sessions, trials, attempts, events, predictions.
 
 A session owns its trials (one per level it will see, in order, created at the start); a trial owns its
 attempts. Illegal placements and paradata are events. Times are stored as timezone-aware UTC.
@@ -162,3 +162,30 @@ class EventRow(Base):
     level_time_ms: Mapped[float | None] = mapped_column(Float)
     server_time: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     data: Mapped[dict[str, Any]] = mapped_column(JSON)
+
+
+class PredictionRow(Base):
+    """A cached model prediction for one level version: pending, done (with its placements) or failed.
+
+    ``params_hash`` fingerprints the model parameters the worker used, so a change of parameters is a miss.
+    """
+
+    __tablename__ = "predictions"
+    __table_args__ = (
+        UniqueConstraint("level_hash", "variant", "n", "params_hash", name="uq_predictions_key"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    job_id: Mapped[str] = mapped_column(String(32), unique=True)
+    level_id: Mapped[str] = mapped_column(String(64))
+    level_hash: Mapped[str] = mapped_column(String(64))
+    variant: Mapped[str] = mapped_column(String(16))
+    n: Mapped[int] = mapped_column(Integer)
+    params_hash: Mapped[str] = mapped_column(String(64))
+    seed: Mapped[int] = mapped_column(BigInteger)
+    status: Mapped[str] = mapped_column(String(8), default="pending")
+    placements: Mapped[list[dict[str, Any]] | None] = mapped_column(JSON)
+    error: Mapped[str | None] = mapped_column(String(1000))
+    seconds: Mapped[float | None] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)

@@ -1,0 +1,110 @@
+"""Model predictions off the server's process: a dedicated, lazily started, single-worker process pool.
+
+The server never imports ``analysis``: the worker functions below import it *inside the worker process*
+(the one adapter to the model is ``analysis.model.predict``). One worker, separate from the simulation pool,
+so a prediction (seconds of noisy rollouts) never delays a participant's placement more than one CPU's share.
+The first task of a new pool asks the worker for the model parameters' fingerprint, part of the cache key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any, Literal, get_args
+
+FINGERPRINT_TIMEOUT_S = 120.0  # starting the worker and importing the model; only the first request waits
+
+# the model variants of analysis.model.variants (a test checks that the two lists agree)
+VariantName = Literal["full", "ps", "pm", "sm", "prior", "guess", "ssup"]
+VARIANT_NAMES: tuple[str, ...] = get_args(VariantName)
+
+
+def _init_worker() -> None:
+    from analysis.model.runner import single_thread
+
+    single_thread()
+
+
+def model_fingerprint() -> str:
+    """(in the worker) A hash of every model parameter the predictions depend on."""
+    from analysis.model.predict import params_fingerprint
+
+    text = json.dumps(params_fingerprint(), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def compute(level_json: str, variant: str, n: int, seed: int) -> dict[str, Any]:
+    """(in the worker) The predicted placements for a level given as canonical JSON, and the time taken."""
+    from analysis.model.predict import predict_placements
+    from game.level import parse_level
+
+    start = time.perf_counter()
+    level = parse_level(json.loads(level_json), "<prediction level>")
+    placements = predict_placements(level, variant, n, seed)
+    return {"placements": placements, "seconds": round(time.perf_counter() - start, 3)}
+
+
+def prediction_seed(level_hash: str, variant: str, n: int, params_hash: str) -> int:
+    """A reproducible 63-bit seed per cache key: a recomputation gives the same placements."""
+    digest = hashlib.sha256(f"{level_hash}|{variant}|{n}|{params_hash}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") >> 1
+
+
+class Predictor:
+    """The prediction worker pool and the jobs running in it (by job id); thread-safe."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool: ProcessPoolExecutor | None = None
+        self._fingerprint: Future[str] | None = None
+        self._jobs: dict[str, Future[dict[str, Any]]] = {}
+
+    def _ensure_pool(self) -> ProcessPoolExecutor:
+        with self._lock:
+            if self._pool is None:
+                # spawn, not fork: the server has threads
+                ctx = multiprocessing.get_context("spawn")
+                self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker)
+                self._fingerprint = self._pool.submit(model_fingerprint)  # first in the queue
+            return self._pool
+
+    def params_hash(self) -> str:
+        """The model parameters' fingerprint (waits for the worker to start, the first time only)."""
+        self._ensure_pool()
+        assert self._fingerprint is not None
+        return self._fingerprint.result(timeout=FINGERPRINT_TIMEOUT_S)
+
+    def running(self, job_id: str) -> bool:
+        with self._lock:
+            return job_id in self._jobs
+
+    def submit(self, job_id: str, level_json: str, variant: str, n: int, seed: int,
+               on_done: Callable[[Future[dict[str, Any]]], None]) -> None:
+        """Start a job unless it is already running; ``on_done`` gets its future (also when it failed)."""
+        pool = self._ensure_pool()
+        with self._lock:
+            if job_id in self._jobs:
+                return
+            fut = pool.submit(compute, level_json, variant, n, seed)
+            self._jobs[job_id] = fut
+
+        def finished(f: Future[dict[str, Any]]) -> None:
+            try:
+                on_done(f)
+            finally:
+                with self._lock:
+                    self._jobs.pop(job_id, None)
+
+        fut.add_done_callback(finished)
+
+    def close(self) -> None:
+        """Stop the worker; unfinished jobs stay pending in the database and restart on the next request."""
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)

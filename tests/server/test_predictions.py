@@ -1,0 +1,120 @@
+"""``GET /api/levels/{id}/predictions``: token, 202 then 200, the database cache across app instances, errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from server.config import Settings
+from server.experiment import Experiment
+from server.main import create_app
+from server.predictions import VARIANT_NAMES, Predictor
+from server.samples import SOLVING
+from server.simulator import Simulator
+from tests.server.conftest import FakeClock, TestClient, auth, make_settings
+
+URL = "/api/levels/U1/predictions?variant=full&n=3"
+
+
+@pytest.fixture(scope="module")
+def predictor() -> Iterator[Predictor]:
+    """One prediction worker for the module (its start and the model's imports are the slow part)."""
+    p = Predictor()
+    yield p
+    p.close()
+
+
+def app_client(settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor) -> TestClient:
+    app = create_app(settings, experiment=experiment, simulator=simulator, clock=FakeClock(), predictor=predictor)
+    return TestClient(app, raise_server_exceptions=False)
+
+
+def poll(c: TestClient, url: str, timeout: float = 60.0) -> tuple[list[int], dict[str, Any]]:
+    """Request until 200; return every status seen and the final body."""
+    seen: list[int] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        r = c.get(url, headers=auth())
+        seen.append(r.status_code)
+        if r.status_code == 200:
+            return seen, r.json()
+        assert r.status_code == 202, r.text
+        body = r.json()
+        assert body["status"] == "pending" and body["job_id"] and r.headers["Location"] == body["poll"]
+        url = body["poll"]
+        time.sleep(0.2)
+    raise AssertionError(f"no result within {timeout} s: {seen}")
+
+
+def test_pending_then_done_cached_across_app_instances(settings: Settings, experiment: Experiment,
+                                                        simulator: Simulator, predictor: Predictor) -> None:
+    with app_client(settings, experiment, simulator, predictor) as c:
+        assert c.get(URL).status_code == 401
+        seen, first = poll(c, URL)
+        assert seen[0] == 202 and seen[-1] == 200
+        assert first["level_hash"] == experiment.levels["U1"].content_hash
+        assert first["variant"] == "full" and first["n"] == 3 and len(first["placements"]) == 3
+        for p in first["placements"]:
+            assert p["tool"] in ("obj1", "obj2", "obj3")
+            assert 0.0 <= p["p_success"] <= 1.0 and p["reward"] <= 1.0
+        again = c.get(URL, headers=auth())
+        assert again.status_code == 200 and again.json() == first
+    # a new app on the same database (a restart): answered from the cache at once, not recomputed
+    with app_client(settings, experiment, simulator, Predictor()) as c2:
+        r = c2.get(URL, headers=auth())
+        assert r.status_code == 200, r.text
+        assert r.json() == first
+        assert c2.app.state.ctx.predictor.running(first["job_id"]) is False
+
+
+def test_other_key_is_a_new_job(client: TestClient) -> None:
+    # a different n is a different cache entry: a new job, so 202 first
+    seen, body = poll(client, "/api/levels/U2/predictions?n=2&variant=guess", timeout=60)
+    assert seen[0] == 202 and body["variant"] == "guess" and len(body["placements"]) == 2
+    # the sample level is solved by dropping a tool above the goal: the best guess (if any solved) is there
+    best = body["placements"][0]
+    if best["p_success"] > 0.5:
+        assert abs(best["x"] - SOLVING[0]) < 60
+
+
+def test_errors(settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor) -> None:
+    with app_client(settings, experiment, simulator, predictor) as c:
+        r = c.get("/api/levels/Nope/predictions", headers=auth())
+        assert r.status_code == 404 and r.json()["error"]["code"] == "unknown_level"
+        assert "U1" in r.json()["error"]["message"]
+        r = c.get("/api/levels/U1/predictions?variant=best", headers=auth())
+        assert r.status_code == 422 and r.json()["error"]["code"] == "validation_error"
+        assert "variant" in r.json()["error"]["message"] and "full" in r.json()["error"]["message"]
+        for n in ("0", "201", "many"):
+            r = c.get(f"/api/levels/U1/predictions?n={n}", headers=auth())
+            assert r.status_code == 422 and "query.n" in r.json()["error"]["message"], r.text
+        assert c.get("/api/levels/Nope/predictions").status_code == 401  # the token is checked first
+
+
+def test_public_setting(db_url: str, sample_dir: Any, experiment: Experiment, simulator: Simulator,
+                        predictor: Predictor) -> None:
+    from server.db import upgrade
+
+    upgrade(db_url)
+    settings = make_settings(db_url, sample_dir, predictions_public=True)
+    with app_client(settings, experiment, simulator, predictor) as c:
+        assert c.get("/api/levels/Nope/predictions").status_code == 404  # no token needed
+
+
+def test_variant_names_match_the_model() -> None:
+    from analysis.model import VARIANTS
+
+    assert set(VARIANT_NAMES) == set(VARIANTS)
+
+
+def test_server_does_not_import_analysis() -> None:
+    # the model is imported inside the prediction worker only
+    code = ("import sys, server.main, server.services.predictions, server.routes.predictions; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'analysis'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
