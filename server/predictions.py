@@ -83,8 +83,15 @@ class Predictor:
         with self._lock:
             return job_id in self._jobs
 
-    def submit(self, job_id: str, level_json: str, variant: str, n: int, seed: int,
-               on_done: Callable[[Future[dict[str, Any]]], None]) -> None:
+    def submit(
+        self,
+        job_id: str,
+        level_json: str,
+        variant: str,
+        n: int,
+        seed: int,
+        on_done: Callable[[Future[dict[str, Any]]], None],
+    ) -> None:
         """Start a job unless it is already running; ``on_done`` gets its future (also when it failed)."""
         pool = self._ensure_pool()
         with self._lock:

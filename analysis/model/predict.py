@@ -34,8 +34,15 @@ def score(
     solved = 0
     total = 0.0
     for _ in range(rollouts):
-        res = simulate(level, placement, settings=params.settings, noise=params.noise, rng=rng, record_every=0,
-                       stop_at_rest=params.rest_time)
+        res = simulate(
+            level,
+            placement,
+            settings=params.settings,
+            noise=params.noise,
+            rng=rng,
+            record_every=0,
+            stop_at_rest=params.rest_time,
+        )
         solved += int(res.solved)
         total += res.reward if res.reward is not None else 0.0
     return solved / rollouts, total / rollouts
@@ -65,8 +72,9 @@ def predict_placements(
     for tool_i, x, y in samples:
         tool = state.tools[int(tool_i)]
         p, reward = score(level, tool, float(x), float(y), params, rollouts, rng)
-        out.append({"tool": tool, "x": round(float(x), 3), "y": round(float(y), 3), "p_success": p,
-                    "reward": round(reward, 6)})
+        out.append(
+            {"tool": tool, "x": round(float(x), 3), "y": round(float(y), 3), "p_success": p, "reward": round(reward, 6)}
+        )
     # stable sort: ties keep the sampling order, so the list is reproducible
     out.sort(key=lambda d: (-d["reward"], -d["p_success"]))
     return out

@@ -57,10 +57,19 @@ class PendingOut(BaseModel):
     poll: str
 
 
-@router.get("/{level_id}/predictions", response_model=PredictionsOut, dependencies=[Depends(predictions_access)],
-            responses={202: {"model": PendingOut, "description": "computing: poll the Location URL"},
-                       401: {"model": ErrorOut}, 404: {"model": ErrorOut}, 422: {"model": ErrorOut},
-                       500: {"model": ErrorOut}, 503: {"model": ErrorOut}})
+@router.get(
+    "/{level_id}/predictions",
+    response_model=PredictionsOut,
+    dependencies=[Depends(predictions_access)],
+    responses={
+        202: {"model": PendingOut, "description": "computing: poll the Location URL"},
+        401: {"model": ErrorOut},
+        404: {"model": ErrorOut},
+        422: {"model": ErrorOut},
+        500: {"model": ErrorOut},
+        503: {"model": ErrorOut},
+    },
+)
 def predictions(
     request: Request,
     ctx: CtxDep,
@@ -71,12 +80,24 @@ def predictions(
     # a plain def: runs in a worker thread; the computation itself runs in the prediction process
     state = get_prediction(ctx, level_id, variant, n)
     if state.status == "failed":
-        raise ApiError(500, "prediction_failed", f"the model failed on this level: {state.error}; "
-                       "request again to retry", {"job_id": state.job_id})
+        raise ApiError(
+            500,
+            "prediction_failed",
+            f"the model failed on this level: {state.error}; request again to retry",
+            {"job_id": state.job_id},
+        )
     if state.status == "pending":
         poll = str(request.url.path) + (f"?{request.url.query}" if request.url.query else "")
         body = PendingOut(status="pending", job_id=state.job_id, poll=poll)
         return JSONResponse(body.model_dump(), status_code=202, headers={"Location": poll, "Retry-After": "1"})
-    return PredictionsOut(status="done", job_id=state.job_id, level_id=state.level_id, level_hash=state.level_hash,
-                          variant=state.variant, n=state.n, params_hash=state.params_hash, seconds=state.seconds,
-                          placements=[PredictedPlacement(**p) for p in state.placements or []])
+    return PredictionsOut(
+        status="done",
+        job_id=state.job_id,
+        level_id=state.level_id,
+        level_hash=state.level_hash,
+        variant=state.variant,
+        n=state.n,
+        params_hash=state.params_hash,
+        seconds=state.seconds,
+        placements=[PredictedPlacement(**p) for p in state.placements or []],
+    )

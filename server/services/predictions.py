@@ -44,29 +44,58 @@ class PredictionState:
 
 
 def _state(row: PredictionRow) -> PredictionState:
-    return PredictionState(row.job_id, row.status, row.level_id, row.level_hash, row.variant, row.n, row.params_hash,
-                           row.placements, row.seconds, row.error)
+    return PredictionState(
+        row.job_id,
+        row.status,
+        row.level_id,
+        row.level_hash,
+        row.variant,
+        row.n,
+        row.params_hash,
+        row.placements,
+        row.seconds,
+        row.error,
+    )
 
 
 def _find(ctx: AppContext, level_hash: str, variant: str, n: int, params_hash: str) -> PredictionRow | None:
     with transaction(ctx.read) as db:
-        return db.scalar(select(PredictionRow).where(
-            PredictionRow.level_hash == level_hash, PredictionRow.variant == variant, PredictionRow.n == n,
-            PredictionRow.params_hash == params_hash))
+        return db.scalar(
+            select(PredictionRow).where(
+                PredictionRow.level_hash == level_hash,
+                PredictionRow.variant == variant,
+                PredictionRow.n == n,
+                PredictionRow.params_hash == params_hash,
+            )
+        )
 
 
 def _claim(ctx: AppContext, level_id: str, level_hash: str, variant: str, n: int, params_hash: str) -> PredictionRow:
     """The cache row of this key, created pending if there is none (a failed one is reset to pending)."""
     try:
         with transaction(ctx.write) as db:
-            row = db.scalar(select(PredictionRow).where(
-                PredictionRow.level_hash == level_hash, PredictionRow.variant == variant, PredictionRow.n == n,
-                PredictionRow.params_hash == params_hash).with_for_update())
+            row = db.scalar(
+                select(PredictionRow)
+                .where(
+                    PredictionRow.level_hash == level_hash,
+                    PredictionRow.variant == variant,
+                    PredictionRow.n == n,
+                    PredictionRow.params_hash == params_hash,
+                )
+                .with_for_update()
+            )
             if row is None:
-                row = PredictionRow(job_id=secrets.token_hex(8), level_id=level_id, level_hash=level_hash,
-                                    variant=variant, n=n, params_hash=params_hash,
-                                    seed=prediction_seed(level_hash, variant, n, params_hash), status="pending",
-                                    created_at=ctx.clock.now())
+                row = PredictionRow(
+                    job_id=secrets.token_hex(8),
+                    level_id=level_id,
+                    level_hash=level_hash,
+                    variant=variant,
+                    n=n,
+                    params_hash=params_hash,
+                    seed=prediction_seed(level_hash, variant, n, params_hash),
+                    status="pending",
+                    created_at=ctx.clock.now(),
+                )
                 db.add(row)
             elif row.status == "failed":
                 row.status, row.error = "pending", None
@@ -83,8 +112,12 @@ def _record(ctx: AppContext, job_id: str, fut: Future[dict[str, Any]]) -> None:
     """(callback) Store a finished job's placements or error; a job cancelled by shutdown stays pending."""
     try:
         out = fut.result()
-        values: dict[str, Any] = {"status": "done", "placements": out["placements"], "seconds": out["seconds"],
-                                  "error": None}
+        values: dict[str, Any] = {
+            "status": "done",
+            "placements": out["placements"],
+            "seconds": out["seconds"],
+            "error": None,
+        }
     except CancelledError:
         return
     except Exception as exc:  # noqa: BLE001 - any failure of the model is reported to the next request
@@ -105,8 +138,13 @@ def get_prediction(ctx: AppContext, level_id: str, variant: str, n: int) -> Pred
     """The cached prediction, or a pending one whose computation is now running (never waits for it)."""
     level = ctx.experiment.levels.get(level_id)
     if level is None:
-        raise ApiError(404, "unknown_level", f"no level {level_id!r} in experiment {ctx.experiment.id!r}; "
-                       f"known: {', '.join(sorted(ctx.experiment.levels))}", {"level_id": level_id})
+        raise ApiError(
+            404,
+            "unknown_level",
+            f"no level {level_id!r} in experiment {ctx.experiment.id!r}; "
+            f"known: {', '.join(sorted(ctx.experiment.levels))}",
+            {"level_id": level_id},
+        )
     try:
         params_hash = ctx.predictor.params_hash()
     except Exception as exc:  # noqa: BLE001 - the worker could not start or import the model
@@ -121,6 +159,7 @@ def get_prediction(ctx: AppContext, level_id: str, variant: str, n: int) -> Pred
     row = row or _claim(ctx, level_id, level.content_hash, variant, n, params_hash)
     job_id = row.job_id
     if not ctx.predictor.running(job_id):
-        ctx.predictor.submit(job_id, level.canonical_json(), variant, n, row.seed,
-                             lambda fut: _record(ctx, job_id, fut))
+        ctx.predictor.submit(
+            job_id, level.canonical_json(), variant, n, row.seed, lambda fut: _record(ctx, job_id, fut)
+        )
     return _state(row)

@@ -51,8 +51,9 @@ def poll(c: TestClient, url: str, timeout: float = 60.0) -> tuple[list[int], dic
     raise AssertionError(f"no result within {timeout} s: {seen}")
 
 
-def test_pending_then_done_cached_across_app_instances(settings: Settings, experiment: Experiment,
-                                                        simulator: Simulator, predictor: Predictor) -> None:
+def test_pending_then_done_cached_across_app_instances(
+    settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor
+) -> None:
     with app_client(settings, experiment, simulator, predictor) as c:
         assert c.get(URL).status_code == 401
         seen, first = poll(c, URL)
@@ -96,8 +97,9 @@ def test_errors(settings: Settings, experiment: Experiment, simulator: Simulator
         assert c.get("/api/levels/Nope/predictions").status_code == 401  # the token is checked first
 
 
-def test_public_setting(db_url: str, sample_dir: Any, experiment: Experiment, simulator: Simulator,
-                        predictor: Predictor) -> None:
+def test_public_setting(
+    db_url: str, sample_dir: Any, experiment: Experiment, simulator: Simulator, predictor: Predictor
+) -> None:
     from server.db import upgrade
 
     upgrade(db_url)
@@ -114,7 +116,9 @@ def test_variant_names_match_the_model() -> None:
 
 def test_server_does_not_import_analysis() -> None:
     # the model is imported inside the prediction worker only
-    code = ("import sys, server.main, server.services.predictions, server.routes.predictions; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'analysis'))")
+    code = (
+        "import sys, server.main, server.services.predictions, server.routes.predictions; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'analysis'))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
