@@ -3,7 +3,8 @@
 The server never imports ``analysis``: the worker functions below import it *inside the worker process*
 (the one adapter to the model is ``analysis.model.predict``). One worker, separate from the simulation pool,
 so a prediction (seconds of noisy rollouts) never delays a participant's placement more than one CPU's share.
-The first task of a new pool asks the worker for the model parameters' fingerprint, part of the cache key.
+The first task of a new pool asks the worker for the model parameters' fingerprint, part of the cache key;
+until it answers (a few seconds after the start) requests are answered "pending" without a job.
 """
 
 from __future__ import annotations
@@ -16,8 +17,6 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any, Literal, get_args
-
-FINGERPRINT_TIMEOUT_S = 120.0  # starting the worker and importing the model; only the first request waits
 
 # the model variants of analysis.model.variants (a test checks that the two lists agree)
 VariantName = Literal["full", "ps", "pm", "sm", "prior", "guess", "ssup"]
@@ -63,6 +62,7 @@ class Predictor:
         self._pool: ProcessPoolExecutor | None = None
         self._fingerprint: Future[str] | None = None
         self._jobs: dict[str, Future[dict[str, Any]]] = {}
+        self.submitted = 0  # computations started by this predictor
 
     def _ensure_pool(self) -> ProcessPoolExecutor:
         with self._lock:
@@ -73,11 +73,17 @@ class Predictor:
                 self._fingerprint = self._pool.submit(model_fingerprint)  # first in the queue
             return self._pool
 
-    def params_hash(self) -> str:
-        """The model parameters' fingerprint (waits for the worker to start, the first time only)."""
+    def params_hash(self, wait: float = 0.5) -> str | None:
+        """The model parameters' fingerprint, or None while the worker is still starting (after ``wait`` s).
+
+        Raises what the worker raised if it could not start or import the model.
+        """
         self._ensure_pool()
         assert self._fingerprint is not None
-        return self._fingerprint.result(timeout=FINGERPRINT_TIMEOUT_S)
+        try:
+            return self._fingerprint.result(timeout=wait)
+        except TimeoutError:
+            return None
 
     def running(self, job_id: str) -> bool:
         with self._lock:
@@ -99,6 +105,7 @@ class Predictor:
                 return
             fut = pool.submit(compute, level_json, variant, n, seed)
             self._jobs[job_id] = fut
+            self.submitted += 1
 
         def finished(f: Future[dict[str, Any]]) -> None:
             try:

@@ -25,6 +25,7 @@ from server.models import PredictionRow
 from server.predictions import prediction_seed
 
 log = logging.getLogger("vtlab.server")
+STARTING = "starting"  # the job id reported while the prediction worker starts
 
 
 @dataclass(frozen=True)
@@ -149,6 +150,8 @@ def get_prediction(ctx: AppContext, level_id: str, variant: str, n: int) -> Pred
         params_hash = ctx.predictor.params_hash()
     except Exception as exc:  # noqa: BLE001 - the worker could not start or import the model
         raise ApiError(503, "prediction_unavailable", f"the prediction worker is not available: {exc}") from None
+    if params_hash is None:  # the worker is starting: no cache key yet, so no job either
+        return PredictionState(STARTING, "pending", level_id, level.content_hash, variant, n, "", None, None, None)
     row = _find(ctx, level.content_hash, variant, n, params_hash)
     if row is not None and row.status == "done":
         return _state(row)

@@ -37,6 +37,7 @@ def app_client(settings: Settings, experiment: Experiment, simulator: Simulator,
 def poll(c: TestClient, url: str, timeout: float = 60.0) -> tuple[list[int], dict[str, Any]]:
     """Request until 200; return every status seen and the final body."""
     seen: list[int] = []
+    jobs: list[str] = []
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         r = c.get(url, headers=auth())
@@ -46,6 +47,7 @@ def poll(c: TestClient, url: str, timeout: float = 60.0) -> tuple[list[int], dic
         assert r.status_code == 202, r.text
         body = r.json()
         assert body["status"] == "pending" and body["job_id"] and r.headers["Location"] == body["poll"]
+        jobs.append(body["job_id"])
         url = body["poll"]
         time.sleep(0.2)
     raise AssertionError(f"no result within {timeout} s: {seen}")
@@ -65,12 +67,21 @@ def test_pending_then_done_cached_across_app_instances(
             assert 0.0 <= p["p_success"] <= 1.0 and p["reward"] <= 1.0
         again = c.get(URL, headers=auth())
         assert again.status_code == 200 and again.json() == first
-    # a new app on the same database (a restart): answered from the cache at once, not recomputed
-    with app_client(settings, experiment, simulator, Predictor()) as c2:
+    # a new app on the same database (a restart): answered from the database, nothing recomputed
+    with app_client(settings, experiment, simulator, predictor) as c2:
+        submitted = predictor.submitted
         r = c2.get(URL, headers=auth())
         assert r.status_code == 200, r.text
-        assert r.json() == first
-        assert c2.app.state.ctx.predictor.running(first["job_id"]) is False
+        assert r.json() == first and predictor.submitted == submitted
+    # with a fresh worker: 202 "starting" while it starts (no job), then the cached result
+    fresh = Predictor()
+    try:
+        with app_client(settings, experiment, simulator, fresh) as c3:
+            seen, body = poll(c3, URL)
+            assert body == first and fresh.submitted == 0
+            assert seen[-1] == 200
+    finally:
+        fresh.close()
 
 
 def test_other_key_is_a_new_job(client: TestClient) -> None:
