@@ -1,8 +1,7 @@
 """Command-line glue for the level generators: ``generate TEMPLATE --n N --seed S --out DIR``.
 
-``register_generate(subparsers)`` adds the ``generate`` subcommand to any argparse group, so the
-same command serves as ``vtlab generate`` (``vtlab/commands/generate.py``) and, once wired, as
-``vtlab levels generate``.
+``register_generate(subparsers)`` adds the ``generate`` subcommand to an argparse group; vtlab
+wires it as ``vtlab levels generate`` (``vtlab/commands/levels.py``).
 """
 
 from __future__ import annotations

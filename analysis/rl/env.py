@@ -56,7 +56,7 @@ def placement_reward(result: Result, no_effect_tolerance: float = NO_EFFECT_TOLE
 class VirtualToolsEnv(gym.Env[dict[str, np.ndarray], dict[str, Any]]):
     """One placement on a level drawn uniformly from ``levels`` (see the module docstring).
 
-    ``levels`` is a list of levels or a folder of level files (e.g. the output of ``vtlab generate``).
+    ``levels`` is a list of levels or a folder of level files (e.g. the output of ``vtlab levels generate``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1}

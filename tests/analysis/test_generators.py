@@ -149,10 +149,10 @@ def test_register_generate_adds_a_working_subcommand(tmp_path: Path, capsys: pyt
 def test_vtlab_generate_reports_user_errors_without_a_traceback(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert vtlab_main(["generate", "Nope", "--out", str(tmp_path)]) == 2
+    assert vtlab_main(["levels", "generate", "Nope", "--out", str(tmp_path)]) == 2
     assert "unknown template 'Nope'" in capsys.readouterr().err
-    assert vtlab_main(["generate", "Basic", "--n", "0", "--out", str(tmp_path)]) == 2
-    assert vtlab_main(["generate", "Basic", "--out", str(tmp_path), "--levels", str(tmp_path / "none")]) == 2
+    assert vtlab_main(["levels", "generate", "Basic", "--n", "0", "--out", str(tmp_path)]) == 2
+    assert vtlab_main(["levels", "generate", "Basic", "--out", str(tmp_path), "--levels", str(tmp_path / "none")]) == 2
     assert "needs a base level" in capsys.readouterr().err
 
 
