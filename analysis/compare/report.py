@@ -25,7 +25,15 @@ from analysis.compare.outcomes import (
     model_outcomes,
     solving_actions,
 )
-from analysis.compare.stats import Comparison, Estimate, ablation_rows, auccess, compare, mean_curve
+from analysis.compare.stats import (
+    ABLATION_COLUMNS,
+    Comparison,
+    Estimate,
+    ablation_rows,
+    auccess,
+    compare,
+    mean_curve,
+)
 from analysis.compare.tables import (
     MAX_ATTEMPTS,
     HumanAttempt,
@@ -280,17 +288,7 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
         "r solved within 10",
         "AUCCESS",
     ]
-    keys = [
-        "variant",
-        "levels",
-        "mean_attempts",
-        "rmse_attempts",
-        "r_attempts",
-        "r_accuracy",
-        "rmse_accuracy",
-        "r_accuracy10",
-        "auccess",
-    ]
+    keys = ABLATION_COLUMNS  # the same columns, in the same order, as the ablation CSV
     body = [[label(str(r["variant"]))] + [_fmt(r.get(k)) for k in keys[1:]] for r in rows]
     lines += _md_table(header, body) + [""]
     lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv).", ""]
