@@ -94,6 +94,22 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
         admin.wait_for_selector(row, timeout=10000)
         assert "e2e-1" in admin.text_content(row)
         screenshot(admin, "08-dashboard")
+        # a logged attempt replays from the server's re-simulation, drawn on the dashboard's canvas
+        admin.click(f"{row} button")
+        admin.click("#detail [data-role=attempts] button:text('replay')")
+        admin.wait_for_function(
+            "document.querySelector('#replay-caption').textContent.includes(' at (')", timeout=10000)
+        caption = admin.text_content("#replay-caption")
+        assert caption and "Cannot" not in caption and "no replay endpoint" not in caption
+        admin.wait_for_timeout(500)
+        painted = admin.evaluate("""() => {
+            const c = document.querySelector('#replay');
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            let blue = 0;
+            for (let i = 0; i < d.length; i += 4) if (d[i + 2] > 150 && d[i] < 100) blue++;
+            return blue; }""")
+        assert painted > 100, "the replay canvas shows no blue (placed tool) pixels"
+        screenshot(admin, "08b-dashboard-replay")
         # the export buttons download with the token (a plain link could not carry it)
         with admin.expect_download() as download:
             admin.click("[data-export='attempts.csv']")
