@@ -30,7 +30,7 @@ test-js: services  ## the JavaScript unit tests (node's built-in runner)
 
 test: test-python test-js  ## everything CI runs
 
-lint: setup  ## ruff and mypy (strict on game/)
+lint: setup  ## ruff and mypy (strict on game/ and server/)
 	$(VENV)/bin/ruff check game server analysis vtlab tests benchmarks
 	$(VENV)/bin/mypy
 
