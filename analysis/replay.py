@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from game.level import Level, LevelError, load_level
+from game.level import Level, LevelError, level_files, load_level
 from game.original import import_file
 from game.settings import ORIGINAL, WorldSettings
 from game.simulate import Outcome, Placement, simulate
@@ -124,9 +124,7 @@ def load_level_dirs(dirs: Iterable[str | Path]) -> tuple[dict[str, Level], list[
         if not folder.is_dir():
             problems.append(f"{folder}: not a folder")
             continue
-        for path in sorted(folder.glob("*.json")):
-            if path.name.startswith("_") or path.name.endswith(".schema.json"):
-                continue
+        for path in level_files(folder):
             try:
                 level = load_level_any(path)
             except LevelError as exc:

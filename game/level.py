@@ -369,13 +369,20 @@ def load_level(path: str | Path) -> Level:
     return level
 
 
+def level_files(directory: str | Path) -> list[Path]:
+    """The level files of a folder, sorted: ``*.json`` except ``_*`` (metadata) and ``*.schema.json``."""
+    return [
+        path
+        for path in sorted(Path(directory).glob("*.json"))
+        if not (path.name.startswith("_") or path.name.endswith(".schema.json"))
+    ]
+
+
 def load_levels(directory: str | Path) -> dict[str, Level]:
-    """All ``*.json`` levels of a folder by id (files whose name starts with ``_`` are skipped)."""
+    """All levels of a folder by id (see ``level_files``); every problem is reported at once."""
     levels: dict[str, Level] = {}
     errors: list[str] = []
-    for path in sorted(Path(directory).glob("*.json")):
-        if path.name.startswith("_") or path.name.endswith(".schema.json"):
-            continue
+    for path in level_files(directory):
         try:
             level = load_level(path)
         except LevelError as exc:

@@ -161,9 +161,3 @@ def check_levels(
             report.problems.append(f"chance rate {rate:.1%} is not below {max_chance:.0%} (the level is too easy)")
     return reports
 
-
-def level_files(directory: str | Path) -> list[Path]:
-    """The level files of a folder as ``load_levels`` sees them (no ``_*`` files, no schemas)."""
-    return sorted(
-        p for p in Path(directory).glob("*.json") if not p.name.startswith("_") and not p.name.endswith(".schema.json")
-    )

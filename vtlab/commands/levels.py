@@ -17,11 +17,11 @@ import sys
 from pathlib import Path
 
 from game import original
-from game.level import LevelError, json_schema, load_level, write_level
+from game.level import LevelError, json_schema, level_files, load_level, write_level
 from game.simulate import Placement
 from vtlab.cli import CommandError
 from vtlab.commands.simulate import DEFAULT_LEVELS, resolve_level
-from vtlab.level_checks import DEFAULT_GRID, MAX_CHANCE, LevelReport, check_levels, level_files
+from vtlab.level_checks import DEFAULT_GRID, MAX_CHANCE, LevelReport, check_levels
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
