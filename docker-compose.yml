@@ -1,4 +1,5 @@
 # The experiment server with PostgreSQL.
+#   export VTLAB_DB_PASSWORD=$(python -c 'import secrets; print(secrets.token_urlsafe(24))')
 #   VTLAB_ADMIN_TOKEN=$(python -c 'import secrets; print(secrets.token_urlsafe(32))') docker compose up --build
 # then open http://localhost:8000/ (participants) and http://localhost:8000/admin (experimenter).
 # Without VTLAB_ADMIN_TOKEN the server generates a token and prints it once in its log.
@@ -7,7 +8,7 @@ services:
     image: postgres:16
     environment:
       POSTGRES_USER: vtlab
-      POSTGRES_PASSWORD: vtlab
+      POSTGRES_PASSWORD: ${VTLAB_DB_PASSWORD:?set VTLAB_DB_PASSWORD to a password for the bundled PostgreSQL}
       POSTGRES_DB: vtlab
     volumes:
       - pgdata:/var/lib/postgresql/data
@@ -23,7 +24,7 @@ services:
       db:
         condition: service_healthy
     environment:
-      VTLAB_DATABASE_URL: postgresql+psycopg://vtlab:vtlab@db:5432/vtlab
+      VTLAB_DATABASE_URL: postgresql+psycopg://vtlab:${VTLAB_DB_PASSWORD}@db:5432/vtlab
       VTLAB_ADMIN_TOKEN: ${VTLAB_ADMIN_TOKEN:-}
       # VTLAB_EXPERIMENT: /app/levels/experiments/demo.yaml
     ports:
