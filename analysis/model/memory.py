@@ -16,6 +16,7 @@ posterior mean at any remembered point (robust to the noise of imagined rewards)
 
 from __future__ import annotations
 
+import threading
 import warnings
 from typing import Any
 
@@ -27,6 +28,8 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Kernel
 
 from analysis.model.params import ModelParams
+
+_WARNINGS_LOCK = threading.Lock()  # see GPMemory.refit
 
 # L-BFGS iterations per hyper-parameter fit: two parameters converge in a handful; the cap keeps a
 # badly conditioned fit from costing hundreds of milliseconds.
@@ -87,8 +90,9 @@ class GPMemory:
             n = len(self._rewards[t])
             if n < 2 or n == self._fitted_size[t]:
                 continue  # too little to fit, or nothing new since the last fit
-            with warnings.catch_warnings():
-                # hyper-parameters at a bound are expected with few points; not worth a warning
+            # hyper-parameters at a bound are expected with few points; not worth a warning.
+            # catch_warnings swaps process-wide state, so threads (e.g. vtlab bots) take turns
+            with _WARNINGS_LOCK, warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 gp = self._gp(t, self._kernels[t], optimise=True)
             self._kernels[t] = gp.kernel_

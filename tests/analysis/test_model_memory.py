@@ -75,3 +75,32 @@ def test_copy_is_independent() -> None:
 
 
 __all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
+
+
+def test_hyper_parameter_fits_in_threads_stay_quiet() -> None:
+    """Bots run the model in threads; the bound warning of one fit must not escape in another.
+
+    ``warnings.catch_warnings`` swaps process-wide state, so without the memory's lock one thread's
+    exit can restore the "error" filter while another thread is still fitting.
+    """
+    import threading
+
+    errors: list[BaseException] = []
+
+    def fit_many(seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        try:
+            for _ in range(15):
+                m = GPMemory(1, ModelParams())
+                for _ in range(6):  # a flat reward surface drives the length scale to its bound
+                    m.add(0, float(rng.uniform(0, 600)), float(rng.uniform(0, 600)), 0.5, real=True)
+                m.refit()
+        except BaseException as exc:  # noqa: BLE001 - collected and asserted below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=fit_many, args=(s,)) for s in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors[:1]
