@@ -12,7 +12,7 @@ import json
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import (
     AfterValidator,
@@ -314,14 +314,24 @@ _MESSAGES = {
 }
 
 
+def _is_union_tag(loc: list[Any], i: int) -> bool:
+    """Whether loc[i] is the tag pydantic inserts into the location of a tagged-union error.
+
+    The tag follows the value that holds the union: ``objects.<name>.<tag>`` and ``goal.<tag>``. The
+    position decides, not the word alone, so an object may itself be named "Ball".
+    """
+    if not loc or not isinstance(loc[i], str):
+        return False
+    if loc[0] == "objects" and i == 2:
+        return loc[i] in _OBJECT_TAGS
+    if loc[0] == "goal" and i == 1:
+        return loc[i] in _GOAL_TAGS
+    return False
+
+
 def _format_error(err: Any) -> str:
-    loc: list[str] = []
     raw = list(err["loc"])
-    for i, part in enumerate(raw):
-        # pydantic puts the union tag (e.g. "Ball") into the location of tagged-union errors
-        if i > 0 and isinstance(part, str) and part in _TAGS and i >= 2:
-            continue
-        loc.append(str(part))
+    loc = [str(part) for i, part in enumerate(raw) if not _is_union_tag(raw, i)]
     template = _MESSAGES.get(err["type"])
     ctx = err.get("ctx") or {}
     if template is not None:
@@ -337,8 +347,13 @@ def _format_error(err: Any) -> str:
     return f"{where}: {msg}" if where else msg
 
 
-_TAGS = {"Ball", "Poly", "Compound", "Segment", "Container", "Goal",
-         "SpecificInGoal", "ManyInGoal", "AnyInGoal", "SpecificTouch"}
+def _tags(union: Any) -> set[str]:
+    """The ``type`` tags of a tagged union of models (each model's class name is its tag)."""
+    return {member.__name__ for member in get_args(get_args(union)[0])}
+
+
+_OBJECT_TAGS = _tags(LevelObject)
+_GOAL_TAGS = _tags(GoalCondition)
 
 
 def parse_level(data: Any, source: str = "<level>") -> Level:

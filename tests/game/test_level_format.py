@@ -169,3 +169,15 @@ def test_content_hash_follows_a_copy_with_changes() -> None:
     moved = level.model_copy(update={"instruction": "Something else"})
     assert moved.content_hash != original
     assert level.model_copy().content_hash == original
+
+
+def test_goal_errors_name_the_field_without_the_union_tag() -> None:
+    data = table_level()
+    data["goal"]["duration"] = -1
+    assert errors_of(data, "levels/Basic.json") == "levels/Basic.json: goal.duration: must be >= 0"
+
+
+def test_an_object_named_like_a_type_keeps_its_name_in_errors() -> None:
+    data = table_level()
+    data["objects"]["Poly"] = {"type": "Ball", "position": [300, 400], "radius": 0}
+    assert errors_of(data) == "levels/T.json: objects.Poly.radius: must be > 0"
