@@ -14,6 +14,7 @@ from typing import Any
 from game.level import Level, LevelError, parse_level
 
 _RENAMED = {"innerColor": "inner_color", "outerColor": "outer_color"}
+_ORIGINAL_NAMES = {v: k for k, v in _RENAMED.items()}
 _NUMERIC = {"density", "friction", "elasticity", "radius", "width", "duration"}
 
 
@@ -89,7 +90,7 @@ def to_original(level: Level) -> dict[str, Any]:
                 continue
             if key == "velocity" and value == [0.0, 0.0]:
                 continue
-            out[{v: k for k, v in _RENAMED.items()}.get(key, key)] = value
+            out[_ORIGINAL_NAMES.get(key, key)] = value
         objects[name] = out
     g = data["goal"]
     if g["type"] == "SpecificInGoal":
