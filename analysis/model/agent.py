@@ -123,7 +123,11 @@ class ModelState:
         return propose(self.prior, self.memory if memory is None else memory, self.params, rng)
 
     def imagine(self, action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Rewards of ``n_rollouts`` noisy simulations of ``action`` (1.0 = an imagined success)."""
+        """Rewards of ``n_rollouts`` noisy simulations of ``action`` (1.0 = an imagined success).
+
+        Imagined rollouts run ``params.imagined_settings`` (bodies may sleep) and stop at rest; the
+        real attempts of ``run_model`` run ``params.settings`` in full.
+        """
         p = self.params
         placement = Placement(self.tools[int(action[0])], float(action[1]), float(action[2]))
         rewards = np.empty(self.n_rollouts)
@@ -131,7 +135,7 @@ class ModelState:
             res = self.simulator(
                 self.level,
                 placement,
-                settings=p.settings,
+                settings=p.imagined_settings,
                 noise=p.noise,
                 rng=rng,
                 record_every=0,

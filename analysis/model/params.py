@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from functools import cached_property
 from typing import Any
 
 from game.noise import NoiseParams
@@ -41,7 +42,12 @@ class ModelParams:
                       outcome in the memory (a real outcome is trusted more).
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
-    settings:         engine settings of every simulation, imagined and real.
+    sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
+                      fall asleep (s; Chipmunk's sleeping), and end once every body sleeps with no
+                      goal timer running; ``math.inf`` = never, the authoritative semantics. Several
+                      times faster on busy levels (benchmarks/physics.py); real attempts never sleep.
+    settings:         engine settings of the real attempts; the imagined rollouts run
+                      ``imagined_settings`` (these with ``sleep_time``).
     ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
                       imagined prior samples per tool to initialise it, probability of a prior
                       proposal, learning rate, weight of a real outcome, initial spread (units).
@@ -65,6 +71,7 @@ class ModelParams:
     noise_imagined: float = 0.02
     noise_real: float = 0.005
     rest_time: float = 1.0
+    sleep_time: float = 0.5
     ssup_rollouts: int = 4
     ssup_init: int = 3
     ssup_epsilon: float = 0.3
@@ -77,6 +84,12 @@ class ModelParams:
     def noise(self) -> NoiseParams:
         """The collision noise of an imagined rollout."""
         return NoiseParams(collision_direction=self.collision_direction, collision_elasticity=self.collision_elasticity)
+
+    @cached_property
+    def imagined_settings(self) -> WorldSettings:
+        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``."""
+        # cached_property writes the instance __dict__ directly, which a frozen dataclass allows
+        return self.settings.with_(sleep_time_threshold=self.sleep_time)
 
     def validate(self) -> ModelParams:
         """Return self, or raise ValueError naming the first bad parameter and its allowed range."""
@@ -102,6 +115,10 @@ class ModelParams:
                 raise ValueError(f"model parameter {name} must be a finite number > 0, got {value!r}")
         if not (isinstance(self.rest_time, (int, float)) and math.isfinite(self.rest_time) and self.rest_time >= 0):
             raise ValueError(f"model parameter rest_time must be a finite number >= 0, got {self.rest_time!r}")
+        if not (isinstance(self.sleep_time, (int, float)) and not math.isnan(self.sleep_time) and self.sleep_time > 0):
+            raise ValueError(
+                f"model parameter sleep_time must be a number > 0 (s; inf = never sleep), got {self.sleep_time!r}"
+            )
         for name in ("act_threshold", "ei_xi", "collision_direction", "collision_elasticity"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -122,6 +139,8 @@ class ModelParams:
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["settings"] = self.settings.as_dict()
+        if math.isinf(self.sleep_time):
+            d["sleep_time"] = None  # JSON has no infinity; None = never sleep, as in WorldSettings.as_dict
         return d
 
     @classmethod

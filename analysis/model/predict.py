@@ -29,7 +29,10 @@ def params_fingerprint(params: ModelParams = DEFAULT_PARAMS, rollouts: int = DEF
 def score(
     level: Level, tool: str, x: float, y: float, params: ModelParams, rollouts: int, rng: np.random.Generator
 ) -> tuple[float, float]:
-    """(share of noisy rollouts that solve the level, mean noisy reward) of one placement."""
+    """(share of noisy rollouts that solve the level, mean noisy reward) of one placement.
+
+    These are the model's expectations, so the rollouts are imagined ones (``imagined_settings``).
+    """
     placement = Placement(tool, x, y)
     solved = 0
     total = 0.0
@@ -37,7 +40,7 @@ def score(
         res = simulate(
             level,
             placement,
-            settings=params.settings,
+            settings=params.imagined_settings,
             noise=params.noise,
             rng=rng,
             record_every=0,

@@ -6,6 +6,7 @@ memory use through a spy on ``GPMemory``; everything runs with fixed seeds.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -23,11 +24,13 @@ class CountingSimulator:
 
     def __init__(self) -> None:
         self.noisy = 0
+        self.imagined: list[dict[str, Any]] = []
         self.real: list[dict[str, Any]] = []
 
     def __call__(self, level: Any, placement: Placement | None, **kw: Any) -> Result:
         if kw.get("noise", NO_NOISE).any:
             self.noisy += 1
+            self.imagined.append(kw)
         else:
             self.real.append(kw)
         return simulate(level, placement, **kw)
@@ -154,6 +157,18 @@ def test_real_attempts_are_the_authoritative_noiseless_run() -> None:
     for a in attempts:
         res = simulate(push_level(), Placement(a.tool, a.x, a.y), settings=FAST.settings)
         assert res.solved == a.success and res.reward == a.reward
+
+
+def test_imagined_rollouts_sleep_and_real_attempts_do_not() -> None:
+    sim = CountingSimulator()
+    params = FAST.with_(max_attempts=2, sleep_time=0.7)
+    run_model(push_level(), "full", params, np.random.default_rng(0), simulator=sim)
+    assert sim.imagined and sim.real
+    for kw in sim.imagined:
+        assert kw["settings"] == params.imagined_settings and kw["settings"].sleep_time_threshold == 0.7
+        assert kw["stop_at_rest"] == params.rest_time
+    for kw in sim.real:
+        assert kw["settings"] == params.settings and kw["settings"].sleep_time_threshold == math.inf
 
 
 def test_runs_stop_at_success_or_after_max_attempts() -> None:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import math
+
 import numpy as np
 import pytest
 from model_helpers import FAST, one_blas_thread, push_level
@@ -70,6 +73,24 @@ def test_parameters_are_stored_unchanged_and_validated() -> None:
     with pytest.raises(ValueError, match="needs an integer"):
         ModelParams.from_strings({"n_proposals": "3.5"})
     assert ModelParams().as_dict()["settings"]["max_time"] == 20.0
+
+
+def test_sleep_time_is_validated_and_only_the_imagined_settings_sleep() -> None:
+    p = ModelParams()
+    assert p.sleep_time == 0.5 and p.settings.sleep_time_threshold == math.inf
+    assert p.imagined_settings == p.settings.with_(sleep_time_threshold=0.5)
+    assert p.imagined_settings is p.imagined_settings  # built once
+    never = p.with_(sleep_time=math.inf)
+    assert never.imagined_settings == never.settings and never.as_dict()["sleep_time"] is None
+    json.dumps(never.as_dict(), allow_nan=False)  # a cache key must be plain JSON
+    for bad in (0.0, -1.0, float("nan"), -math.inf):
+        with pytest.raises(ValueError, match="sleep_time must be a number > 0"):
+            p.with_(sleep_time=bad)
+    assert ModelParams.from_strings({"sleep_time": "inf"}).sleep_time == math.inf
+    assert ModelParams.from_strings({"sleep_time": "2"}).imagined_settings.sleep_time_threshold == 2.0
+    with pytest.raises(ValueError, match="sleep_time"):
+        ModelParams.from_strings({"sleep_time": "nan"})
+    assert p.as_dict()["sleep_time"] == 0.5 and p.as_dict() != never.as_dict()
 
 
 def test_defaults_have_the_papers_structure() -> None:
