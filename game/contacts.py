@@ -7,6 +7,7 @@ only the callbacks the run needs, because every Python callback costs time on ev
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ from game.broadphase import missing_static_pairs
 from game.contact_points import OriginalContactPoints
 from game.goals import make_tracker
 from game.level import Level
+from game.narrow_phase import OriginalNarrowPhase
 from game.noise import NoiseParams, truncated_normal
 from game.world import PLACED, SENSOR, SOLID, World
 
@@ -30,7 +32,8 @@ class RunState:
     """One run's clock, goal tracker and noise source, shared with the collision callbacks."""
 
     def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None,
-                 late_contacts: bool = True, original_points: bool = False):
+                 late_contacts: bool = True, original_points: bool = False,
+                 original_narrow_phase: bool = False, substep: float = 0.01):
         self.level = level
         self.world = world
         self.time = 0.0
@@ -50,7 +53,14 @@ class RunState:
         self.late: dict[str, set[pymunk.Shape]] = missing_static_pairs(level, world) if late_contacts else {}
         self._start = {n: (world.bodies[n].position, world.bodies[n].angle) for n in self.late}
         self._held: set[tuple[pymunk.Shape, pymunk.Shape]] = set()
-        self._points = OriginalContactPoints(world, level) if original_points and _lib is not None else None
+        self._points: Callable[[pymunk.Arbiter, pymunk.Space, Any], None] | None = None
+        self._narrow: OriginalNarrowPhase | None = None
+        if original_narrow_phase and _lib is not None:
+            self._narrow = OriginalNarrowPhase(world, level)
+            self._narrow.set_timestep(substep)
+            self._points = self._narrow
+        elif original_points and _lib is not None:
+            self._points = OriginalContactPoints(world, level)
         if self._points is not None:
             for a in (SOLID, PLACED):
                 space.on_collision(a, SOLID, pre_solve=self._points)
@@ -82,7 +92,7 @@ class RunState:
             a, b = arb.shapes
             self.tracker.entered(self.world.owner[a], self.world.owner[b], self.time)
         if self.rng is not None:
-            perturb_contact(arb, self.noise, self.rng)
+            perturb_contact(arb, self.noise, self.rng, self._narrow)
 
     def _solid_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
@@ -141,11 +151,17 @@ def set_normal(arb: pymunk.Arbiter, normal: pymunk.Vec2d) -> None:
         arb.contact_point_set = pymunk.ContactPointSet(normal, arb.contact_point_set.points)
 
 
-def perturb_contact(arb: pymunk.Arbiter, noise: NoiseParams, rng: np.random.Generator) -> None:
-    """Noise on a new contact: restitution += TruncNormal(0, sd, lower=-e); normal rotated."""
+def perturb_contact(arb: pymunk.Arbiter, noise: NoiseParams, rng: np.random.Generator,
+                    narrow: OriginalNarrowPhase | None = None) -> None:
+    """Noise on a new contact: restitution += TruncNormal(0, sd, lower=-e); normal rotated.
+
+    With the original's narrow phase the rotation is handed to it, as it replaces the normal."""
     if noise.collision_elasticity > 0:
         e = arb.restitution
         arb.restitution = e + truncated_normal(rng, 0.0, noise.collision_elasticity, -e)
     if noise.collision_direction > 0:
         angle = float(rng.normal(0.0, noise.collision_direction)) % (2 * math.pi)
-        set_normal(arb, arb.normal.rotated(angle))
+        if narrow is not None:
+            narrow.rotate_next(arb, angle)
+        else:
+            set_normal(arb, arb.normal.rotated(angle))

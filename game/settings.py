@@ -40,6 +40,10 @@ class WorldSettings:
                   did when it touches a static shape (game.contacts.OriginalContactPoints). Closer
                   to the original (docs/fidelity.md) but about 10x slower, so off by default;
                   FAITHFUL turns it on.
+    original_narrow_phase: replace every solid contact with the one chipmunk-js 6.1 generates
+                  (game.narrow_phase): every penetrating vertex of a polygon pair, at the pair's
+                  depth, matched from step to step by the original's hashes. Supersedes
+                  original_contact_points when both are set. Slower still; off by default.
     """
 
     frame: float = 0.1
@@ -55,6 +59,7 @@ class WorldSettings:
     sleep_time_threshold: float = math.inf
     late_static_contacts: bool = True
     original_contact_points: bool = False
+    original_narrow_phase: bool = False
 
     def __post_init__(self) -> None:
         if not (self.frame > 0 and self.substep > 0 and self.max_time > 0):

@@ -1,0 +1,490 @@
+"""The original engine's narrow phase inside Chipmunk 7 (``WorldSettings.original_narrow_phase``).
+
+chipmunk-js 6.1, the engine the human data were recorded in, and Chipmunk 7 agree on which shapes
+touch but not on the contacts they generate: chipmunk-js reports every penetrating vertex of a
+polygon pair (Chipmunk 7 at most two clipped points), gives them all the pair's depth, applies each
+impulse at one point for both bodies and matches contacts from step to step by its own vertex
+hashes. The solver itself (sequential impulses with cached, bias and bounce terms) is the same in
+both engines. So this module lets Chipmunk 7 find the touching pairs and then replaces each pair's
+contacts with the ones chipmunk-js would have made:
+
+* a pre-solve callback recomputes the pair's contacts with chipmunk-js's collision functions
+  (``collide``: circle-circle, circle-segment, circle-polygon, segment-polygon, polygon-polygon;
+  chipmunk-js never collides two segments), points the arbiter at an array of exactly those
+  contacts (Chipmunk 7 keeps the contact count per arbiter, not per buffer slot), carries the
+  accumulated impulses over by the original's contact hashes, and sets the normal;
+* Chipmunk 7 computes a contact's depth from the two lever arms, which here are the same point,
+  so a zero-strength constraint's pre-solve hook, which Chipmunk runs after every arbiter's
+  pre-step and before the impulses, writes the original's position-correction bias.
+
+What it cannot reproduce: the order in which the solver visits arbiters (the bounding-box tree
+traversal of each engine) and, between two dynamic bodies of the same shape type, which of them is
+the original's "first" shape. A Python callback on every contact every step: several times slower
+than the default, so it is opt-in (``game.settings.FAITHFUL``). See docs/fidelity.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import pymunk
+from pymunk._chipmunk import ffi as _ffi
+from pymunk._chipmunk import lib as _lib
+
+from game import geometry
+from game.level import Compound, Container, Level, Poly
+from game.world import TOOL_NAME, World
+
+CIRCLE, SEGMENT, POLY = 0, 1, 2
+# (x, y, nx, ny, dist, hash): one contact as chipmunk-js makes it
+Contact = tuple[float, float, float, float, float, Any]
+
+
+class Geom:
+    """One solid shape as chipmunk-js sees it, with its transformed data cached per step."""
+
+    __slots__ = ("kind", "hashid", "body", "handle", "r", "c", "a", "b", "n", "verts", "planes",
+                 "stamp", "tc", "ta", "tb", "tn", "tverts", "tplanes")
+
+    def __init__(self, kind: int, hashid: int, body: pymunk.Body | None, handle: Any):
+        self.kind = kind
+        self.hashid = hashid
+        self.body = body  # None: static (chipmunk-js's static body sits at the origin, unrotated)
+        self.handle = handle
+        self.r = 0.0
+        self.c = (0.0, 0.0)
+        self.a = self.b = self.n = (0.0, 0.0)
+        self.verts: list[tuple[float, float]] = []  # clockwise, in the original's order
+        self.planes: list[tuple[float, float, float]] = []
+        self.stamp = -1
+        self.tc = self.ta = self.tb = self.tn = (0.0, 0.0)
+        self.tverts: list[tuple[float, float]] = []
+        self.tplanes: list[tuple[float, float, float]] = []
+
+    def set_polygon(self, verts: list[tuple[float, float]]) -> None:
+        """Vertices clockwise (y up), as chipmunk-js 6 requires; its planes point outwards."""
+        if geometry.signed_area(verts) > 0:
+            verts = verts[::-1]
+        planes = []
+        for i, (ax, ay) in enumerate(verts):
+            bx, by = verts[(i + 1) % len(verts)]
+            px, py = -(by - ay), bx - ax  # vperp
+            inv = 1 / math.sqrt(px * px + py * py)
+            nx, ny = px * inv, py * inv
+            planes.append((nx, ny, nx * ax + ny * ay))
+        self.verts, self.planes = list(verts), planes
+        self.tverts, self.tplanes = self.verts, planes
+
+    def update(self, stamp: int) -> None:
+        """chipmunk-js's cacheData for this step's body pose."""
+        if self.body is None or self.stamp == stamp:
+            return
+        self.stamp = stamp
+        px, py = self.body.position
+        angle = self.body.angle
+        rx, ry = math.cos(angle), math.sin(angle)
+        if self.kind == POLY:
+            tplanes = []
+            for nx0, ny0, d0 in self.planes:
+                nx = nx0 * rx - ny0 * ry
+                ny = nx0 * ry + ny0 * rx
+                tplanes.append((nx, ny, px * nx + py * ny + d0))
+            self.tplanes = tplanes
+            self.tverts = [(px + x * rx - y * ry, py + x * ry + y * rx) for x, y in self.verts]
+        elif self.kind == CIRCLE:
+            cx, cy = self.c
+            self.tc = (cx * rx - cy * ry + px, cx * ry + cy * rx + py)
+        else:
+            (ax, ay), (bx, by), (nx, ny) = self.a, self.b, self.n
+            self.ta = (px + (ax * rx - ay * ry), py + (ax * ry + ay * rx))
+            self.tb = (px + (bx * rx - by * ry), py + (bx * ry + by * rx))
+            self.tn = (nx * rx - ny * ry, nx * ry + ny * rx)
+
+
+# --- chipmunk-js 6.1's collision functions, on Geom data ------------------------------------
+
+def _hash_pair(a: int, b: int) -> tuple[int, int]:
+    return (a, b) if a < b else (b, a)  # chipmunk-js's order-free "a b" key
+
+
+def _circle_query(p1: tuple[float, float], p2: tuple[float, float], r1: float, r2: float) -> Contact | None:
+    mindist = r1 + r2
+    dx, dy = p2[0] - p1[0], p2[1] - p1[1]
+    distsq = dx * dx + dy * dy
+    if distsq >= mindist * mindist:
+        return None
+    dist = math.sqrt(distsq)
+    f = 0.5 + (r1 - 0.5 * mindist) / (dist if dist else math.inf)
+    if dist:
+        inv = 1 / dist
+        nx, ny = dx * inv, dy * inv
+    else:
+        nx, ny = 1.0, 0.0
+    return (p1[0] + dx * f, p1[1] + dy * f, nx, ny, dist - mindist, 0)
+
+
+def circle2circle(a: Geom, b: Geom) -> list[Contact]:
+    c = _circle_query(a.tc, b.tc, a.r, b.r)
+    return [c] if c else []
+
+
+def circle2segment(circ: Geom, seg: Geom) -> list[Contact]:
+    (ax, ay), (bx, by) = seg.ta, seg.tb
+    cx, cy = circ.tc
+    dx, dy = bx - ax, by - ay
+    t = (dx * (cx - ax) + dy * (cy - ay)) / (dx * dx + dy * dy)
+    t = max(0.0, min(t, 1.0))
+    c = _circle_query(circ.tc, (ax + dx * t, ay + dy * t), circ.r, seg.r)
+    return [c] if c else []  # no end-cap tangents in the game: nothing is rejected
+
+
+def _value_on_axis(poly: Geom, nx: float, ny: float, d: float) -> float:
+    return min([nx * x + ny * y for x, y in poly.tverts]) - d
+
+
+def _find_msa(poly: Geom, planes: list[tuple[float, float, float]]) -> tuple[int, float]:
+    """Index and value of the axis of least penetration of ``poly`` into ``planes`` (-1 if apart)."""
+    tv = poly.tverts
+    values = [min([nx * x + ny * y for x, y in tv]) - d for nx, ny, d in planes]
+    best = max(values)
+    if best > 0:
+        return -1, 0.0
+    return values.index(best), best  # the first of equal values, as the original's strict '>'
+
+
+def _contains(poly: Geom, vx: float, vy: float) -> bool:
+    for nx, ny, d in poly.tplanes:
+        if nx * vx + ny * vy - d > 0:
+            return False
+    return True
+
+
+def _contains_partial(poly: Geom, vx: float, vy: float, n: tuple[float, float]) -> bool:
+    for nx, ny, d in poly.tplanes:
+        if nx * n[0] + ny * n[1] < 0:
+            continue
+        if nx * vx + ny * vy - d > 0:
+            return False
+    return True
+
+
+def _find_verts(p1: Geom, p2: Geom, nx: float, ny: float, dist: float) -> list[Contact]:
+    out: list[Contact] = []
+    for k, (x, y) in enumerate(p1.tverts):
+        if _contains(p2, x, y):
+            out.append((x, y, nx, ny, dist, _hash_pair(p1.hashid, k)))
+    for k, (x, y) in enumerate(p2.tverts):
+        if _contains(p1, x, y):
+            out.append((x, y, nx, ny, dist, _hash_pair(p2.hashid, k)))
+    if out:
+        return out
+    # the degenerate overlap with no vertex inside (hashed on the flat array index 2k, as in the original)
+    for k, (x, y) in enumerate(p1.tverts):
+        if _contains_partial(p2, x, y, (-nx, -ny)):
+            out.append((x, y, nx, ny, dist, _hash_pair(p1.hashid, 2 * k)))
+    for k, (x, y) in enumerate(p2.tverts):
+        if _contains_partial(p1, x, y, (nx, ny)):
+            out.append((x, y, nx, ny, dist, _hash_pair(p2.hashid, 2 * k)))
+    return out
+
+
+def poly2poly(p1: Geom, p2: Geom) -> list[Contact]:
+    mini1, min1 = _find_msa(p2, p1.tplanes)
+    if mini1 < 0:
+        return []
+    mini2, min2 = _find_msa(p1, p2.tplanes)
+    if mini2 < 0:
+        return []
+    if min1 > min2:
+        nx, ny, _ = p1.tplanes[mini1]
+        return _find_verts(p1, p2, nx, ny, min1)
+    nx, ny, _ = p2.tplanes[mini2]
+    return _find_verts(p1, p2, -nx, -ny, min2)
+
+
+def _seg_value_on_axis(seg: Geom, nx: float, ny: float, d: float) -> float:
+    a = nx * seg.ta[0] + ny * seg.ta[1] - seg.r
+    b = nx * seg.tb[0] + ny * seg.tb[1] - seg.r
+    return min(a, b) - d
+
+
+def _points_behind_seg(out: list[Contact], seg: Geom, poly: Geom, dist: float, coef: float) -> None:
+    (tnx, tny), (ax, ay), (bx, by) = seg.tn, seg.ta, seg.tb
+    dta = tnx * ay - tny * ax
+    dtb = tnx * by - tny * bx
+    nx, ny = tnx * coef, tny * coef
+    limit = (tnx * ax + tny * ay) * coef + seg.r
+    for k, (vx, vy) in enumerate(poly.tverts):
+        if vx * nx + vy * ny < limit:
+            dt = tnx * vy - tny * vx
+            if dta >= dt >= dtb:
+                out.append((vx, vy, nx, ny, dist, _hash_pair(poly.hashid, 2 * k)))
+
+
+def seg2poly(seg: Geom, poly: Geom) -> list[Contact]:
+    planes = poly.tplanes
+    tnx, tny = seg.tn
+    seg_d = tnx * seg.ta[0] + tny * seg.ta[1]
+    min_norm = _value_on_axis(poly, tnx, tny, seg_d) - seg.r
+    min_neg = _value_on_axis(poly, -tnx, -tny, -seg_d) - seg.r
+    if min_neg > 0 or min_norm > 0:
+        return []
+    mini = 0
+    poly_min = _seg_value_on_axis(seg, *planes[0])
+    if poly_min > 0:
+        return []
+    for i in range(len(planes)):
+        dist = _seg_value_on_axis(seg, *planes[i])
+        if dist > 0:
+            return []
+        if dist > poly_min:
+            poly_min, mini = dist, i
+    pnx, pny = -planes[mini][0], -planes[mini][1]
+    out: list[Contact] = []
+    va = (seg.ta[0] + pnx * seg.r, seg.ta[1] + pny * seg.r)
+    vb = (seg.tb[0] + pnx * seg.r, seg.tb[1] + pny * seg.r)
+    if _contains(poly, *va):
+        out.append((va[0], va[1], pnx, pny, poly_min, _hash_pair(seg.hashid, 0)))
+    if _contains(poly, *vb):
+        out.append((vb[0], vb[1], pnx, pny, poly_min, _hash_pair(seg.hashid, 1)))
+    if min_norm >= poly_min or min_neg >= poly_min:
+        if min_norm > min_neg:
+            _points_behind_seg(out, seg, poly, min_norm, 1.0)
+        else:
+            _points_behind_seg(out, seg, poly, min_neg, -1.0)
+    if not out:  # try the end points against the polygon's closest edge's vertices
+        v = poly.tverts
+        pa, pb = v[mini], v[(mini + 1) % len(v)]
+        for end, corner in ((seg.ta, pa), (seg.tb, pa), (seg.ta, pb), (seg.tb, pb)):
+            c = _circle_query(end, corner, seg.r, 0.0)
+            if c:
+                return [c]
+    return out
+
+
+def circle2poly(circ: Geom, poly: Geom) -> list[Contact]:
+    planes = poly.tplanes
+    cx, cy = circ.tc
+    r = circ.r
+    mini = 0
+    best = planes[0][0] * cx + planes[0][1] * cy - planes[0][2] - r
+    for i in range(len(planes)):
+        nx, ny, d = planes[i]
+        dist = nx * cx + ny * cy - d - r
+        if dist > 0:
+            return []
+        if dist > best:
+            best, mini = dist, i
+    nx, ny, _ = planes[mini]
+    v = poly.tverts
+    ax, ay = v[mini]
+    bx, by = v[(mini + 1) % len(v)]
+    dta = nx * ay - ny * ax
+    dtb = nx * by - ny * bx
+    dt = nx * cy - ny * cx
+    if dt < dtb:
+        c = _circle_query(circ.tc, (bx, by), r, 0.0)
+        return [c] if c else []
+    if dt < dta:
+        f = r + best / 2
+        return [(cx - nx * f, cy - ny * f, -nx, -ny, best, 0)]
+    c = _circle_query(circ.tc, (ax, ay), r, 0.0)
+    return [c] if c else []
+
+
+_COLLIDE: dict[tuple[int, int], Callable[[Geom, Geom], list[Contact]] | None] = {
+    (CIRCLE, CIRCLE): circle2circle,
+    (CIRCLE, SEGMENT): circle2segment,
+    (CIRCLE, POLY): circle2poly,
+    (SEGMENT, SEGMENT): None,  # chipmunk-js 6.1 has no segment-segment collision
+    (SEGMENT, POLY): seg2poly,
+    (POLY, POLY): poly2poly,
+}
+
+
+def collide(a: Geom, b: Geom) -> list[Contact]:
+    """chipmunk-js's contacts for shapes a, b (a's type code <= b's), with the normal from a to b."""
+    fn = _COLLIDE[(a.kind, b.kind)]
+    return fn(a, b) if fn is not None else []
+
+
+# --- building the shapes' original data ----------------------------------------------------
+
+def _original_polygons(level: Level | None, world: World, name: str) -> list[list[tuple[float, float]]] | None:
+    """The world-coordinate polygons of an object in the original's vertex order, or None."""
+    if name == TOOL_NAME:
+        return [list(p) for p in world.tool_polys] if world.tool_polys else None
+    if level is None:
+        return None
+    obj = level.objects.get(name)
+    if isinstance(obj, Poly):
+        return [list(obj.vertices)]
+    if isinstance(obj, Compound):
+        return [list(p) for p in obj.polys]
+    if isinstance(obj, Container):
+        return [list(w) for w in geometry.container_walls(obj.points, obj.width)]
+    return None
+
+
+def _ordered_local(shape: pymunk.Poly, world_poly: list[tuple[float, float]] | None) -> list[tuple[float, float]]:
+    """The shape's local vertices (Chipmunk 7 keeps them counter-clockwise from its own start) put
+    in the original's clockwise order, matched through the world-coordinate polygon."""
+    local = [(v.x, v.y) for v in shape.get_vertices()]
+    body = shape.body
+    ox, oy = (0.0, 0.0) if body is None or body.body_type == pymunk.Body.STATIC else body.position
+    if world_poly is None or len(world_poly) != len(local):
+        return local[::-1]
+    out = []
+    for wx, wy in world_poly:
+        out.append(min(local, key=lambda v: (v[0] + ox - wx) ** 2 + (v[1] + oy - wy) ** 2))
+    return out
+
+
+def build_geoms(level: Level | None, world: World) -> dict[Any, Geom]:
+    """A Geom per solid shape, keyed by its Chipmunk pointer; hash ids in creation order."""
+    geoms: dict[Any, Geom] = {}
+    hashid = 0
+    static = world.space.static_body
+    for name, shapes in world.shapes.items():
+        polys = _original_polygons(level, world, name)
+        poly_index = 0
+        for s in shapes:
+            hashid += 1
+            if s.sensor:
+                continue
+            body = None if s.body is None or s.body is static else s.body
+            if isinstance(s, pymunk.Circle):
+                g = Geom(CIRCLE, hashid, body, s._shape)
+                g.r = s.radius
+                g.c = (s.offset.x, s.offset.y)
+                g.tc = g.c
+            elif isinstance(s, pymunk.Segment):
+                g = Geom(SEGMENT, hashid, body, s._shape)
+                g.r = s.radius
+                g.a, g.b = (s.a.x, s.a.y), (s.b.x, s.b.y)
+                dx, dy = g.b[0] - g.a[0], g.b[1] - g.a[1]
+                inv = 1 / math.sqrt(dx * dx + dy * dy)
+                g.n = (-(dy * inv), dx * inv)  # vperp(vnormalize(b - a))
+                g.ta, g.tb, g.tn = g.a, g.b, g.n
+            elif isinstance(s, pymunk.Poly):
+                g = Geom(POLY, hashid, body, s._shape)
+                wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
+                poly_index += 1
+                g.set_polygon(_ordered_local(s, wp))
+            else:  # pragma: no cover
+                continue
+            geoms[s._shape] = g
+    return geoms
+
+
+class _Record:
+    """A shape pair's contacts of the last step it touched, in the original's frame."""
+
+    __slots__ = ("step", "array", "hashes", "flipped")
+
+    def __init__(self, step: int, array: Any, hashes: list[Any], flipped: bool):
+        self.step, self.array, self.hashes, self.flipped = step, array, hashes, flipped
+
+
+class OriginalNarrowPhase:
+    """Pre-solve callback plus constraint hook that give Chipmunk 7 chipmunk-js's contacts."""
+
+    def __init__(self, world: World, level: Level | None = None):
+        space = world.space
+        self.space = space
+        self.geoms = build_geoms(level, world)
+        self.persistence = space.collision_persistence
+        self.slop = space.collision_slop
+        self.bias_coef: float | None = None
+        self.dt: float | None = None
+        self.bias_base = space.collision_bias
+        self.step = 0
+        self.records: dict[tuple[int, int], _Record] = {}
+        self.pending: list[tuple[Any, list[float]]] = []
+        self.rotations: dict[Any, float] = {}  # collision noise for an arbiter's first step
+        self.hook: pymunk.Constraint | None = None
+        dynamic = [b for b in world.bodies.values() if b is not None and b.body_type == pymunk.Body.DYNAMIC]
+        if dynamic:
+            self.hook = pymunk.DampedRotarySpring(space.static_body, dynamic[0], 0.0, 0.0, 0.0)
+            self.hook.pre_solve = self._after_pre_step
+            space.add(self.hook)
+
+    def set_timestep(self, dt: float) -> None:
+        self.dt = dt
+        self.bias_coef = 1 - self.bias_base ** dt
+
+    def rotate_next(self, arb: pymunk.Arbiter, angle: float) -> None:
+        """Rotate the normal of this arbiter's contacts by ``angle`` this step (collision noise)."""
+        self.rotations[_ffi.cast("struct cpArbiter *", arb._arbiter)] = angle
+
+    def __call__(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        if not arb.process_collision or self.dt is None:
+            return
+        h = _ffi.cast("struct cpArbiter *", arb._arbiter)
+        ga, gb = self.geoms.get(h.a), self.geoms.get(h.b)
+        if ga is None or gb is None:
+            return
+        first, second = ga, gb
+        if ga.kind > gb.kind:
+            first, second = gb, ga
+        elif ga.kind == gb.kind == POLY and (ga.body is None) != (gb.body is None):
+            dyn, sta = (gb, ga) if ga.body is None else (ga, gb)
+            body = dyn.body
+            assert body is not None
+            moved = body.velocity != (0, 0) or body.angular_velocity != 0
+            first, second = (dyn, sta) if moved else (sta, dyn)
+        first.update(self.step)
+        second.update(self.step)
+        contacts = collide(first, second)
+        if not contacts:
+            arb.process_collision = False
+            return
+        flipped = first is not ga
+        key = _hash_pair(first.hashid, second.hashid)
+        rec = self.records.get(key)
+        old: list[tuple[Any, float, float]] = []
+        if rec is not None and self.step - rec.step <= self.persistence:
+            arr0, sign0 = rec.array, (-1.0 if rec.flipped else 1.0)
+            old = [(hsh, arr0[i].jnAcc, arr0[i].jtAcc * sign0) for i, hsh in enumerate(rec.hashes)]
+        k = len(contacts)
+        arr = _ffi.new("struct cpContact[]", k)
+        pa = _lib.cpBodyGetPosition(h.body_a)
+        pb = _lib.cpBodyGetPosition(h.body_b)
+        sign = -1.0 if flipped else 1.0
+        slop, coef, dt = self.slop, self.bias_coef, self.dt
+        assert coef is not None
+        biases = []
+        hashes = []
+        for j, (px, py, _nx, _ny, dist, hsh) in enumerate(contacts):
+            con = arr[j]
+            con.r1.x, con.r1.y = px - pa.x, py - pa.y
+            con.r2.x, con.r2.y = px - pb.x, py - pb.y
+            jn = jt = 0.0
+            for ohash, ojn, ojt in old:  # the last matching old contact wins, as in the original
+                if ohash == hsh:
+                    jn, jt = ojn, ojt
+            con.jnAcc = jn
+            con.jtAcc = jt * sign
+            biases.append(-coef * min(0.0, dist + slop) / dt)
+            hashes.append(hsh)
+        nx, ny = contacts[0][2], contacts[0][3]
+        if self.rotations:
+            angle = self.rotations.pop(h, None)
+            if angle is not None:
+                c, s = math.cos(angle), math.sin(angle)
+                nx, ny = nx * c - ny * s, nx * s + ny * c
+        h.n.x, h.n.y = nx * sign, ny * sign
+        h.contacts = arr
+        h.count = k
+        self.records[key] = _Record(self.step, arr, hashes, flipped)
+        self.pending.append((arr, biases))
+
+    def _after_pre_step(self, constraint: pymunk.Constraint, space: pymunk.Space) -> None:
+        """Runs after every arbiter's pre-step: put in the original's depth-based bias."""
+        for arr, biases in self.pending:
+            for j, b in enumerate(biases):
+                arr[j].bias = b
+        self.pending.clear()
+        self.step += 1
