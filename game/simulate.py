@@ -6,6 +6,7 @@ are the same call with ``noise=`` and ``rng=``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -128,7 +129,10 @@ def simulate(
     replaying recorded placements that the browser accepted, e.g. exact touching ties).
     ``stop_at_rest`` ends the run early (not solved) once every dynamic body has been still for this
     many seconds of game time with no goal timer running (0 = never; authoritative runs never do):
-    a cheap shortcut for the model's imagined rollouts, as a scene at rest stays at rest.
+    a cheap shortcut for the model's imagined rollouts, as a scene at rest stays at rest. When the
+    settings let bodies sleep, a sleeping body counts as still, and the run ends at once when every
+    dynamic body sleeps with no goal timer running (a sleeping body keeps its contacts, so one asleep
+    inside a goal region keeps its timer).
     """
     if noise.any and rng is None:
         raise ValueError("a noisy simulation needs rng=numpy.random.Generator")
@@ -145,12 +149,26 @@ REST_SPEED = 0.5
 REST_SPIN = 0.02
 
 
-def _still(bodies: list[pymunk.Body]) -> bool:
+def _still(bodies: list[pymunk.Body], sleeping: bool = False) -> bool:
     """Whether no body moves. A body found moving is moved to the front of ``bodies``: it is most
-    likely still moving next frame, so a busy scene costs one velocity read per frame, not one per body."""
+    likely still moving next frame, so a busy scene costs one velocity read per frame, not one per body.
+    With ``sleeping`` a sleeping body counts as still: Chipmunk keeps a sleeping body's last
+    (small) velocity but does not move it."""
     for i, b in enumerate(bodies):
         v = b.velocity
         if abs(v.x) > REST_SPEED or abs(v.y) > REST_SPEED or abs(b.angular_velocity) > REST_SPIN:
+            if sleeping and b.is_sleeping:
+                continue
+            if i:
+                bodies.insert(0, bodies.pop(i))
+            return False
+    return True
+
+
+def _asleep(bodies: list[pymunk.Body]) -> bool:
+    """Whether every body sleeps; an awake one is moved to the front, as in ``_still``."""
+    for i, b in enumerate(bodies):
+        if not b.is_sleeping:
             if i:
                 bodies.insert(0, bodies.pop(i))
             return False
@@ -207,7 +225,8 @@ def _run(
     times: list[float] = []
     poses: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
     tracks = [(poses[n], b) for n, b in zip(names, bodies, strict=True)]
-    movers = list(bodies)  # reordered by _still
+    movers = list(bodies)  # reordered by _still and _asleep
+    sleeping = math.isfinite(settings.sleep_time_threshold)
 
     def record(t: float) -> None:
         times.append(t)
@@ -243,7 +262,9 @@ def _run(
         if (success_time is not None and stop_on_success) or t >= max_time:
             break
         if stop_at_rest > 0:
-            if _still(movers) and tracker.time_in(run.time) < 0:
+            if _still(movers, sleeping) and tracker.time_in(run.time) < 0:
+                if sleeping and _asleep(movers):
+                    break  # nothing outside a closed scene wakes a sleeping body: it cannot change any more
                 still_since = t if still_since is None else still_since
                 if t - still_since >= stop_at_rest - 1e-9:
                     break

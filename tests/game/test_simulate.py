@@ -183,3 +183,99 @@ def test_faithful_settings_are_deterministic_and_change_rolling() -> None:
     assert a.trajectory is not None and b.trajectory is not None and plain.trajectory is not None
     assert a.trajectory.poses == b.trajectory.poses
     assert a.trajectory.poses != plain.trajectory.poses
+
+
+# --- sleeping (the model's imagined rollouts; authoritative runs never sleep) ---------------------
+
+SLEEPY = ORIGINAL.with_(sleep_time_threshold=0.5)
+
+
+def drop_level(goal: dict[str, Any]) -> dict[str, Any]:
+    """A box that falls onto a static pad with a goal region around it, and comes to rest there."""
+    return table_level(
+        id="DropBox",
+        objects={
+            **WALLS,
+            "Pad": {"type": "Poly", "density": 0, "vertices": [[250, 1], [250, 20], [350, 20], [350, 1]]},
+            "Box": {"type": "Poly", "density": 1, "vertices": [[290, 100], [290, 120], [310, 120], [310, 100]]},
+            "Zone": {"type": "Goal", "vertices": [[240, 1], [240, 60], [360, 60], [360, 1]]},
+        },
+        goal=goal,
+    )
+
+
+DROP_GOALS = [
+    {"type": "SpecificInGoal", "goal": "Zone", "object": "Box", "duration": 3},
+    {"type": "SpecificTouch", "objects": ["Box", "Pad"], "duration": 3},
+]
+BESIDE = Placement("obj1", 500, 22)  # the tool lands on the floor, far from the box
+
+
+def frames_with_sleep(level: Any, placement: Placement, settings: WorldSettings) -> list[tuple[bool, bool, bool]]:
+    """(box sleeping, goal timer running, goal met) after each frame of a noiseless run to the time limit."""
+    from game.contacts import RunState
+    from game.noise import NO_NOISE
+    from game.simulate import _build
+
+    world = _build(level, placement, settings, NO_NOISE, None)
+    run = RunState(level, world, NO_NOISE, None)
+    box = world.bodies["Box"]
+    out = []
+    for _ in range(round(settings.max_time / settings.frame)):
+        run.time += settings.frame
+        for _ in range(settings.steps_per_frame):
+            world.space.step(settings.substep)
+        run.settle_late_contacts()
+        out.append((box.is_sleeping, run.tracker.time_in(run.time) >= 0, run.tracker.met(run.time)))
+    return out
+
+
+@pytest.mark.parametrize("goal", DROP_GOALS, ids=lambda g: g["type"])
+def test_a_body_asleep_in_its_goal_keeps_the_goal_timer(goal: dict[str, Any]) -> None:
+    level = parse_level(drop_level(goal))
+    frames = frames_with_sleep(level, BESIDE, SLEEPY)
+    asleep_timing = [i for i, (sleeping, timing, met) in enumerate(frames) if sleeping and timing and not met]
+    assert asleep_timing, "the box should fall asleep in the goal while its timer runs"
+    later = frames[asleep_timing[-1] + 1]
+    assert later == (True, True, True)  # met while still asleep: sleeping kept the contact
+    awake = simulate(level, BESIDE, record_every=0)
+    for stop in (0.0, 1.0):
+        sleepy = simulate(level, BESIDE, settings=SLEEPY, record_every=0, stop_at_rest=stop)
+        assert sleepy.solved and awake.solved and sleepy.success_time == awake.success_time
+
+
+def test_a_scene_that_falls_asleep_ends_at_once() -> None:
+    """With sleeping, a run stops once every body sleeps, long before ``stop_at_rest`` would stop it."""
+    never_goal = {"type": "SpecificInGoal", "goal": "Zone", "object": "Box", "duration": 3}
+    level = parse_level(drop_level(never_goal) | {"objects": {**drop_level(never_goal)["objects"], "Zone": {
+        "type": "Goal", "vertices": [[10, 500], [10, 590], [60, 590], [60, 500]]}}})
+    asleep = simulate(level, BESIDE, settings=SLEEPY, record_every=0, stop_at_rest=100.0)
+    awake = simulate(level, BESIDE, record_every=0, stop_at_rest=100.0)
+    resting = simulate(level, BESIDE, record_every=0, stop_at_rest=1.0)
+    assert awake.end_time == pytest.approx(ORIGINAL.max_time)
+    assert asleep.end_time < resting.end_time < ORIGINAL.max_time
+    assert not asleep.solved and not awake.solved
+    assert asleep.reward == pytest.approx(awake.reward, abs=1e-6)
+    full = simulate(level, BESIDE, settings=SLEEPY, record_every=0)  # stop_at_rest=0: sleeping alone never ends a run
+    assert full.end_time == pytest.approx(ORIGINAL.max_time) and full.reward == asleep.reward
+
+
+def test_sleeping_bodies_count_as_still() -> None:
+    import pymunk
+
+    from game.simulate import _asleep, _still
+
+    space = pymunk.Space()
+    space.sleep_time_threshold = 0.5
+    body = pymunk.Body(1, 10)
+    space.add(body, pymunk.Circle(body, 5))
+    body.velocity = (1.0, 0.0)  # above REST_SPEED
+    assert not _still([body], sleeping=True)
+    body.sleep()
+    assert body.is_sleeping and body.velocity.x == 1.0
+    assert _still([body], sleeping=True) and _asleep([body])
+    assert not _still([body])  # without sleeping settings only the velocity counts
+    other = pymunk.Body(1, 10)
+    space.add(other, pymunk.Circle(other, 5, (100, 0)))
+    bodies = [body, other]
+    assert not _asleep(bodies) and bodies[0] is other  # the awake one moves to the front
