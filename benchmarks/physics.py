@@ -8,8 +8,13 @@ folder is present, plus every level in levels/. Figures are per core: one proces
 
 * placement: wall time of ``simulate(level, placement)`` for one legal, noise-free placement per
   level (the no-action baseline is cached first, as the server has it cached), median of --reps.
-* noisy: 20-second rollouts (collision noise 0.2/0.2, record_every=0) of a placement that does not
-  succeed, on the level with the most dynamic bodies (imported Unsupport has 13), per second.
+* noisy: rollouts (collision noise 0.2/0.2, record_every=0) of a placement that does not succeed,
+  per second, on the level with the most dynamic bodies (imported Unsupport has 13) and on the first
+  level with exactly ten dynamic bodies including the tool, when one is loaded. Three configurations:
+  ``authoritative`` (ORIGINAL: no sleeping, the full 20 s), ``stop_at_rest_1s`` (ORIGINAL, ending a
+  run once the scene has been still for 1 s) and ``imagined`` (the model's imagined rollouts with
+  ``ModelParams()``: ``imagined_settings``, which let bodies sleep, and ``rest_time``). What sleeping
+  does to the imagined outcomes is measured by benchmarks/imagined_sleep.py.
 * overhead: a full noise-free rollout over bare ``space.step`` calls for the same number of steps
   on the same freshly built space (world building included in neither).
 """
@@ -18,16 +23,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from analysis.model.params import ModelParams  # noqa: E402
 from analysis.replay import load_level_dirs  # noqa: E402
 from game import NoiseParams, Placement, simulate  # noqa: E402
 from game.legality import check_placement  # noqa: E402
@@ -35,6 +43,8 @@ from game.level import Level  # noqa: E402
 from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
 from game.simulate import no_action_distance  # noqa: E402
 from game.world import build_world  # noqa: E402
+
+MODEL = ModelParams()
 
 SHARED = ROOT.parent / "shared" / "vt-levels"
 NOISE = NoiseParams(collision_direction=0.2, collision_elasticity=0.2)
@@ -77,18 +87,37 @@ def failing_placement(level: Level) -> Placement:
     raise SystemExit(f"{level.id}: no failing legal placement found on the grid")
 
 
-def noisy_rate(level: Level, reps: int, stop_at_rest: float = 0.0) -> tuple[float, Placement]:
-    """Noisy rollouts per CPU second; with stop_at_rest > 0 runs end once the scene is still."""
-    p = failing_placement(level)
+# (settings, stop_at_rest) of each noisy configuration
+NOISY_CONFIGS: dict[str, tuple[WorldSettings, float]] = {
+    "authoritative": (ORIGINAL, 0.0),
+    "stop_at_rest_1s": (ORIGINAL, 1.0),
+    "imagined": (MODEL.imagined_settings, MODEL.rest_time),
+}
+
+
+def noisy_rate(level: Level, p: Placement, reps: int, settings: WorldSettings = ORIGINAL,
+               stop_at_rest: float = 0.0) -> tuple[float, float]:
+    """(noisy rollouts per CPU second, mean game time simulated per rollout) of placement ``p``."""
     rng = np.random.default_rng(0)
-    simulate(level, p, noise=NOISE, rng=rng, record_every=0)
-    n = 0
+    simulate(level, p, settings=settings, noise=NOISE, rng=rng, record_every=0)  # baseline cached
+    n, game_time = 0, 0.0
     t0 = time.process_time()
     for _ in range(reps):
-        r = simulate(level, p, noise=NOISE, rng=rng, record_every=0, stop_at_rest=stop_at_rest)
+        r = simulate(level, p, settings=settings, noise=NOISE, rng=rng, record_every=0, stop_at_rest=stop_at_rest)
         n += 1
+        game_time += r.end_time
         assert stop_at_rest > 0 or r.end_time >= ORIGINAL.max_time - 1e-6 or r.solved
-    return n / (time.process_time() - t0), p
+    return n / (time.process_time() - t0), game_time / n
+
+
+def noisy_rates(level: Level, reps: int) -> dict[str, Any]:
+    """Every noisy configuration on one level, with a placement that fails."""
+    p = failing_placement(level)
+    out: dict[str, Any] = {"dynamic_bodies": len(level.dynamic_names()) + 1, "placement": [p.tool, p.x, p.y]}
+    for name, (settings, rest) in NOISY_CONFIGS.items():
+        rate, seconds = noisy_rate(level, p, reps, settings, rest)
+        out[name] = {"rollouts_per_second": rate, "mean_game_seconds": seconds}
+    return out
 
 
 def overhead(level: Level, p: Placement, reps: int) -> tuple[float, float, float]:
@@ -127,8 +156,11 @@ def main() -> None:
     times = placement_times(levels, args.reps)
     faithful = placement_times(levels, args.reps, FAITHFUL)
     busiest = max(levels.values(), key=lambda lv: len(lv.dynamic_names()))  # first of the busiest
-    rate, p = noisy_rate(busiest, args.noisy_reps)
-    rate_rest, _ = noisy_rate(busiest, args.noisy_reps, stop_at_rest=1.0)
+    ten = next((lv for lv in levels.values() if len(lv.dynamic_names()) + 1 == 10), None)
+    noisy = {busiest.id: noisy_rates(busiest, args.noisy_reps)}
+    if ten is not None and ten.id not in noisy:
+        noisy[ten.id] = noisy_rates(ten, args.noisy_reps)
+    p = Placement(*noisy[busiest.id]["placement"])
     bare, full, ratio = overhead(busiest, p, args.reps)
     result = {
         "placement_seconds": times,
@@ -136,10 +168,9 @@ def main() -> None:
         "placement_median": statistics.median(times.values()),
         "placement_max": max(times.values()),
         "noisy_level": busiest.id,
-        "noisy_dynamic_bodies": len(busiest.dynamic_names()) + 1,
-        "noisy_placement": [p.tool, p.x, p.y],
-        "noisy_rollouts_per_second": rate,
-        "noisy_rollouts_per_second_stop_at_rest_1s": rate_rest,
+        "noisy_ten_body_level": ten.id if ten is not None else None,
+        "noisy": noisy,
+        "load_average": list(os.getloadavg()),
         "bare_step_seconds": bare,
         "full_rollout_seconds": full,
         "overhead_ratio": ratio,
@@ -153,9 +184,15 @@ def main() -> None:
     print(f"  median {result['placement_median'] * 1000:.1f} ms, max {result['placement_max'] * 1000:.1f} ms "
           f"(FAITHFUL: median {statistics.median(faithful.values()) * 1000:.1f} ms, "
           f"max {max(faithful.values()) * 1000:.1f} ms)")
-    print(f"noisy 20 s rollouts on {busiest.id} ({result['noisy_dynamic_bodies']} dynamic bodies incl. tool, "
-          f"{p.tool} at ({p.x:g}, {p.y:g})): {rate:.1f} per second per core "
-          f"({rate_rest:.1f} with stop_at_rest=1 s, which ends a run once the scene is still)")
+    print("noisy rollouts per second per core (mean game seconds per rollout):")
+    for lid, r in noisy.items():
+        figures = ", ".join(f"{name} {r[name]['rollouts_per_second']:.1f} ({r[name]['mean_game_seconds']:.1f} s)"
+                            for name in NOISY_CONFIGS)
+        print(f"  {lid} ({r['dynamic_bodies']} dynamic bodies incl. tool, {r['placement'][0]} at "
+              f"({r['placement'][1]:g}, {r['placement'][2]:g})): {figures}")
+    if ten is None:
+        print("  (no loaded level has exactly ten dynamic bodies including the tool)")
+    print(f"  load average while measuring: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"overhead: full rollout {full * 1000:.1f} ms / bare space.step {bare * 1000:.1f} ms = {ratio:.2f}x")
 
 
