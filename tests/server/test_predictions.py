@@ -10,11 +10,11 @@ from typing import Any
 
 import pytest
 
+from game import Placement, simulate
 from server.config import Settings
 from server.experiment import Experiment
 from server.main import create_app
 from server.predictions import VARIANT_NAMES, Predictor
-from server.samples import SOLVING
 from server.simulator import Simulator
 from tests.server.conftest import FakeClock, TestClient, auth, make_settings
 
@@ -84,14 +84,15 @@ def test_pending_then_done_cached_across_app_instances(
         fresh.close()
 
 
-def test_other_key_is_a_new_job(client: TestClient) -> None:
+def test_other_key_is_a_new_job(client: TestClient, experiment: Experiment) -> None:
     # a different n is a different cache entry: a new job, so 202 first
     seen, body = poll(client, "/api/levels/U2/predictions?n=2&variant=guess", timeout=60)
     assert seen[0] == 202 and body["variant"] == "guess" and len(body["placements"]) == 2
-    # the sample level is solved by dropping a tool above the goal: the best guess (if any solved) is there
+    # a best guess that the model expects to succeed under noise succeeds in the authoritative run
+    # (not only above the goal: a bar dropped on the ball knocks it in too)
     best = body["placements"][0]
     if best["p_success"] > 0.5:
-        assert abs(best["x"] - SOLVING[0]) < 60
+        assert simulate(experiment.levels["U2"], Placement(best["tool"], best["x"], best["y"]), record_every=0).solved
 
 
 def test_errors(settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor) -> None:
