@@ -34,10 +34,13 @@ from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _lib
 
 from game import geometry
-from game.level import Compound, Container, Level, Poly
+from game.bbtree import BBTree
+from game.level import Ball, Compound, Container, Level, Poly
 from game.world import TOOL_NAME, World
 
 CIRCLE, SEGMENT, POLY = 0, 1, 2
+SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 50.0, 2000  # cell size (world units) and table size
+DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the callback
 # (x, y, nx, ny, dist, hash): one contact as chipmunk-js makes it
 Contact = tuple[float, float, float, float, float, Any]
 
@@ -45,11 +48,13 @@ Contact = tuple[float, float, float, float, float, Any]
 class Geom:
     """One solid shape as chipmunk-js sees it, with its transformed data cached per step."""
 
-    __slots__ = ("kind", "hashid", "body", "handle", "r", "c", "a", "b", "n", "verts", "planes",
-                 "stamp", "tc", "ta", "tb", "tn", "tverts", "tplanes")
+    __slots__ = ("kind", "hashid", "body", "handle", "sensor", "r", "c", "a", "b", "n", "verts", "planes",
+                 "stamp", "tc", "ta", "tb", "tn", "tverts", "tplanes", "bb_l", "bb_b", "bb_r", "bb_t")
 
-    def __init__(self, kind: int, hashid: int, body: pymunk.Body | None, handle: Any):
+    def __init__(self, kind: int, hashid: int, body: pymunk.Body | None, handle: Any, sensor: bool = False):
         self.kind = kind
+        self.sensor = sensor
+        self.bb_l = self.bb_b = self.bb_r = self.bb_t = 0.0
         self.hashid = hashid
         self.body = body  # None: static (chipmunk-js's static body sits at the origin, unrotated)
         self.handle = handle
@@ -78,12 +83,18 @@ class Geom:
         self.tverts, self.tplanes = self.verts, planes
 
     def update(self, stamp: int) -> None:
-        """chipmunk-js's cacheData for this step's body pose."""
-        if self.body is None or self.stamp == stamp:
+        """chipmunk-js's cacheData for this step's body pose (a static shape: once)."""
+        if self.stamp == stamp or (self.body is None and self.stamp >= 0):
             return
         self.stamp = stamp
-        px, py = self.body.position
-        angle = self.body.angle
+        if self.body is None:
+            self.cache(0.0, 0.0, 0.0)
+        else:
+            px, py = self.body.position
+            self.cache(px, py, self.body.angle)
+
+    def cache(self, px: float, py: float, angle: float) -> None:
+        """Transformed vertices, planes and bounding box for a body at (px, py), turned by angle."""
         rx, ry = math.cos(angle), math.sin(angle)
         if self.kind == POLY:
             tplanes = []
@@ -92,15 +103,24 @@ class Geom:
                 ny = nx0 * ry + ny0 * rx
                 tplanes.append((nx, ny, px * nx + py * ny + d0))
             self.tplanes = tplanes
-            self.tverts = [(px + x * rx - y * ry, py + x * ry + y * rx) for x, y in self.verts]
+            tv = self.tverts = [(px + x * rx - y * ry, py + x * ry + y * rx) for x, y in self.verts]
+            xs = [v[0] for v in tv]
+            ys = [v[1] for v in tv]
+            self.bb_l, self.bb_b, self.bb_r, self.bb_t = min(xs), min(ys), max(xs), max(ys)
         elif self.kind == CIRCLE:
             cx, cy = self.c
-            self.tc = (cx * rx - cy * ry + px, cx * ry + cy * rx + py)
+            x, y = self.tc = (cx * rx - cy * ry + px, cx * ry + cy * rx + py)
+            r = self.r
+            self.bb_l, self.bb_b, self.bb_r, self.bb_t = x - r, y - r, x + r, y + r
         else:
             (ax, ay), (bx, by), (nx, ny) = self.a, self.b, self.n
-            self.ta = (px + (ax * rx - ay * ry), py + (ax * ry + ay * rx))
-            self.tb = (px + (bx * rx - by * ry), py + (bx * ry + by * rx))
+            ta = self.ta = (px + (ax * rx - ay * ry), py + (ax * ry + ay * rx))
+            tb = self.tb = (px + (bx * rx - by * ry), py + (bx * ry + by * rx))
             self.tn = (nx * rx - ny * ry, nx * ry + ny * rx)
+            left, right = (ta[0], tb[0]) if ta[0] < tb[0] else (tb[0], ta[0])
+            bottom, top = (ta[1], tb[1]) if ta[1] < tb[1] else (tb[1], ta[1])
+            r = self.r
+            self.bb_l, self.bb_b, self.bb_r, self.bb_t = left - r, bottom - r, right + r, top + r
 
 
 # --- chipmunk-js 6.1's collision functions, on Geom data ------------------------------------
@@ -324,8 +344,45 @@ def _original_polygons(level: Level | None, world: World, name: str) -> list[lis
     if isinstance(obj, Compound):
         return [list(p) for p in obj.polys]
     if isinstance(obj, Container):
-        return [list(w) for w in geometry.container_walls(obj.points, obj.width)]
+        return original_wall_order(obj.points, obj.width / 2.0)
     return None
+
+
+def _cap(dx: float, dy: float, x: float, y: float, r: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    ang = math.atan2(dy, dx)
+    q = math.pi / 4
+    if -3 * q <= ang <= -q:
+        return (x - r, y), (x + r, y)
+    if q <= ang <= 3 * q:
+        return (x + r, y), (x - r, y)
+    if -q <= ang <= q:
+        return (x, y - r), (x, y + r)
+    return (x, y + r), (x, y - r)
+
+
+def original_wall_order(points: list[tuple[float, float]], r: float) -> list[list[tuple[float, float]]]:
+    """A container's wall polygons with their corners in the order the original game builds them
+    (the same corners as game.geometry.container_walls; the order decides contact order)."""
+    pts = [(float(x), float(y)) for x, y in points]
+    prev1, prev2 = _cap(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1], pts[0][0], pts[0][1], r)
+    walls = []
+    for i in range(1, len(pts) - 1):
+        px, py = pts[i]
+        am = math.atan2(pts[i - 1][1] - py, pts[i - 1][0] - px)
+        ap = math.atan2(pts[i + 1][1] - py, pts[i + 1][0] - px)
+        an = math.fmod(ap + math.fmod(am - ap, 2 * math.pi) / 2, 2 * math.pi)  # JavaScript's %
+        if an < 0:
+            an += 2 * math.pi
+        dx = r if math.cos(an) >= 0 else -r
+        dy = r if math.sin(an) >= 0 else -r
+        n3, n4 = (px + dx, py + dy), (px - dx, py - dy)
+        if (n3[0] - prev2[0]) * (n4[1] - prev2[1]) - (n3[1] - prev2[1]) * (n4[0] - prev2[0]) > 0:
+            n3, n4 = n4, n3
+        walls.append([prev1, prev2, n3, n4])
+        prev1, prev2 = n4, n3
+    n3, n4 = _cap(pts[-2][0] - pts[-1][0], pts[-2][1] - pts[-1][1], pts[-1][0], pts[-1][1], r)
+    walls.append([prev1, prev2, n3, n4])
+    return walls
 
 
 def _ordered_local(shape: pymunk.Poly, world_poly: list[tuple[float, float]] | None) -> list[tuple[float, float]]:
@@ -342,26 +399,29 @@ def _ordered_local(shape: pymunk.Poly, world_poly: list[tuple[float, float]] | N
     return out
 
 
-def build_geoms(level: Level | None, world: World) -> dict[Any, Geom]:
-    """A Geom per solid shape, keyed by its Chipmunk pointer; hash ids in creation order."""
-    geoms: dict[Any, Geom] = {}
-    hashid = 0
+def build_geoms(level: Level | None, world: World) -> list[Geom]:
+    """A Geom per shape (sensors too) in the original's creation order, which is its hash id.
+
+    Each has the bounding box the original indexed it with: at the body's position for a ball or
+    polygon, but at the origin for the shapes of a compound, container, segment or the tool, which
+    the original adds before it positions their body (see game.broadphase); the first step then
+    re-indexes them at their real place."""
+    geoms: list[Geom] = []
+    hashid = -1
     static = world.space.static_body
     for name, shapes in world.shapes.items():
         polys = _original_polygons(level, world, name)
         poly_index = 0
         for s in shapes:
-            hashid += 1
-            if s.sensor:
-                continue
+            hashid += 1  # chipmunk-js numbers every shape it creates from 0 (sensors too)
             body = None if s.body is None or s.body is static else s.body
             if isinstance(s, pymunk.Circle):
-                g = Geom(CIRCLE, hashid, body, s._shape)
+                g = Geom(CIRCLE, hashid, body, s._shape, s.sensor)
                 g.r = s.radius
                 g.c = (s.offset.x, s.offset.y)
                 g.tc = g.c
             elif isinstance(s, pymunk.Segment):
-                g = Geom(SEGMENT, hashid, body, s._shape)
+                g = Geom(SEGMENT, hashid, body, s._shape, s.sensor)
                 g.r = s.radius
                 g.a, g.b = (s.a.x, s.a.y), (s.b.x, s.b.y)
                 dx, dy = g.b[0] - g.a[0], g.b[1] - g.a[1]
@@ -369,13 +429,20 @@ def build_geoms(level: Level | None, world: World) -> dict[Any, Geom]:
                 g.n = (-(dy * inv), dx * inv)  # vperp(vnormalize(b - a))
                 g.ta, g.tb, g.tn = g.a, g.b, g.n
             elif isinstance(s, pymunk.Poly):
-                g = Geom(POLY, hashid, body, s._shape)
-                wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
-                poly_index += 1
+                g = Geom(POLY, hashid, body, s._shape, s.sensor)
+                wp = None
+                if not s.sensor:
+                    wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
+                    poly_index += 1
                 g.set_polygon(_ordered_local(s, wp))
             else:  # pragma: no cover
                 continue
-            geoms[s._shape] = g
+            positioned = body is None or isinstance(level.objects.get(name) if level else None, (Ball, Poly))
+            if positioned:
+                g.update(0)
+            else:
+                g.cache(0.0, 0.0, 0.0)  # indexed at the origin; the first step re-caches it
+            geoms.append(g)
     return geoms
 
 
@@ -389,18 +456,46 @@ class _Record:
 
 
 class OriginalNarrowPhase:
-    """Pre-solve callback plus constraint hook that give Chipmunk 7 chipmunk-js's contacts."""
+    """Pre-solve callback plus constraint hooks that give Chipmunk 7 chipmunk-js's arbiters.
+
+    Each step, before the first pre-solve (or in the hook when Chipmunk 7 found no pair), the
+    original's tree (game.bbtree) is re-indexed over the shapes' boxes and reports the overlapping
+    pairs in the original's order and with the original's first shape; each pair's contacts are
+    generated then. A Chipmunk 7 arbiter whose pair the original does not report this step is
+    ignored for the step; the others get the original's contacts. After Chipmunk's pre-step the
+    arbiters' solver data are permuted into the original's order (and put back after the solve).
+    """
 
     def __init__(self, world: World, level: Level | None = None):
         space = world.space
         self.space = space
-        self.geoms = build_geoms(level, world)
+        geoms = build_geoms(level, world)
+        self.geoms = {g.handle: g for g in geoms if not g.sensor}
+        self.moving = [g for g in geoms if g.body is not None]
+        self.static_tree = BBTree()
+        self.tree = BBTree(self.static_tree)
+        for g in geoms:  # inserted in the original's order, which decides the late pairs
+            (self.static_tree if g.body is None else self.tree).insert(g, g.hashid)
+        # Chipmunk 7's tree caches pairs and misses some that the original reports (a ball resting
+        # on a lever at the start); its spatial hash tests every overlapping pair every step, and
+        # its order no longer matters, as the arbiters are put into the original's order
+        space.use_spatial_hash(SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS)
+        # and pairs exactly touching in the original can be a rounding error apart in vtlab's
+        # geometry: a hair of radius on every solid polygon makes Chipmunk 7 look at them too
+        for shape in space.shapes:
+            if isinstance(shape, pymunk.Poly) and not shape.sensor:
+                shape.unsafe_set_radius(DETECTION_MARGIN)
         self.persistence = space.collision_persistence
         self.slop = space.collision_slop
         self.bias_coef: float | None = None
         self.dt: float | None = None
         self.bias_base = space.collision_bias
         self.step = 0
+        self.prepared = -1
+        self.frame: dict[tuple[int, int], tuple[Geom, Geom, list[Contact]]] = {}
+        self.order: list[tuple[int, int]] = []
+        self.kept: list[tuple[tuple[int, int], Any]] = []
+        self.restore: list[tuple[Any, tuple[Any, ...]]] = []
         self.records: dict[tuple[int, int], _Record] = {}
         self.pending: list[tuple[Any, list[float]]] = []
         self.rotations: dict[Any, float] = {}  # collision noise for an arbiter's first step
@@ -409,6 +504,7 @@ class OriginalNarrowPhase:
         if dynamic:
             self.hook = pymunk.DampedRotarySpring(space.static_body, dynamic[0], 0.0, 0.0, 0.0)
             self.hook.pre_solve = self._after_pre_step
+            self.hook.post_solve = self._after_solve
             space.add(self.hook)
 
     def set_timestep(self, dt: float) -> None:
@@ -419,40 +515,64 @@ class OriginalNarrowPhase:
         """Rotate the normal of this arbiter's contacts by ``angle`` this step (collision noise)."""
         self.rotations[_ffi.cast("struct cpArbiter *", arb._arbiter)] = angle
 
+    # --- the original's broad phase, once per step ----------------------------------------
+    def _prepare(self) -> None:
+        if self.prepared == self.step:
+            return
+        self.prepared = self.step
+        for g in self.moving:
+            g.update(self.step)
+        self.frame = {}
+        self.order = []
+        self.tree.reindex_query(self._pair)
+
+    def _pair(self, a: Geom, b: Geom) -> None:
+        """The original's collideShapes up to its narrow phase, for one reported pair."""
+        if not (a.bb_l <= b.bb_r and b.bb_l <= a.bb_r and a.bb_b <= b.bb_t and b.bb_b <= a.bb_t):
+            return
+        if a.body is b.body or a.sensor or b.sensor:
+            return
+        if a.kind > b.kind:
+            a, b = b, a
+        key = _hash_pair(a.hashid, b.hashid)
+        if key in self.frame:
+            return
+        contacts = collide(a, b)
+        if contacts:
+            self.frame[key] = (a, b, contacts)
+            self.order.append(key)
+
+    # --- Chipmunk 7's arbiters ----------------------------------------------------------
     def __call__(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        if not arb.process_collision or self.dt is None:
+        # (process_collision is sticky in pymunk 7: this callback sets it every step it runs)
+        if self.dt is None:
             return
         h = _ffi.cast("struct cpArbiter *", arb._arbiter)
         ga, gb = self.geoms.get(h.a), self.geoms.get(h.b)
         if ga is None or gb is None:
             return
-        first, second = ga, gb
-        if ga.kind > gb.kind:
-            first, second = gb, ga
-        elif ga.kind == gb.kind == POLY and (ga.body is None) != (gb.body is None):
-            dyn, sta = (gb, ga) if ga.body is None else (ga, gb)
-            body = dyn.body
-            assert body is not None
-            moved = body.velocity != (0, 0) or body.angular_velocity != 0
-            first, second = (dyn, sta) if moved else (sta, dyn)
-        first.update(self.step)
-        second.update(self.step)
-        contacts = collide(first, second)
-        if not contacts:
+        self._prepare()
+        key = _hash_pair(ga.hashid, gb.hashid)
+        found = self.frame.get(key)
+        if found is None:  # the original does not collide this pair this step
             arb.process_collision = False
             return
+        arb.process_collision = True
+        first, _, contacts = found
         flipped = first is not ga
-        key = _hash_pair(first.hashid, second.hashid)
         rec = self.records.get(key)
         old: list[tuple[Any, float, float]] = []
         if rec is not None and self.step - rec.step <= self.persistence:
-            arr0, sign0 = rec.array, (-1.0 if rec.flipped else 1.0)
-            old = [(hsh, arr0[i].jnAcc, arr0[i].jtAcc * sign0) for i, hsh in enumerate(rec.hashes)]
+            # Swapping the bodies flips the normal and the tangent together, so the accumulated
+            # impulses read the same in either engine's frame (and the original copies them
+            # unchanged even when its first shape changes between steps)
+            arr0 = rec.array
+            old = [(hsh, arr0[i].jnAcc, arr0[i].jtAcc) for i, hsh in enumerate(rec.hashes)]
         k = len(contacts)
         arr = _ffi.new("struct cpContact[]", k)
         pa = _lib.cpBodyGetPosition(h.body_a)
         pb = _lib.cpBodyGetPosition(h.body_b)
-        sign = -1.0 if flipped else 1.0
+        sign = -1.0 if flipped else 1.0  # the original's normal is from its first shape to its second
         slop, coef, dt = self.slop, self.bias_coef, self.dt
         assert coef is not None
         biases = []
@@ -466,7 +586,7 @@ class OriginalNarrowPhase:
                 if ohash == hsh:
                     jn, jt = ojn, ojt
             con.jnAcc = jn
-            con.jtAcc = jt * sign
+            con.jtAcc = jt
             biases.append(-coef * min(0.0, dist + slop) / dt)
             hashes.append(hsh)
         nx, ny = contacts[0][2], contacts[0][3]
@@ -480,11 +600,42 @@ class OriginalNarrowPhase:
         h.count = k
         self.records[key] = _Record(self.step, arr, hashes, flipped)
         self.pending.append((arr, biases))
+        self.kept.append((key, h))
 
     def _after_pre_step(self, constraint: pymunk.Constraint, space: pymunk.Space) -> None:
-        """Runs after every arbiter's pre-step: put in the original's depth-based bias."""
+        """Runs after every arbiter's pre-step: the original's depth bias, then its order."""
+        self._prepare()  # a step in which Chipmunk 7 found no pair still re-indexes the tree
         for arr, biases in self.pending:
             for j, b in enumerate(biases):
                 arr[j].bias = b
         self.pending.clear()
+        kept = self.kept
+        if len(kept) > 1:
+            index = {key: i for i, (key, _) in enumerate(kept)}
+            target = [index[key] for key in self.order if key in index]
+            if len(target) < len(kept):
+                chosen = set(target)
+                target += [i for i in range(len(kept)) if i not in chosen]
+            if any(i != t for i, t in enumerate(target)):
+                snaps = [_snapshot(h) for _, h in kept]
+                for slot, src in enumerate(target):
+                    if slot != src:
+                        _write(kept[slot][1], snaps[src])
+                        self.restore.append((kept[slot][1], snaps[slot]))
+        self.kept = []
         self.step += 1
+
+    def _after_solve(self, constraint: pymunk.Constraint, space: pymunk.Space) -> None:
+        """Give every permuted arbiter its own data back before Chipmunk 7's bookkeeping."""
+        for h, snap in self.restore:
+            _write(h, snap)
+        self.restore.clear()
+
+
+def _snapshot(h: Any) -> tuple[Any, ...]:
+    """The fields of an arbiter the solver reads."""
+    return (h.body_a, h.body_b, h.n.x, h.n.y, h.u, h.surface_vr.x, h.surface_vr.y, h.contacts, h.count, h.state)
+
+
+def _write(h: Any, snap: tuple[Any, ...]) -> None:
+    h.body_a, h.body_b, h.n.x, h.n.y, h.u, h.surface_vr.x, h.surface_vr.y, h.contacts, h.count, h.state = snap
