@@ -95,6 +95,6 @@ class WorldSettings:
 ORIGINAL = WorldSettings()
 """The original browser game's semantics (the default everywhere)."""
 
-FAITHFUL = ORIGINAL.with_(original_contact_points=True)
-"""ORIGINAL plus the original's contact points against static shapes: the closest match to the
-recorded human outcomes, at several times the cost (see docs/fidelity.md)."""
+FAITHFUL = ORIGINAL.with_(original_narrow_phase=True)
+"""ORIGINAL plus the original engine's broad and narrow phase (game.narrow_phase): follows the
+original browser engine step by step, at many times the cost (see docs/fidelity.md)."""
