@@ -3,8 +3,10 @@
     python benchmarks/fidelity.py --attempts FILE.csv --levels DIR [--levels DIR ...]
         [--workers N] [--variant NAME=JSON ...] [--markdown]
 
-Each column is one engine configuration: ``default`` (the original game's semantics) plus every
-``--variant``, given as a name and a JSON object of WorldSettings changes, e.g.
+Each column is one engine configuration: ``fast`` (ORIGINAL: the original game's semantics on
+Chipmunk 7's contacts, what the server runs), ``faithful`` (FAITHFUL: the original engine's broad
+and narrow phase too, what ``vtlab analysis replay`` runs) and every ``--variant``, given as a
+name and a JSON object of changes to ORIGINAL, e.g.
 ``--variant 'chipmunk7={"late_static_contacts": false}'``. The attempt file is in the published
 layout (see analysis.replay); the human data are third-party and are not part of vtlab, so this
 script is run by whoever has them.
@@ -22,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from analysis.replay import Report, default_workers, load_level_dirs, read_attempts, replay  # noqa: E402
-from game.settings import ORIGINAL, WorldSettings  # noqa: E402
+from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
 
 
 def parse_variant(text: str) -> tuple[str, WorldSettings]:
@@ -74,14 +76,14 @@ def main() -> None:
     levels, problems = load_level_dirs(args.levels)
     for p in problems:
         print(f"skipped level: {p}", file=sys.stderr)
-    configs = [("default", ORIGINAL)] + [parse_variant(v) for v in args.variant]
+    configs = [("fast", ORIGINAL), ("faithful", FAITHFUL)] + [parse_variant(v) for v in args.variant]
     reports: dict[str, Report] = {}
     for name, settings in configs:
         t0 = time.perf_counter()
         reports[name] = replay(attempts, levels, workers=args.workers, settings=settings)
         print(f"{name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     print(table(reports, args.markdown))
-    first = reports["default"]
+    first = reports["fast"]
     if first.unknown_levels:
         print(f"\nrows for levels not given (skipped): {sum(first.unknown_levels.values())} "
               f"({', '.join(sorted(first.unknown_levels))})")

@@ -14,7 +14,6 @@ import numpy as np
 import pymunk
 
 from game.broadphase import missing_static_pairs
-from game.contact_points import OriginalContactPoints
 from game.goals import make_tracker
 from game.level import Level
 from game.narrow_phase import OriginalNarrowPhase
@@ -32,8 +31,7 @@ class RunState:
     """One run's clock, goal tracker and noise source, shared with the collision callbacks."""
 
     def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None,
-                 late_contacts: bool = True, original_points: bool = False,
-                 original_narrow_phase: bool = False, substep: float = 0.01):
+                 late_contacts: bool = True, original_narrow_phase: bool = False, substep: float = 0.01):
         self.level = level
         self.world = world
         self.time = 0.0
@@ -59,8 +57,6 @@ class RunState:
             self._narrow = OriginalNarrowPhase(world, level)
             self._narrow.set_timestep(substep)
             self._points = self._narrow
-        elif original_points and _lib is not None:
-            self._points = OriginalContactPoints(world, level)
         if self._points is not None:
             for a in (SOLID, PLACED):
                 space.on_collision(a, SOLID, pre_solve=self._points)

@@ -36,14 +36,12 @@ class WorldSettings:
     late_static_contacts: reproduce the original engine's late contacts (game.broadphase): a ball
                   or polygon that starts at rest does not touch some of the static shapes under
                   it until it first moves. False = Chipmunk 7's behaviour (touch from the start).
-    original_contact_points: apply contact impulses to a dynamic body where the original engine
-                  did when it touches a static shape (game.contacts.OriginalContactPoints). Closer
-                  to the original (docs/fidelity.md) but about 10x slower, so off by default;
-                  FAITHFUL turns it on.
-    original_narrow_phase: replace every solid contact with the one chipmunk-js 6.1 generates
-                  (game.narrow_phase): every penetrating vertex of a polygon pair, at the pair's
-                  depth, matched from step to step by the original's hashes. Supersedes
-                  original_contact_points when both are set. Slower still; off by default.
+    original_narrow_phase: the original engine's broad and narrow phase (game.bbtree,
+                  game.narrow_phase): every solid contact is the one chipmunk-js 6.1 generates
+                  (every penetrating vertex of a polygon pair, at the pair's depth, matched from
+                  step to step by the original's hashes) and the solver visits them in the
+                  original's order. Follows the original step by step (docs/fidelity.md) at about
+                  ten times the cost, so off in ORIGINAL; FAITHFUL turns it on.
     """
 
     frame: float = 0.1
@@ -58,7 +56,6 @@ class WorldSettings:
     collision_persistence: int = 3
     sleep_time_threshold: float = math.inf
     late_static_contacts: bool = True
-    original_contact_points: bool = False
     original_narrow_phase: bool = False
 
     def __post_init__(self) -> None:
@@ -87,6 +84,9 @@ class WorldSettings:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> WorldSettings:
         d = dict(data)
+        # an earlier, partial attempt at the original's contacts (replaced by original_narrow_phase);
+        # recorded attempts always had it off, and off it changed nothing
+        d.pop("original_contact_points", None)
         if d.get("sleep_time_threshold") is None:
             d["sleep_time_threshold"] = math.inf
         return cls(**d)

@@ -210,7 +210,7 @@ def _run(
     # bodies moved by position noise are re-indexed on the first step in the original too, so
     # none of their contacts is late
     late = settings.late_static_contacts and not (noise.position > 0 and rng is not None)
-    run = RunState(level, world, noise, rng, late_contacts=late, original_points=settings.original_contact_points,
+    run = RunState(level, world, noise, rng, late_contacts=late,
                    original_narrow_phase=settings.original_narrow_phase, substep=settings.substep)
     dt = settings.substep
     n_sub = settings.steps_per_frame

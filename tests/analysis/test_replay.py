@@ -134,7 +134,7 @@ def test_bad_inputs_are_one_line_errors(tmp_path: Path, data: dict[str, Any], ca
 
 def test_engine_settings_can_be_changed(data: dict[str, Any], capsys: pytest.CaptureFixture[str]) -> None:
     args = ["analysis", "replay", "--attempts", str(data["csv"]), "--levels", str(data["vt"]), "--workers", "1", "--json"]
-    assert main(args + ["--set", "original_contact_points=true", "--set", "max_time=20"]) == 0
+    assert main(args + ["--set", "original_narrow_phase=false", "--set", "max_time=20"]) == 0
     assert json.loads(capsys.readouterr().out)["total"]["n"] == len(PLACEMENTS)
     assert main(args + ["--set", "no_such_setting=1"]) == 2
     assert "settings are" in capsys.readouterr().err

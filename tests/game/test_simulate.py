@@ -141,38 +141,6 @@ def test_settings_round_trip() -> None:
         WorldSettings(frame=0)
 
 
-def test_original_contact_points_put_the_impulse_on_the_static_vertex() -> None:
-    """chipmunk-js applies a vertex contact at the vertex for both bodies; Chipmunk 7 on each surface."""
-    import pymunk
-
-    from game.contact_points import OriginalContactPoints
-    from game.world import World
-
-    space = pymunk.Space()
-    spike = pymunk.Poly(space.static_body, [(40, 0), (50, 10), (60, 0)])
-    body = pymunk.Body(1, 100)
-    body.position = (50, 19.95)  # the box's bottom 0.05 below the spike's tip
-    box = pymunk.Poly.create_box(body, (40, 20))
-    space.add(spike, body, box)
-    world = World(space=space)
-    fix = OriginalContactPoints(world)
-    seen: list[tuple[tuple[float, float], tuple[float, float], float]] = []
-
-    def pre(arb: pymunk.Arbiter, s: pymunk.Space, data: object) -> None:
-        before = arb.contact_point_set.points[0].distance
-        fix(arb, s, data)
-        p = arb.contact_point_set.points[0]
-        dyn, stat = (p.point_b, p.point_a) if arb.shapes[0] is spike else (p.point_a, p.point_b)
-        seen.append(((dyn.x, dyn.y), (stat.x, stat.y), before - p.distance))
-
-    space.on_collision(pre_solve=pre)
-    space.step(0.01)
-    assert seen
-    dyn, stat, depth_change = seen[0]
-    assert dyn == (50.0, 10.0)  # the dynamic body's lever arm ends at the spike's vertex
-    assert stat != dyn and abs(depth_change) < 1e-12  # the depth is kept on the static side
-
-
 def test_faithful_settings_are_deterministic_and_change_rolling() -> None:
     from game.settings import FAITHFUL
 

@@ -2,8 +2,9 @@
 [--set NAME=VALUE ...]``.
 
 Re-simulates recorded placements and prints how often the outcome agrees with the recording.
+The engine is game.settings.FAITHFUL, which follows the original browser engine step by step.
 ``--set`` changes engine settings (game.settings.WorldSettings fields; values are JSON), e.g.
-``--set original_contact_points=true`` for the closest match to the original engine.
+``--set original_narrow_phase=false`` for the fast engine the server uses (ORIGINAL).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import json
 from pathlib import Path
 
 from analysis.replay import default_workers, format_table, load_level_dirs, read_attempts, replay
-from game.settings import ORIGINAL, WorldSettings
+from game.settings import FAITHFUL, WorldSettings
 from vtlab.cli import CommandError
 
 
@@ -52,18 +53,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def settings_from(changes: list[str]) -> WorldSettings:
-    """ORIGINAL with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
+    """FAITHFUL with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
     updates: dict[str, object] = {}
     for change in changes:
         name, sep, raw = change.partition("=")
         if not sep:
-            raise CommandError(f"--set {change!r}: expected NAME=VALUE, e.g. original_contact_points=true")
+            raise CommandError(f"--set {change!r}: expected NAME=VALUE, e.g. original_narrow_phase=false")
         try:
             updates[name.strip()] = json.loads(raw)
         except json.JSONDecodeError:
             updates[name.strip()] = raw
     try:
-        return ORIGINAL.with_(**updates)
+        return FAITHFUL.with_(**updates)
     except (TypeError, ValueError) as exc:
-        fields = ", ".join(ORIGINAL.as_dict())
+        fields = ", ".join(FAITHFUL.as_dict())
         raise CommandError(f"--set: {exc} (settings are: {fields})") from None
