@@ -148,9 +148,23 @@ class Node:
             node = node.parent
 
     def mark_leaf_query(self, leaf: Leaf, left: bool, tree: BBTree, func: PairFunc | None) -> None:
-        if _intersects(leaf, self):
-            self.A.mark_leaf_query(leaf, left, tree, func)
-            self.B.mark_leaf_query(leaf, left, tree, func)
+        """Depth first, A before B, as the original's recursion (a stack instead of calls)."""
+        lo, b, r, t = leaf.bb_l, leaf.bb_b, leaf.bb_r, leaf.bb_t
+        stack: list[Leaf | Node] = [self]
+        while stack:
+            n = stack.pop()
+            if not (lo <= n.bb_r and n.bb_l <= r and b <= n.bb_t and n.bb_b <= t):
+                continue
+            if isinstance(n, Node):
+                stack.append(n.B)
+                stack.append(n.A)
+            elif left:
+                _pair_insert(leaf, n)
+            else:
+                if n.stamp < leaf.stamp:
+                    _pair_insert(n, leaf)
+                if func is not None:
+                    func(leaf.obj, n.obj)
 
     def mark_subtree(self, tree: BBTree, static_root: Leaf | Node | None, func: PairFunc | None) -> None:
         self.A.mark_subtree(tree, static_root, func)
@@ -216,24 +230,36 @@ def _proximity(a: Leaf | Node, b: Leaf | Node) -> float:
 
 
 def _subtree_insert(subtree: Leaf | Node | None, leaf: Leaf) -> Leaf | Node:
+    """Insert ``leaf`` below ``subtree``, descending towards the cheaper child; returns the new
+    subtree root. (The original recurses; this loop visits and grows the same nodes.)"""
     if subtree is None:
         return leaf  # (the leaf keeps whatever parent it had, as in the original)
     if isinstance(subtree, Leaf):
         return Node(leaf, subtree)
-    cost_a = subtree.B.area() + _merged_area(subtree.A, leaf)
-    cost_b = subtree.A.area() + _merged_area(subtree.B, leaf)
-    if cost_a == cost_b:
-        cost_a = _proximity(subtree.A, leaf)
-        cost_b = _proximity(subtree.B, leaf)
-    if cost_b < cost_a:
-        subtree.set_b(_subtree_insert(subtree.B, leaf))
-    else:
-        subtree.set_a(_subtree_insert(subtree.A, leaf))
-    subtree.bb_l = min(subtree.bb_l, leaf.bb_l)
-    subtree.bb_b = min(subtree.bb_b, leaf.bb_b)
-    subtree.bb_r = max(subtree.bb_r, leaf.bb_r)
-    subtree.bb_t = max(subtree.bb_t, leaf.bb_t)
-    return subtree
+    lo, b, r, t = leaf.bb_l, leaf.bb_b, leaf.bb_r, leaf.bb_t
+    node: Node = subtree
+    while True:
+        na, nb = node.A, node.B
+        area_a = (na.bb_r - na.bb_l) * (na.bb_t - na.bb_b)
+        area_b = (nb.bb_r - nb.bb_l) * (nb.bb_t - nb.bb_b)
+        cost_a = area_b + (max(na.bb_r, r) - min(na.bb_l, lo)) * (max(na.bb_t, t) - min(na.bb_b, b))
+        cost_b = area_a + (max(nb.bb_r, r) - min(nb.bb_l, lo)) * (max(nb.bb_t, t) - min(nb.bb_b, b))
+        if cost_a == cost_b:
+            cost_a = _proximity(na, leaf)
+            cost_b = _proximity(nb, leaf)
+        node.bb_l = min(node.bb_l, lo)
+        node.bb_b = min(node.bb_b, b)
+        node.bb_r = max(node.bb_r, r)
+        node.bb_t = max(node.bb_t, t)
+        child = nb if cost_b < cost_a else na
+        if isinstance(child, Leaf):
+            pair = Node(leaf, child)
+            if child is nb:
+                node.set_b(pair)
+            else:
+                node.set_a(pair)
+            return subtree
+        node = child
 
 
 def _subtree_remove(subtree: Leaf | Node | None, leaf: Leaf) -> Leaf | Node | None:
