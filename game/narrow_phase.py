@@ -39,6 +39,7 @@ from game.level import Ball, Compound, Container, Level, Poly
 from game.world import TOOL_NAME, World
 
 CIRCLE, SEGMENT, POLY = 0, 1, 2
+_FIRST_COLLISION, _NORMAL = _lib.CP_ARBITER_STATE_FIRST_COLLISION, _lib.CP_ARBITER_STATE_NORMAL
 SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 50.0, 2000  # cell size (world units) and table size
 DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the callback
 # (x, y, nx, ny, dist, hash): one contact as chipmunk-js makes it
@@ -598,6 +599,10 @@ class OriginalNarrowPhase:
         h.n.x, h.n.y = nx * sign, ny * sign
         h.contacts = arr
         h.count = k
+        # the original skips the cached impulses on an arbiter that is new or was idle last step
+        # (its jnAcc/jtAcc still start from the old contacts' values)
+        fresh = rec is None or rec.step != self.step - 1
+        h.state = _FIRST_COLLISION if fresh else _NORMAL
         self.records[key] = _Record(self.step, arr, hashes, flipped)
         self.pending.append((arr, biases))
         self.kept.append((key, h))
