@@ -3,7 +3,8 @@
     python benchmarks/physics.py [--levels DIR ...] [--reps N] [--json]
 
 Levels: every original level imported from ../shared/vt-levels (Original and Validation) when that
-folder is present, plus every level in levels/. Figures are per core: one process, timed with
+folder is present, every level in levels/, and benchmarks/levels/TenBodies.json (nine dynamic
+objects and the tool: a two-column tower of blocks under a plank with a ball, and a ball on a shelf). Figures are per core: one process, timed with
 ``time.process_time`` (CPU time of this process), so other load on the machine does not count.
 
 * placement: wall time of ``simulate(level, placement)`` for one legal, noise-free placement per
@@ -145,7 +146,8 @@ def main() -> None:
     ap.add_argument("--noisy-reps", type=int, default=60)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    dirs = args.levels or [d for d in (SHARED / "Original", SHARED / "Validation", ROOT / "levels") if d.is_dir()]
+    dirs = args.levels or [d for d in (SHARED / "Original", SHARED / "Validation", ROOT / "levels", ROOT / "benchmarks" / "levels")
+                           if d.is_dir()]
     levels: dict[str, Level] = {}
     for d in dirs:  # one folder at a time, so a vtlab level named like an original one is kept too
         found, problems = load_level_dirs([d])

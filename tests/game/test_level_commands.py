@@ -259,6 +259,8 @@ def test_schema_command_writes_the_generated_schema(tmp_path: Path, capsys: pyte
 
 
 def test_parse_level_accepts_every_library_level_as_data() -> None:
-    for path in sorted(LEVELS.glob("*.json")):
+    benchmark_levels = sorted((ROOT / "benchmarks" / "levels").glob("*.json"))
+    assert benchmark_levels  # the benchmarks' own scenes are levels too
+    for path in sorted(LEVELS.glob("*.json")) + benchmark_levels:
         if not path.name.endswith(".schema.json"):
             assert parse_level(json.loads(path.read_text(encoding="utf-8")), str(path)).id == path.stem
