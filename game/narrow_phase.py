@@ -628,6 +628,7 @@ class OriginalNarrowPhase:
                         _write(kept[slot][1], snaps[src])
                         self.restore.append((kept[slot][1], snaps[slot]))
         self.kept = []
+        self.rotations.clear()  # noise is drawn when a contact begins and applies to that step only
         self.step += 1
 
     def _after_solve(self, constraint: pymunk.Constraint, space: pymunk.Space) -> None:
