@@ -13,6 +13,7 @@
     time_limit_s: 120             # per level, kept by the server's clock
     completion_codes: {completed: C0DE, declined: N0C0NSENT}
     redirect_url: https://app.prolific.com/submissions/complete?cc={code}
+    engine: original              # optional: the physics of the authoritative runs (see ENGINES)
 
 Levels are loaded by id from the levels folder (``<levels_dir>/<id>.json``).
 """
@@ -23,14 +24,21 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from game.level import LEVEL_ID_PATTERN, Level, LevelError, load_level
+from game.settings import FAITHFUL, ORIGINAL, WorldSettings
 
 LevelId = Annotated[str, Field(pattern=LEVEL_ID_PATTERN)]
+
+ENGINES: dict[str, WorldSettings] = {"original": ORIGINAL, "faithful": FAITHFUL}
+"""The ``engine`` choices: ``original`` is the original game's clock, stepping and solver settings on Chipmunk 7's
+own contacts (a few ms of CPU per placement); ``faithful`` adds the original chipmunk-js 6.1 broad and narrow
+phase, which reproduces the recorded human data's outcomes at 30-45 times the CPU (docs/server.md)."""
+EngineName = Literal["original", "faithful"]
 
 
 class ExperimentError(ValueError):
@@ -60,6 +68,15 @@ class ExperimentDef(BaseModel):
     time_limit_s: Annotated[float, Field(gt=0, le=3600, allow_inf_nan=False)] = 120.0
     completion_codes: CompletionCodes
     redirect_url: str | None = None
+    engine: EngineName = "original"
+
+    @field_validator("engine", mode="before")
+    @classmethod
+    def _engine(cls, v: object) -> object:
+        if not isinstance(v, str) or v not in ENGINES:
+            choices = " or ".join(repr(k) for k in ENGINES)
+            raise ValueError(f"must be {choices} (the physics engine of the server's runs), got {v!r}")
+        return v
 
     @field_validator("redirect_url")
     @classmethod
@@ -104,6 +121,11 @@ class Experiment:
     def id(self) -> str:
         return self.definition.id
 
+    @property
+    def settings(self) -> WorldSettings:
+        """The engine settings every placement of this experiment is simulated with."""
+        return ENGINES[self.definition.engine]
+
 
 def parse_definition(data: Any, source: str) -> ExperimentDef:
     """Validate decoded experiment data; raise ExperimentError listing every problem."""
@@ -145,7 +167,10 @@ def load_experiment(path: str | Path, levels_dir: str | Path) -> Experiment:
             problems.append(str(exc))
     if problems:
         raise ExperimentError("\n".join(problems))
-    digest = hashlib.sha256(definition.model_dump_json().encode())
+    # the default engine is left out, so an experiment that does not name one keeps the hash it had before the
+    # option existed (sessions already recorded under it stay comparable by hash)
+    exclude = {"engine"} if definition.engine == "original" else None
+    digest = hashlib.sha256(definition.model_dump_json(exclude=exclude).encode())
     for lid in sorted(levels):
         digest.update(levels[lid].content_hash.encode())
     return Experiment(definition, levels, digest.hexdigest(), str(p))

@@ -210,6 +210,7 @@ class LevelStats(BaseModel):
 class ReplayOut(BaseModel):
     level: dict[str, Any]
     attempt: AttemptOut
+    settings: dict[str, Any]  # the engine settings of the attempt's row, which the re-simulation used
     result: dict[str, Any]
 
 

@@ -3,6 +3,8 @@
 Each worker receives every level of the experiment once (its canonical JSON, keyed by content hash) and a
 task names a level by hash, so a task carries a few numbers, not a level. A placement's legality is checked
 in the worker too (illegal is a status of ``simulate``), which keeps pymunk out of the server's threads.
+Every task also carries the engine settings to run with (a small frozen value): the experiment's engine for
+a new placement, the row's own recorded settings when a stored attempt is re-simulated.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from game.level import Level, parse_level
-from game.settings import ENGINE_VERSION, ORIGINAL
+from game.settings import ENGINE_VERSION, WorldSettings
 from game.simulate import Placement, simulate
 
 _LEVELS: dict[str, Level] = {}
@@ -42,10 +44,14 @@ def _init_worker(levels: dict[str, str]) -> None:
         _LEVELS[digest] = parse_level(json.loads(text), f"<level {digest[:12]}>")
 
 
-def run_placement(level_hash: str, tool: str, x: float, y: float) -> SimOutcome:
-    """Simulate one placement on the level with this content hash (in a worker, or inline)."""
+def run_placement(level_hash: str, tool: str, x: float, y: float, settings: WorldSettings) -> SimOutcome:
+    """Simulate one placement on the level with this content hash (in a worker, or inline).
+
+    The reward's no-action baseline is run with the same settings (``simulate`` caches it per level and
+    settings in the worker, so the first placement on a level costs one extra run).
+    """
     level = _LEVELS[level_hash]
-    result = simulate(level, Placement(tool, x, y), settings=ORIGINAL)
+    result = simulate(level, Placement(tool, x, y), settings=settings)
     return SimOutcome(
         legal=result.legal,
         reason=result.reason,
@@ -64,7 +70,6 @@ class Simulator:
     """A process pool that knows a set of levels. ``workers=0`` runs inline (only for debugging)."""
 
     engine_version = ENGINE_VERSION
-    settings = ORIGINAL
 
     def __init__(self, levels: Iterable[Level], workers: int | None = None):
         self._texts = {lv.content_hash: lv.canonical_json() for lv in levels}
@@ -89,13 +94,14 @@ class Simulator:
         if self._pool is not None:
             list(self._pool.map(_noop, range(self.workers * 2)))
 
-    def run(self, level_hash: str, tool: str, x: float, y: float) -> SimOutcome:
-        """Run a placement and wait for it (call from a worker thread, never from the event loop)."""
+    def run(self, level_hash: str, tool: str, x: float, y: float, *, settings: WorldSettings) -> SimOutcome:
+        """Run a placement with these engine settings and wait for it (call from a worker thread, never from the
+        event loop)."""
         if self._pool is None:
-            return run_placement(level_hash, tool, x, y)
+            return run_placement(level_hash, tool, x, y, settings)
         pool = self._pool
         try:
-            return pool.submit(run_placement, level_hash, tool, x, y).result(timeout=60)
+            return pool.submit(run_placement, level_hash, tool, x, y, settings).result(timeout=60)
         except BrokenProcessPool:
             # a worker died (e.g. killed by the OS): replace the pool so later placements work again
             with self._lock:

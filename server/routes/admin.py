@@ -11,6 +11,7 @@ from server.deps import AdminDep, CtxDep
 from server.errors import ApiError, ErrorOut
 from server.schemas import KindIn, LevelStats, ReplayOut, SessionDetail, SessionSummary
 from server.services import admin as svc
+from server.services.placements import recorded_settings
 from server.services.views import attempt_out
 
 router = APIRouter(prefix="/api/admin", tags=["experimenter"], dependencies=[AdminDep],
@@ -41,16 +42,18 @@ def mark(body: KindIn, ctx: CtxDep, session_id: str = SessionId) -> SessionSumma
             responses={409: {"model": ErrorOut}})
 def replay(ctx: CtxDep, trial_index: Annotated[int, Path(ge=0, le=10_000)],
            attempt_num: Annotated[int, Path(ge=0, le=1_000_000)], session_id: str = SessionId) -> ReplayOut:
-    """A logged attempt re-simulated (the engine is deterministic), with the level version it was made on."""
+    """A logged attempt re-simulated (the engine is deterministic) with the level version and the engine settings
+    it was made with (its row's, whatever the experiment's engine is now)."""
     with transaction(ctx.read) as db:
         level_id, level_hash, attempt = svc.replay_attempt(db, session_id, trial_index, attempt_num)
         out = attempt_out(attempt)
+        settings = recorded_settings(attempt)
     level = ctx.experiment.levels.get(level_id)
     if level is None or level.content_hash != level_hash or not ctx.simulator.knows(level_hash):
         raise ApiError(409, "level_changed", f"level {level_id!r} has changed since this attempt was recorded; "
                        "re-simulate it offline from the level version with this hash", {"level_hash": level_hash})
-    result = ctx.simulator.run(level_hash, out.tool, out.x, out.y).result_json
-    return ReplayOut(level=level.public_dict(), attempt=out, result=result)
+    result = ctx.simulator.run(level_hash, out.tool, out.x, out.y, settings=settings).result_json
+    return ReplayOut(level=level.public_dict(), attempt=out, settings=settings.as_dict(), result=result)
 
 
 @router.get("/stats", response_model=list[LevelStats])

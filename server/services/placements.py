@@ -4,6 +4,7 @@ The two transactions are deliberate: the simulation takes tens of milliseconds a
 write lock (or a PostgreSQL row lock) meanwhile. The deadline is judged at the moment the request arrived;
 the attempt number is assigned in the second transaction under the session's row lock, and the
 (session, attempt_id) unique constraint makes a retried request a replay instead of a second row.
+A new placement is simulated with the experiment's engine; a stored one is re-simulated with its own row's settings.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from game.settings import WorldSettings
 from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
@@ -39,6 +41,17 @@ def _find_attempt(db: Session, session_id: int, attempt_id: str) -> AttemptRow |
     return db.scalar(
         select(AttemptRow).where(AttemptRow.session_id == session_id, AttemptRow.client_attempt_id == attempt_id)
     )
+
+
+def recorded_settings(attempt: AttemptRow) -> WorldSettings:
+    """The engine settings this attempt was simulated with, from its row (to re-simulate it as it was run)."""
+    try:
+        return WorldSettings.from_dict(attempt.settings)
+    except (TypeError, ValueError) as exc:
+        raise ApiError(409, "settings_unknown",
+                       f"attempt {attempt.attempt_num} was recorded with engine settings this version cannot run "
+                       f"({exc}); re-simulate it offline with engine {attempt.engine_version!r}",
+                       {"engine_version": attempt.engine_version}) from None
 
 
 def _same(a: AttemptRow, body: PlacementIn) -> bool:
@@ -91,8 +104,9 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
                            {"retry_after_ms": int(wait * 1000) + 1})
         assert trial.started_at is not None and trial.deadline_at is not None
         checked = _Checked(session.id, trial.id, trial.level_hash, trial.started_at, trial.deadline_at)
+    settings = ctx.experiment.settings
     try:
-        sim = ctx.simulator.run(checked.level_hash, body.tool, body.x, body.y)
+        sim = ctx.simulator.run(checked.level_hash, body.tool, body.x, body.y, settings=settings)
     except SimulationUnavailable as exc:
         raise ApiError(503, "simulation_unavailable", str(exc)) from None
     now = ctx.clock.now()
@@ -128,7 +142,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
                 reward=sim.reward,
                 level_hash=checked.level_hash,
                 engine_version=ctx.simulator.engine_version,
-                settings=ctx.simulator.settings.as_dict(),
+                settings=settings.as_dict(),
             )
             trial.n_attempts += 1
             if sim.outcome == "solved" and trial.solved_at is None:
@@ -161,7 +175,8 @@ def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow
     if result is None:
         if not ctx.simulator.knows(prior.level_hash):
             raise ApiError(409, "level_changed", "the level of this attempt has changed since it was recorded")
-        result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y).result_json
+        settings = recorded_settings(prior)
+        result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y, settings=settings).result_json
     trial = db.get_one(TrialRow, prior.trial_id)
     return PlacementOut(attempt=attempt_out(prior), result=result,
                         trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False),

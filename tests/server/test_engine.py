@@ -1,0 +1,163 @@
+"""The experiment's ``engine``: which preset the server simulates with, what each attempt row records, and
+re-simulation of a stored attempt with that row's own settings, on SQLite and PostgreSQL."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from game.settings import FAITHFUL, ORIGINAL, WorldSettings
+from game.simulate import Placement, simulate
+from server.config import Settings
+from server.db import make_engine
+from server.experiment import Experiment, ExperimentError, load_experiment, parse_definition
+from server.main import create_app
+from server.models import AttemptRow
+from server.samples import MISSING, SOLVING
+from server.simulator import Simulator
+from tests.server.conftest import FakeClock, Participant, TestClient, auth
+
+BASE = {"id": "e", "title": "t", "consent": "c", "instructions": "i", "levels": ["A"],
+        "completion_codes": {"completed": "X"}}
+
+
+def _with_engine(sample_dir: Path, directory: Path, engine: str | None) -> Path:
+    """The sample experiment (levels in ``sample_dir``) with ``engine`` set, or without the key when None."""
+    data = yaml.safe_load((sample_dir / "experiments" / "sample.yaml").read_text(encoding="utf-8"))
+    if engine is not None:
+        data["engine"] = engine
+    path = directory / f"sample-{engine}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def test_engine_defaults_to_original_and_names_the_preset() -> None:
+    assert parse_definition(BASE, "x.yaml").engine == "original"
+    assert parse_definition({**BASE, "engine": "faithful"}, "x.yaml").engine == "faithful"
+
+
+@pytest.mark.parametrize("bad", ["Faithful", "chipmunk", "", 1, None, ["faithful"]])
+def test_a_bad_engine_is_refused_naming_the_field_and_the_choices(bad: Any) -> None:
+    with pytest.raises(ExperimentError) as exc:
+        parse_definition({**BASE, "engine": bad}, "x.yaml")
+    assert str(exc.value) == f"x.yaml: engine: must be 'original' or 'faithful' (the physics engine of the " \
+                             f"server's runs), got {bad!r}"
+
+
+def test_loaded_experiment_settings_and_hash(sample_dir: Path, tmp_path: Path) -> None:
+    absent = load_experiment(_with_engine(sample_dir, tmp_path, None), sample_dir)
+    original = load_experiment(_with_engine(sample_dir, tmp_path, "original"), sample_dir)
+    faithful = load_experiment(_with_engine(sample_dir, tmp_path, "faithful"), sample_dir)
+    assert absent.settings == original.settings == ORIGINAL
+    assert faithful.settings == FAITHFUL and faithful.settings.original_narrow_phase
+    # naming the default changes nothing, not even the hash recorded with every session; another engine does
+    assert absent.content_hash == original.content_hash != faithful.content_hash
+    path = _with_engine(sample_dir, tmp_path, "fast")
+    with pytest.raises(ExperimentError, match=r"sample-fast.yaml: engine: must be 'original' or 'faithful'"):
+        load_experiment(path, sample_dir)
+
+
+@pytest.fixture
+def faithful_client(settings: Settings, simulator: Simulator, clock: FakeClock, sample_dir: Path,
+                    tmp_path: Path) -> Iterator[TestClient]:
+    exp = load_experiment(_with_engine(sample_dir, tmp_path, "faithful"), sample_dir)
+    with TestClient(create_app(settings, experiment=exp, simulator=simulator, clock=clock),
+                    raise_server_exceptions=False) as c:
+        yield c
+
+
+def _expected(experiment: Experiment, xy: tuple[float, float], settings: WorldSettings) -> dict[str, Any]:
+    result = simulate(experiment.levels["P"], Placement("obj1", *xy), settings=settings)
+    return result.to_json()
+
+
+def _exported_settings(client: TestClient) -> list[dict[str, Any]]:
+    r = client.get("/api/admin/export/attempts.csv", headers=auth())
+    assert r.status_code == 200, r.text
+    return [json.loads(row["engine_settings"]) for row in csv.DictReader(io.StringIO(r.text))]
+
+
+def test_the_sample_placements_tell_the_engines_apart(experiment: Experiment) -> None:
+    # without this the tests below could not notice the wrong engine: the miss's trajectory differs
+    assert _expected(experiment, MISSING, FAITHFUL) != _expected(experiment, MISSING, ORIGINAL)
+
+
+def test_a_faithful_experiment_simulates_and_records_faithful(faithful_client: TestClient,
+                                                              experiment: Experiment) -> None:
+    p = Participant.start(faithful_client)
+    p.begin()
+    for xy in (MISSING, SOLVING):
+        r = p.place(*xy)
+        assert r.status_code == 200, r.text
+        want = _expected(experiment, xy, FAITHFUL)
+        body = r.json()
+        assert body["result"] == want
+        assert (body["attempt"]["outcome"], body["attempt"]["success_time"]) == (want["outcome"], want["success_time"])
+    assert body["attempt"]["outcome"] == "solved"
+    sid = p.state()["session_id"]
+    replay = faithful_client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay", headers=auth()).json()
+    assert replay["settings"] == FAITHFUL.as_dict() and replay["result"] == _expected(experiment, MISSING, FAITHFUL)
+    rows = _exported_settings(faithful_client)
+    assert len(rows) == 2
+    for stored in rows:
+        assert stored["original_narrow_phase"] is True
+        assert WorldSettings.from_dict(stored) == FAITHFUL
+
+
+def test_the_default_engine_is_original(client: TestClient, experiment: Experiment) -> None:
+    p = Participant.start(client)
+    p.begin()
+    r = p.place(*MISSING)
+    assert r.status_code == 200, r.text
+    assert r.json()["result"] == _expected(experiment, MISSING, ORIGINAL)
+    [stored] = _exported_settings(client)
+    assert stored["original_narrow_phase"] is False and WorldSettings.from_dict(stored) == ORIGINAL
+
+
+def _set_row_settings(db_url: str, settings: dict[str, Any]) -> None:
+    engine = make_engine(db_url)
+    try:
+        with Session(engine) as db, db.begin():
+            for row in db.scalars(select(AttemptRow)):
+                row.settings = settings
+    finally:
+        engine.dispose()
+
+
+def test_replays_use_the_rows_own_settings(client: TestClient, settings: Settings, experiment: Experiment) -> None:
+    p = Participant.start(client)
+    p.begin()
+    first = p.place(*MISSING, attempt_id="kept-attempt-id")
+    assert first.status_code == 200, first.text
+    sid = p.state()["session_id"]
+    url = f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay"
+    same = client.get(url, headers=auth()).json()
+    assert same["settings"] == ORIGINAL.as_dict() and same["result"] == first.json()["result"]
+    # the row as a faithful run of this experiment would have stored it: the ORIGINAL server re-runs it faithfully
+    _set_row_settings(settings.database_url, FAITHFUL.as_dict())
+    faithful = _expected(experiment, MISSING, FAITHFUL)
+    r = client.get(url, headers=auth())
+    assert r.status_code == 200, r.text
+    assert r.json()["settings"] == FAITHFUL.as_dict() and r.json()["result"] == faithful
+    retry = p.place(*MISSING, attempt_id="kept-attempt-id")  # a participant's retry is answered from the row too
+    assert retry.status_code == 200 and retry.json()["replayed"] and retry.json()["result"] == faithful
+
+
+def test_a_row_with_settings_this_version_cannot_run_is_a_clear_409(client: TestClient, settings: Settings) -> None:
+    p = Participant.start(client)
+    p.begin()
+    assert p.place(*MISSING).status_code == 200
+    _set_row_settings(settings.database_url, {**ORIGINAL.as_dict(), "warp_drive": True})
+    sid = p.state()["session_id"]
+    r = client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay", headers=auth())
+    assert r.status_code == 409 and r.json()["error"]["code"] == "settings_unknown"
+    assert "warp_drive" in r.json()["error"]["message"]
