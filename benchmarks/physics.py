@@ -16,8 +16,9 @@ objects and the tool: a two-column tower of blocks under a plank with a ball, an
   run once the scene has been still for 1 s) and ``imagined`` (the model's imagined rollouts with
   ``ModelParams()``: ``imagined_settings``, which let bodies sleep, and ``rest_time``). What sleeping
   does to the imagined outcomes is measured by benchmarks/imagined_sleep.py.
-* overhead: a full noise-free rollout over bare ``space.step`` calls for the same number of steps
-  on the same freshly built space (world building included in neither).
+* overhead: a full noise-free rollout (``simulate``: legality, world building, callbacks, goal and
+  distance tracking, trajectory every frame) over the bare Chipmunk steps alone (``cpSpaceStep``,
+  called as simulate calls it) for the same number of steps on the same scene.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from game import NoiseParams, Placement, simulate  # noqa: E402
 from game.legality import check_placement  # noqa: E402
 from game.level import Level  # noqa: E402
 from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
-from game.simulate import no_action_distance  # noqa: E402
+from game.simulate import _stepper, no_action_distance  # noqa: E402
 from game.world import build_world  # noqa: E402
 
 MODEL = ModelParams()
@@ -127,10 +128,10 @@ def overhead(level: Level, p: Placement, reps: int) -> tuple[float, float, float
     bare, full = [], []
     for _ in range(reps):
         world = build_world(level, ORIGINAL, tool=(p.tool, p.x, p.y))
-        step, dt = world.space.step, ORIGINAL.substep
         t0 = time.process_time()
-        for _ in range(steps):
-            step(dt)
+        step = _stepper(world.space, ORIGINAL.substep)  # Chipmunk's step, called as simulate calls it
+        for _ in range(steps - 1):
+            step()
         bare.append(time.process_time() - t0)
         t0 = time.process_time()
         simulate(level, p, record_every=1)
