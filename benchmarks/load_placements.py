@@ -3,6 +3,7 @@
     python benchmarks/load_placements.py                       # SQLite and PostgreSQL, 50 participants, 60 s
     python benchmarks/load_placements.py --database sqlite     # one backend
     python benchmarks/load_placements.py --participants 100 --interval 2 --duration 30
+    python benchmarks/load_placements.py --engine faithful     # the experiment's engine set to faithful
 
 Each participant starts a session, consents, reads the instructions, then places a tool every ``interval``
 seconds (first placement at a random offset, so arrivals are spread) for ``duration`` seconds. Reported:
@@ -10,7 +11,8 @@ p50/p95/p99/max placement latency (request sent -> answer with trajectory receiv
 and every non-200 answer. The target on a 2-core machine: 50 participants every 3 s, p99 <= 250 ms, no errors.
 
 By default the levels are vtlab's synthetic sample levels (``server.samples``), so the figure measures the
-server rather than a particular level; ``--experiment`` runs any experiment file instead.
+server rather than a particular level; ``--experiment`` runs any experiment file instead. ``--engine`` runs a
+copy of the experiment file with its ``engine`` set (``faithful`` costs 30-45 times the simulation CPU).
 """
 
 from __future__ import annotations
@@ -189,9 +191,21 @@ def run_one(backend: str, args: argparse.Namespace, experiment: Path, levels: Pa
         proc.wait(timeout=30)
         if schema:
             drop_schema(schema)
-    return {"backend": backend, "participants": args.participants, "interval_s": args.interval,
-            "duration_s": args.duration, "warmup_s": args.warmup, "load_average_1m": os.getloadavg()[0],
+    return {"backend": backend, "engine": args.engine or "file's", "participants": args.participants,
+            "interval_s": args.interval, "duration_s": args.duration, "warmup_s": args.warmup, "load_average_1m": os.getloadavg()[0],
             "cpus": os.cpu_count(), **result}
+
+
+def with_engine(experiment: Path, engine: str, tmp: Path) -> Path:
+    """A copy of the experiment file with its ``engine`` set (levels are still loaded from ``--levels``)."""
+    import yaml
+
+    text = experiment.read_text(encoding="utf-8")
+    data = json.loads(text) if experiment.suffix == ".json" else yaml.safe_load(text)
+    data["engine"] = engine
+    out = tmp / f"{experiment.stem}-{engine}.yaml"
+    out.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return out
 
 
 def main() -> int:
@@ -206,6 +220,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, help="simulation workers of the server (default: one per CPU)")
     ap.add_argument("--experiment", type=Path, help="experiment file (default: synthetic sample levels)")
     ap.add_argument("--levels", type=Path, default=REPO / "levels")
+    ap.add_argument("--engine", choices=["original", "faithful"],
+                    help="set the experiment's engine (default: the file's own, original for the sample levels)")
     args = ap.parse_args()
     from server.samples import write_sample_experiment
 
@@ -215,6 +231,8 @@ def main() -> int:
             experiment, levels = args.experiment, args.levels
         else:
             experiment, levels = write_sample_experiment(tmp / "levels"), tmp / "levels"
+        if args.engine:
+            experiment = with_engine(experiment, args.engine, tmp)
         backends = ["sqlite", "postgres"] if args.database == "both" else [args.database]
         results = [run_one(b, args, experiment, levels, tmp) for b in backends]
     print(f"\n{'backend':9} {'placements':>10} {'per s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} {'max ms':>7} "
