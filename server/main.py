@@ -46,7 +46,7 @@ def create_app(
         engine=engine,
         write=write_sessionmaker(engine),
         read=read_sessionmaker(engine),
-        simulator=simulator or Simulator(exp.levels.values(), settings.workers),
+        simulator=simulator or Simulator(exp.levels.values(), settings.workers, baseline=exp.settings),
         admin_token=token,
         clock=clock or SystemClock(),
         limiter=RateLimiter(settings.placement_rate, settings.placement_burst),

@@ -20,7 +20,7 @@ from typing import Any
 
 from game.level import Level, parse_level
 from game.settings import ENGINE_VERSION, WorldSettings
-from game.simulate import Placement, simulate
+from game.simulate import Placement, no_action_distance, simulate
 
 _LEVELS: dict[str, Level] = {}
 
@@ -37,11 +37,15 @@ class SimOutcome:
     result_json: dict[str, Any]
 
 
-def _init_worker(levels: dict[str, str]) -> None:
+def _init_worker(levels: dict[str, str], baseline: WorldSettings | None = None) -> None:
+    """Parse the levels; with ``baseline`` also run each level's no-action baseline now (cached per level
+    and settings), so no participant's first placement on a level waits for it (up to ~1.5 s with FAITHFUL)."""
     import json
 
     for digest, text in levels.items():
         _LEVELS[digest] = parse_level(json.loads(text), f"<level {digest[:12]}>")
+        if baseline is not None:
+            no_action_distance(_LEVELS[digest], baseline)
 
 
 def run_placement(level_hash: str, tool: str, x: float, y: float, settings: WorldSettings) -> SimOutcome:
@@ -71,20 +75,23 @@ class Simulator:
 
     engine_version = ENGINE_VERSION
 
-    def __init__(self, levels: Iterable[Level], workers: int | None = None):
+    def __init__(self, levels: Iterable[Level], workers: int | None = None, baseline: WorldSettings | None = None):
+        """``baseline``: the engine settings whose no-action baselines each worker computes when it starts."""
         self._texts = {lv.content_hash: lv.canonical_json() for lv in levels}
+        self._baseline = baseline
         self.workers = max(1, os.cpu_count() or 1) if workers is None else workers
         self._lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
         if self.workers == 0:
-            _init_worker(self._texts)
+            _init_worker(self._texts, baseline)
         else:
             self._pool = self._new_pool()
 
     def _new_pool(self) -> ProcessPoolExecutor:
         # spawn, not fork: the server has threads, and forking a threaded process can deadlock
         ctx = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_worker, initargs=(self._texts,))
+        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(self._texts, self._baseline))
 
     def knows(self, level_hash: str) -> bool:
         return level_hash in self._texts

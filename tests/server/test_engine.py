@@ -161,3 +161,15 @@ def test_a_row_with_settings_this_version_cannot_run_is_a_clear_409(client: Test
     r = client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay", headers=auth())
     assert r.status_code == 409 and r.json()["error"]["code"] == "settings_unknown"
     assert "warp_drive" in r.json()["error"]["message"]
+
+
+def test_workers_compute_the_experiments_baselines_when_they_start(sample_dir: Path, tmp_path: Path) -> None:
+    """No participant's first placement on a level waits for the no-action baseline (a second run)."""
+    from game.simulate import _BASELINES
+
+    exp = load_experiment(_with_engine(sample_dir, tmp_path, "faithful"), sample_dir)
+    keys = {(lv.content_hash, FAITHFUL) for lv in exp.levels.values()}
+    for key in keys:
+        _BASELINES.pop(key, None)
+    Simulator(exp.levels.values(), workers=0, baseline=exp.settings)  # inline: the worker set-up runs here
+    assert keys <= set(_BASELINES)
