@@ -54,8 +54,7 @@ class RunState:
         self._points: Callable[[pymunk.Arbiter, pymunk.Space, Any], None] | None = None
         self._narrow: OriginalNarrowPhase | None = None
         if original_narrow_phase and _lib is not None:
-            self._narrow = OriginalNarrowPhase(world, level)
-            self._narrow.set_timestep(substep)
+            self._narrow = OriginalNarrowPhase(world, level, substep)
             self._points = self._narrow
         if self._points is not None:
             for a in (SOLID, PLACED):

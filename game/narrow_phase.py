@@ -1,26 +1,29 @@
-"""The original engine's narrow phase inside Chipmunk 7 (``WorldSettings.original_narrow_phase``).
+"""The original engine's broad and narrow phase around Chipmunk 7's solver (``original_narrow_phase``).
 
-chipmunk-js 6.1, the engine the human data were recorded in, and Chipmunk 7 agree on which shapes
-touch but not on the contacts they generate: chipmunk-js reports every penetrating vertex of a
-polygon pair (Chipmunk 7 at most two clipped points), gives them all the pair's depth, applies each
-impulse at one point for both bodies and matches contacts from step to step by its own vertex
-hashes. The solver itself (sequential impulses with cached, bias and bounce terms) is the same in
-both engines. So this module lets Chipmunk 7 find the touching pairs and then replaces each pair's
-contacts with the ones chipmunk-js would have made:
+chipmunk-js 6.1, the engine the human data were recorded in, and Chipmunk 7 share their solver
+(sequential impulses with cached, bias and bounce terms) but not what they feed it: chipmunk-js
+reports every penetrating vertex of a polygon pair (Chipmunk 7 at most two clipped points), gives
+them all the pair's depth, applies each impulse at one point for both bodies, matches contacts
+from step to step by its own vertex hashes, and visits the pairs in the order its bounding-box
+tree reports them. This module gives Chipmunk 7's solver exactly that:
 
-* a pre-solve callback recomputes the pair's contacts with chipmunk-js's collision functions
-  (``collide``: circle-circle, circle-segment, circle-polygon, segment-polygon, polygon-polygon;
-  chipmunk-js never collides two segments), points the arbiter at an array of exactly those
-  contacts (Chipmunk 7 keeps the contact count per arbiter, not per buffer slot), carries the
-  accumulated impulses over by the original's contact hashes, and sets the normal;
-* Chipmunk 7 computes a contact's depth from the two lever arms, which here are the same point,
-  so a zero-strength constraint's pre-solve hook, which Chipmunk runs after every arbiter's
-  pre-step and before the impulses, writes the original's position-correction bias.
+* every step, the original's tree (game.bbtree) is re-indexed over the shapes' boxes; the pairs it
+  reports, in its order and with its first shape, are collided with chipmunk-js's collision
+  functions (``collide``: circle-circle, circle-segment, circle-polygon, segment-polygon,
+  polygon-polygon; chipmunk-js never collides two segments);
+* a pre-solve callback ignores a Chipmunk 7 arbiter the original does not have this step, and
+  points the others at an array of exactly the original's contacts (Chipmunk 7 keeps the count
+  per arbiter), with the impulses carried over by the original's hashes, its normal and its
+  first-collision state;
+* Chipmunk 7 computes a contact's depth from the two lever arms, which here are the same point, so
+  a zero-strength constraint's pre-solve hook, which Chipmunk runs after every arbiter's pre-step
+  and before the impulses, writes the original's position bias, and permutes the arbiters' solver
+  data into the original's order (its post-solve hook puts them back).
 
-What it cannot reproduce: the order in which the solver visits arbiters (the bounding-box tree
-traversal of each engine) and, between two dynamic bodies of the same shape type, which of them is
-the original's "first" shape. A Python callback on every contact every step: several times slower
-than the default, so it is opt-in (``game.settings.FAITHFUL``). See docs/fidelity.md.
+Left: the last bits (JavaScript's and C's rounding differ), which can flip one of the tree's
+re-index decisions on a nearly still body late in a run; a segment-polygon pair's contacts get one
+normal (Chipmunk 7 has one per arbiter). Python on every contact every step: about 33 times the
+cost of ORIGINAL, so it is opt-in (``game.settings.FAITHFUL``). See docs/fidelity.md.
 """
 
 from __future__ import annotations
@@ -448,12 +451,12 @@ def build_geoms(level: Level | None, world: World) -> list[Geom]:
 
 
 class _Record:
-    """A shape pair's contacts of the last step it touched, in the original's frame."""
+    """A shape pair's contacts of the last step it touched (their accumulated impulses after the solve)."""
 
-    __slots__ = ("step", "array", "hashes", "flipped")
+    __slots__ = ("step", "array", "hashes")
 
-    def __init__(self, step: int, array: Any, hashes: list[Any], flipped: bool):
-        self.step, self.array, self.hashes, self.flipped = step, array, hashes, flipped
+    def __init__(self, step: int, array: Any, hashes: list[Any]):
+        self.step, self.array, self.hashes = step, array, hashes
 
 
 class OriginalNarrowPhase:
@@ -467,9 +470,8 @@ class OriginalNarrowPhase:
     arbiters' solver data are permuted into the original's order (and put back after the solve).
     """
 
-    def __init__(self, world: World, level: Level | None = None):
+    def __init__(self, world: World, level: Level | None = None, substep: float = 0.01):
         space = world.space
-        self.space = space
         geoms = build_geoms(level, world)
         self.geoms = {g.handle: g for g in geoms if not g.sensor}
         self.moving = [g for g in geoms if g.body is not None]
@@ -488,9 +490,8 @@ class OriginalNarrowPhase:
                 shape.unsafe_set_radius(DETECTION_MARGIN)
         self.persistence = space.collision_persistence
         self.slop = space.collision_slop
-        self.bias_coef: float | None = None
-        self.dt: float | None = None
-        self.bias_base = space.collision_bias
+        self.dt = substep
+        self.bias_coef = 1 - space.collision_bias ** substep  # as both engines compute it per step
         self.step = 0
         self.prepared = -1
         self.frame: dict[tuple[int, int], tuple[Geom, Geom, list[Contact]]] = {}
@@ -507,10 +508,6 @@ class OriginalNarrowPhase:
             self.hook.pre_solve = self._after_pre_step
             self.hook.post_solve = self._after_solve
             space.add(self.hook)
-
-    def set_timestep(self, dt: float) -> None:
-        self.dt = dt
-        self.bias_coef = 1 - self.bias_base ** dt
 
     def rotate_next(self, arb: pymunk.Arbiter, angle: float) -> None:
         """Rotate the normal of this arbiter's contacts by ``angle`` this step (collision noise)."""
@@ -546,8 +543,6 @@ class OriginalNarrowPhase:
     # --- Chipmunk 7's arbiters ----------------------------------------------------------
     def __call__(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         # (process_collision is sticky in pymunk 7: this callback sets it every step it runs)
-        if self.dt is None:
-            return
         h = _ffi.cast("struct cpArbiter *", arb._arbiter)
         ga, gb = self.geoms.get(h.a), self.geoms.get(h.b)
         if ga is None or gb is None:
@@ -575,7 +570,6 @@ class OriginalNarrowPhase:
         pb = _lib.cpBodyGetPosition(h.body_b)
         sign = -1.0 if flipped else 1.0  # the original's normal is from its first shape to its second
         slop, coef, dt = self.slop, self.bias_coef, self.dt
-        assert coef is not None
         biases = []
         hashes = []
         for j, (px, py, _nx, _ny, dist, hsh) in enumerate(contacts):
@@ -603,7 +597,7 @@ class OriginalNarrowPhase:
         # (its jnAcc/jtAcc still start from the old contacts' values)
         fresh = rec is None or rec.step != self.step - 1
         h.state = _FIRST_COLLISION if fresh else _NORMAL
-        self.records[key] = _Record(self.step, arr, hashes, flipped)
+        self.records[key] = _Record(self.step, arr, hashes)
         self.pending.append((arr, biases))
         self.kept.append((key, h))
 

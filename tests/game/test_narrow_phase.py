@@ -91,8 +91,7 @@ def _resting_box(first_moves: bool) -> tuple[pymunk.Space, pymunk.Body, list[int
     world = World(space=space)
     world.add("Floor", None, [floor])
     world.add("Box", body, [box])
-    narrow = OriginalNarrowPhase(world)
-    narrow.set_timestep(0.01)
+    narrow = OriginalNarrowPhase(world, substep=0.01)
     counts: list[int] = []
 
     def pre(arb: pymunk.Arbiter, s: pymunk.Space, data: Any) -> None:
