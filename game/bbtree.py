@@ -38,27 +38,17 @@ class Leaf:
         o = self.obj
         return bool(self.bb_l <= o.bb_l and self.bb_r >= o.bb_r and self.bb_b <= o.bb_b and self.bb_t >= o.bb_t)
 
-    def mark_leaf_query(self, leaf: Leaf, left: bool, tree: BBTree, func: PairFunc | None) -> None:
-        if _intersects(leaf, self):
-            if left:
-                _pair_insert(leaf, self)
-            else:
-                if self.stamp < leaf.stamp:
-                    _pair_insert(self, leaf)
-                if func is not None:
-                    func(leaf.obj, self.obj)
-
     def mark_subtree(self, tree: BBTree, static_root: Leaf | Node | None, func: PairFunc | None) -> None:
         if self.stamp == tree.get_stamp():
             if static_root is not None:
-                static_root.mark_leaf_query(self, False, tree, func)
+                _mark_leaf_query(static_root, self, False, func)
             node: Leaf | Node = self
             while node.parent is not None:
                 parent = node.parent
                 if node is parent.A:
-                    parent.B.mark_leaf_query(self, True, tree, func)
+                    _mark_leaf_query(parent.B, self, True, func)
                 else:
-                    parent.A.mark_leaf_query(self, False, tree, func)
+                    _mark_leaf_query(parent.A, self, False, func)
                 node = parent
         else:
             pair = self.pairs
@@ -98,14 +88,10 @@ class Leaf:
         dynamic = tree.dynamic_index
         if dynamic is not None:
             if dynamic.root is not None:
-                dynamic.root.mark_leaf_query(self, True, dynamic, None)
+                _mark_leaf_query(dynamic.root, self, True, None)
         else:
             assert tree.static_index is not None
             self.mark_subtree(tree, tree.static_index.root, None)
-
-    def area(self) -> float:
-        return (self.bb_r - self.bb_l) * (self.bb_t - self.bb_b)
-
 
 class Node:
     __slots__ = ("bb_l", "bb_b", "bb_r", "bb_t", "parent", "A", "B")
@@ -147,32 +133,9 @@ class Node:
             node.bb_t = max(a.bb_t, b.bb_t)
             node = node.parent
 
-    def mark_leaf_query(self, leaf: Leaf, left: bool, tree: BBTree, func: PairFunc | None) -> None:
-        """Depth first, A before B, as the original's recursion (a stack instead of calls)."""
-        lo, b, r, t = leaf.bb_l, leaf.bb_b, leaf.bb_r, leaf.bb_t
-        stack: list[Leaf | Node] = [self]
-        while stack:
-            n = stack.pop()
-            if not (lo <= n.bb_r and n.bb_l <= r and b <= n.bb_t and n.bb_b <= t):
-                continue
-            if isinstance(n, Node):
-                stack.append(n.B)
-                stack.append(n.A)
-            elif left:
-                _pair_insert(leaf, n)
-            else:
-                if n.stamp < leaf.stamp:
-                    _pair_insert(n, leaf)
-                if func is not None:
-                    func(leaf.obj, n.obj)
-
     def mark_subtree(self, tree: BBTree, static_root: Leaf | Node | None, func: PairFunc | None) -> None:
         self.A.mark_subtree(tree, static_root, func)
         self.B.mark_subtree(tree, static_root, func)
-
-    def area(self) -> float:
-        return (self.bb_r - self.bb_l) * (self.bb_t - self.bb_b)
-
 
 class Pair:
     """A cached pair, threaded through both leaves' pair lists."""
@@ -186,16 +149,38 @@ class Pair:
         self.leaf_b, self.next_b = leaf_b, next_b
 
 
-def _intersects(a: Leaf | Node, b: Leaf | Node) -> bool:
-    return a.bb_l <= b.bb_r and b.bb_l <= a.bb_r and a.bb_b <= b.bb_t and b.bb_b <= a.bb_t
+def _mark_leaf_query(subtree: Leaf | Node, leaf: Leaf, left: bool, func: PairFunc | None) -> None:
+    """The original's markLeafQuery: pair ``leaf`` with every leaf of ``subtree`` whose box it meets,
+    depth first, A before B, as the original's recursion (a stack instead of calls)."""
+    lo, b, r, t = leaf.bb_l, leaf.bb_b, leaf.bb_r, leaf.bb_t
+    stack: list[Leaf | Node] = [subtree]
+    while stack:
+        n = stack.pop()
+        if not (lo <= n.bb_r and n.bb_l <= r and b <= n.bb_t and n.bb_b <= t):
+            continue
+        if isinstance(n, Node):
+            stack.append(n.B)
+            stack.append(n.A)
+        elif left:
+            _pair_insert(leaf, n)
+        else:
+            if n.stamp < leaf.stamp:
+                _pair_insert(n, leaf)
+            if func is not None:
+                func(leaf.obj, n.obj)
+
+
+def _set_prev(pair: Pair, leaf: Leaf, prev: Pair | None) -> None:
+    """Set ``pair``'s back link on ``leaf``'s thread (a pair is threaded through both its leaves)."""
+    if pair.leaf_a is leaf:
+        pair.prev_a = prev
+    else:
+        pair.prev_b = prev
 
 
 def _unlink(prev: Pair | None, leaf: Leaf, nxt: Pair | None) -> None:
     if nxt is not None:
-        if nxt.leaf_a is leaf:
-            nxt.prev_a = prev
-        else:
-            nxt.prev_b = prev
+        _set_prev(nxt, leaf, prev)
     if prev is not None:
         if prev.leaf_a is leaf:
             prev.next_a = nxt
@@ -210,19 +195,9 @@ def _pair_insert(a: Leaf, b: Leaf) -> None:
     pair = Pair(a, next_a, b, next_b)
     a.pairs = b.pairs = pair
     if next_a is not None:
-        if next_a.leaf_a is a:
-            next_a.prev_a = pair
-        else:
-            next_a.prev_b = pair
+        _set_prev(next_a, a, pair)
     if next_b is not None:
-        if next_b.leaf_a is b:
-            next_b.prev_a = pair
-        else:
-            next_b.prev_b = pair
-
-
-def _merged_area(a: Leaf | Node, b: Leaf | Node) -> float:
-    return (max(a.bb_r, b.bb_r) - min(a.bb_l, b.bb_l)) * (max(a.bb_t, b.bb_t) - min(a.bb_b, b.bb_b))
+        _set_prev(next_b, b, pair)
 
 
 def _proximity(a: Leaf | Node, b: Leaf | Node) -> float:
