@@ -9,12 +9,13 @@ import pymunk
 import pytest
 from pymunk._chipmunk import ffi
 
-from game import ORIGINAL, NoiseParams, Placement, parse_level, simulate
+from game import NoiseParams, Placement, parse_level, simulate
 from game.narrow_phase import CIRCLE, POLY, SEGMENT, Geom, OriginalNarrowPhase, collide
+from game.settings import FAITHFUL
 from game.world import World
 from tests.game.helpers import table_level
 
-NARROW = ORIGINAL.with_(original_narrow_phase=True)
+NARROW = FAITHFUL  # ORIGINAL with original_narrow_phase=True
 
 
 def poly(verts: list[tuple[float, float]], hashid: int = 1) -> Geom:

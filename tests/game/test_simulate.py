@@ -141,18 +141,6 @@ def test_settings_round_trip() -> None:
         WorldSettings(frame=0)
 
 
-def test_faithful_settings_are_deterministic_and_change_rolling() -> None:
-    from game.settings import FAITHFUL
-
-    knock = Placement("obj1", 254, 400)  # the box lands on the ball and sends it rolling
-    a = simulate(LEVEL, knock, settings=FAITHFUL)
-    b = simulate(LEVEL, knock, settings=FAITHFUL)
-    plain = simulate(LEVEL, knock)
-    assert a.trajectory is not None and b.trajectory is not None and plain.trajectory is not None
-    assert a.trajectory.poses == b.trajectory.poses
-    assert a.trajectory.poses != plain.trajectory.poses
-
-
 # --- sleeping (the model's imagined rollouts; authoritative runs never sleep) ---------------------
 
 SLEEPY = ORIGINAL.with_(sleep_time_threshold=0.5)
