@@ -109,9 +109,9 @@ def play_level(
             raise BotError(f"placement: HTTP {r.status_code}: {r.text[:300]}")
         out = r.json()
         reward = out["result"].get("reward")
-        state.observe_real(tool, x, y, float(reward) if reward is not None else 0.0)
-        made += 1
         solved = out["attempt"]["outcome"] == "solved"
+        state.observe_real(tool, x, y, float(reward) if reward is not None else None, solved=solved)
+        made += 1
     res.attempts += made
     res.solved += int(solved)
     res.levels += 1

@@ -63,7 +63,9 @@ def prior_placements(level: Level, n: int, seed: int, max_draws: int = 3000) -> 
     does to successes; so the first half are prior samples whose noiseless run solves the level
     (while any turn up in ``max_draws`` draws), the rest the next plain prior samples.
     """
-    prior = make_prior(level, "object", MODEL.sigma_x, MODEL.sigma_y, MODEL.max_redraws)
+    prior = make_prior(
+        level, "object", MODEL.sigma_x, MODEL.sigma_y, uniform=MODEL.prior_uniform, max_redraws=MODEL.max_redraws
+    )
     rng = np.random.default_rng(seed)
 
     def draw() -> Placement:

@@ -19,8 +19,8 @@ Predict a participant's next placement from their earlier outcomes (the model's 
 distribution; e.g. for log-likelihoods of human placements)::
 
     state = ModelState(level, "full", params)
-    for tool, x, y, reward in earlier_attempts:       # the participant's real outcomes so far
-        state.observe_real(tool, x, y, reward)        # tool: name or index into state.tools
+    for tool, x, y, reward, solved in earlier:        # the participant's real outcomes so far
+        state.observe_real(tool, x, y, reward, solved=solved)   # tool: name or index into state.tools
     samples = state.sample_next(200, rng)             # (200, 3): tool index, x, y
     # state is unchanged by sample_next: each draw imagines on a private copy of the memory
 

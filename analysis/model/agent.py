@@ -3,11 +3,14 @@
 Per real attempt the model considers up to T proposals. Each comes from the prior, or -- once the
 memory holds something -- is the legal candidate with the highest Expected Improvement among
 ``n_candidates`` prior samples. With simulation, a proposal is imagined ``n_rollouts`` times with
-collision noise; the mean reward goes into the memory, and the model acts as soon as that mean
-reaches the act threshold, otherwise on the best of the T proposals of this attempt. Without
-simulation it acts on its first proposal. The real attempt is the noiseless authoritative
-``game.simulate``; its reward goes into the memory (hyper-parameters are refitted then), and the run
-ends on success or after ``max_attempts``.
+collision noise and the mean (bounded) reward goes into the memory. The proposal's value is that
+estimate plus what the real outcomes nearby teach (``GPMemory.correction``) -- so a spot next to a
+real failure is worth little however well it is imagined. The model acts as soon as a value
+reaches the act threshold, otherwise on the proposal of highest value among the T of this attempt.
+Without simulation it acts on its first proposal. The real attempt is the noiseless authoritative
+``game.simulate``; its value (``memory.real_value``: 1 on success, a discounted reward on failure)
+goes into the memory (hyper-parameters are refitted then), and the run ends on success or after
+``max_attempts``.
 
 The SSUP variant swaps the GP for a policy (``analysis.model.policy``): proposals are policy
 samples (or, with probability ssup_epsilon, prior samples), 4 rollouts each, and every outcome
@@ -26,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from analysis.model.memory import GPMemory
+from analysis.model.memory import GPMemory, bounded_reward, real_value
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.policy import PolicyMemory
 from analysis.model.prior import Prior, make_prior
@@ -72,6 +75,8 @@ def propose(prior: Prior, memory: Memory | None, params: ModelParams, rng: np.ra
     if memory is None or len(memory) == 0:
         return prior.sample(rng)
     candidates = prior.sample_raw(params.n_candidates, rng)
+    if params.n_local_candidates:
+        candidates = np.vstack([candidates, memory.local_candidates(params.n_local_candidates, rng)])
     ei = memory.expected_improvement(candidates)
     # check legality lazily in EI order: only the first legal one is needed, and candidates inside
     # objects (where EI is high for lack of data) are rejected by the prior's cheap pre-filter
@@ -101,7 +106,9 @@ class ModelState:
         self.params = params.validate()
         self.simulator = simulator
         kind = self.variant.prior
-        self.prior = make_prior(level, kind, params.sigma_x, params.sigma_y, params.max_redraws)
+        self.prior = make_prior(
+            level, kind, params.sigma_x, params.sigma_y, uniform=params.prior_uniform, max_redraws=params.max_redraws
+        )
         self.tools = self.prior.tools
         self.memory: Memory | None = None
         if self.variant.policy:
@@ -141,7 +148,7 @@ class ModelState:
                 record_every=0,
                 stop_at_rest=p.rest_time,
             )
-            rewards[k] = res.reward if res.reward is not None else 0.0
+            rewards[k] = bounded_reward(res.reward)
         return rewards
 
     def _initialise_policy(self, memory: Memory | None, rng: np.random.Generator) -> int:
@@ -160,28 +167,32 @@ class ModelState:
         if not self.variant.simulate:
             return Choice(propose(self.prior, memory, p, rng), None, 1, 0)
         spent = self._initialise_policy(memory, rng)
-        best: tuple[float, np.ndarray] | None = None
+        best: tuple[float, float, np.ndarray] | None = None  # value, estimate, action
         for k in range(1, p.n_proposals + 1):
             action = propose(self.prior, memory, p, rng)
             estimate = float(np.mean(self.imagine(action, rng)))
+            value = estimate
             if memory is not None:
                 memory.add(int(action[0]), float(action[1]), float(action[2]), estimate, real=False)
-            if estimate >= p.act_threshold:
+                if isinstance(memory, GPMemory):  # imagination corrected by the real outcomes nearby
+                    value = estimate + float(memory.correction(action)[0])
+            if value >= p.act_threshold:
                 return Choice(action, estimate, k, spent + k * self.n_rollouts)
-            if best is None or estimate > best[0]:
-                best = (estimate, action)
+            if best is None or value > best[0]:
+                best = (value, estimate, action)
         assert best is not None
-        return Choice(best[1], best[0], p.n_proposals, spent + p.n_proposals * self.n_rollouts)
+        return Choice(best[2], best[1], p.n_proposals, spent + p.n_proposals * self.n_rollouts)
 
     def choose(self, rng: np.random.Generator) -> Choice:
         """Decide the next real action; imagined outcomes are remembered (this state changes)."""
         return self._choose(self.memory, rng)
 
-    def observe_real(self, tool: str | int, x: float, y: float, reward: float) -> None:
+    def observe_real(self, tool: str | int, x: float, y: float, reward: float | None, *, solved: bool) -> None:
         """Remember a real outcome (the model's own or a participant's) and refit the memory's kernel."""
         self.n_real += 1
         if self.memory is not None:
-            self.memory.add(self.tool_index(tool), x, y, reward, real=True)
+            value = real_value(reward, solved, self.params.real_failure_discount)
+            self.memory.add(self.tool_index(tool), x, y, value, real=True)
             self.memory.refit()
 
     def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -216,8 +227,8 @@ def run_model(
         tool = state.tools[int(choice.action[0])]
         x, y = float(choice.action[1]), float(choice.action[2])
         res = simulator(level, Placement(tool, x, y), settings=params.settings, record_every=0)
-        reward = res.reward if res.reward is not None else 0.0
-        state.observe_real(tool, x, y, reward)
+        reward = bounded_reward(res.reward)
+        state.observe_real(tool, x, y, res.reward, solved=res.solved)
         attempts.append(
             ModelAttempt(
                 num, tool, x, y, res.solved, reward, choice.imagined_reward, choice.n_proposals, choice.n_rollouts

@@ -1,9 +1,21 @@
 """SSR's "Remember" step: a Gaussian-process memory of rewards, queried by Expected Improvement.
 
-One GP per tool maps a click (x, y) to the reward ``1 - dmin(action) / dmin(no action)`` (1 on
-success). Both imagined outcomes (the mean of a proposal's noisy rollouts) and real outcomes go in;
+One GP per tool maps a click (x, y) to a value in [0, 1]: the reward ``1 - dmin(action) / dmin(no
+action)`` bounded below by 0 (a placement that makes things worse is as useless as none, and an
+unbounded reward of -11 on a level with a small no-action distance would dominate the fit), 1 on
+success. Both imagined outcomes (the mean of a proposal's noisy rollouts) and real outcomes go in;
 a real outcome gets a smaller observation noise, so what actually happened outweighs what was
-imagined at the same spot. The prior mean is 0: the reward of doing nothing useful.
+imagined at the same spot. A real *failure* enters at ``real_failure_discount`` times its reward
+(``real_value``): however close it came, it did not solve the level, so its neighbourhood for that
+tool is worth less than the imagined rollouts there said -- without this a near miss scoring 0.93
+became EI's incumbent and the model repeated it. The prior mean is 0: the value of doing nothing.
+
+Experience also corrects imagination: each real outcome leaves a *residual*, its value minus what
+the memory expected there just before, and ``correction(action)`` spreads the residuals of a tool's
+real outcomes over their neighbourhood (full at the spot, fading over ``failure_reach`` units).
+The agent adds it to a proposal's imagined estimate before deciding to act, so a spot next to a
+real failure is not acted on again just because the noisy rollouts there look good, while far
+from every real outcome the estimate stands as imagined.
 
 Kernel hyper-parameters (amplitude, length scale) are re-optimised only when ``refit()`` is
 called -- the agent does it once per real attempt -- and stay fixed in between, so adding an
@@ -29,7 +41,10 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Kernel
 
 from analysis.model.params import ModelParams
 
-_WARNINGS_LOCK = threading.Lock()  # see GPMemory.refit
+# scikit-learn swaps the process-wide warning filters inside its own calls (check_array's
+# catch_warnings), and so does GPMemory.refit: in threads (vtlab bots) one call's exit can restore
+# filters another is still using. Every scikit-learn call of this module takes this lock.
+_SKLEARN_LOCK = threading.RLock()
 
 # L-BFGS iterations per hyper-parameter fit: two parameters converge in a handful; the cap keeps a
 # badly conditioned fit from costing hundreds of milliseconds.
@@ -40,6 +55,18 @@ def _bounded_lbfgs(obj_func: Any, initial_theta: np.ndarray, bounds: np.ndarray)
     """scikit-learn's default optimiser (L-BFGS-B on the log marginal likelihood) with an iteration cap."""
     res = minimize(obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds, options={"maxiter": _MAX_ITER})
     return res.x, float(res.fun)
+
+
+def bounded_reward(reward: float | None) -> float:
+    """A reward on the memory's scale [0, 1] (None, an illegal or unscored run, is 0)."""
+    if reward is None or not np.isfinite(reward):
+        return 0.0
+    return float(min(1.0, max(0.0, reward)))
+
+
+def real_value(reward: float | None, solved: bool, discount: float) -> float:
+    """What a real outcome is worth in the memory: 1 if it solved the level, else its discounted reward."""
+    return 1.0 if solved else discount * bounded_reward(reward)
 
 
 class GPMemory:
@@ -57,6 +84,8 @@ class GPMemory:
         self._kernels: list[Kernel] = [start for _ in range(n_tools)]
         self._models: dict[int, GaussianProcessRegressor] = {}
         self._fitted_size = [0] * n_tools  # points each tool had at its last hyper-parameter fit
+        self._real_points: list[list[tuple[float, float]]] = [[] for _ in range(n_tools)]
+        self._residuals: list[list[float]] = [[] for _ in range(n_tools)]
         self.n_fits = 0  # hyper-parameter optimisations done (for tests and benchmarks)
 
     def __len__(self) -> int:
@@ -73,12 +102,17 @@ class GPMemory:
         other._kernels = list(self._kernels)
         other._models = dict(self._models)  # fitted models are replaced on change, never mutated
         other._fitted_size = list(self._fitted_size)
+        other._real_points = [list(p) for p in self._real_points]
+        other._residuals = [list(r) for r in self._residuals]
         other.n_fits = self.n_fits
         return other
 
     def add(self, tool: int, x: float, y: float, reward: float, *, real: bool) -> None:
-        """Remember one outcome: an imagined mean reward, or a real one (``real=True``)."""
+        """Remember one value in [0, 1]: an imagined mean reward, or a real outcome's ``real_value``."""
         t = int(tool)
+        if real:  # what experience adds to what the memory expected here (see correction)
+            self._residuals[t].append(float(reward) - self.value(np.array([t, x, y], dtype=float)))
+            self._real_points[t].append((float(x), float(y)))
         self._points[t].append((float(x), float(y)))
         self._rewards[t].append(float(reward))
         self._noise[t].append(self.params.noise_real if real else self.params.noise_imagined)
@@ -91,8 +125,8 @@ class GPMemory:
             if n < 2 or n == self._fitted_size[t]:
                 continue  # too little to fit, or nothing new since the last fit
             # hyper-parameters at a bound are expected with few points; not worth a warning.
-            # catch_warnings swaps process-wide state, so threads (e.g. vtlab bots) take turns
-            with _WARNINGS_LOCK, warnings.catch_warnings():
+            # catch_warnings swaps process-wide state, so threads (e.g. vtlab bots) take turns (_SKLEARN_LOCK)
+            with _SKLEARN_LOCK, warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 gp = self._gp(t, self._kernels[t], optimise=True)
             self._kernels[t] = gp.kernel_
@@ -108,7 +142,8 @@ class GPMemory:
             normalize_y=False,
             random_state=0,  # only used for optimiser restarts, of which there are none
         )
-        gp.fit(np.asarray(self._points[t]), np.asarray(self._rewards[t]))
+        with _SKLEARN_LOCK:
+            gp.fit(np.asarray(self._points[t]), np.asarray(self._rewards[t]))
         return gp
 
     def _model(self, t: int) -> GaussianProcessRegressor | None:
@@ -134,10 +169,60 @@ class GPMemory:
             if gp is None:  # nothing remembered for this tool: the prior
                 std[rows] = np.sqrt(self._kernels[t].diag(actions[rows][:1, 1:])[0])
                 continue
-            m, s = gp.predict(actions[rows, 1:], return_std=True)
+            with _SKLEARN_LOCK:
+                m, s = gp.predict(actions[rows, 1:], return_std=True)
             mean[rows] = m
             std[rows] = s
         return mean, std
+
+    def value(self, action: np.ndarray) -> float:
+        """The posterior mean at one action: what everything remembered says it is worth."""
+        return float(self.predict(np.asarray(action, dtype=float).reshape(1, 3))[0][0])
+
+    def local_candidates(self, n: int, rng: np.random.Generator, top: int = 3) -> np.ndarray:
+        """``n`` actions around the ``top`` remembered points of highest posterior mean (same tool).
+
+        Expected Improvement over prior samples alone rarely lands within a few units of a promising
+        spot; these candidates let it refine one (Bayesian optimisation's usual local candidates).
+        The spread is half the tool's fitted length scale: the distance over which the memory
+        expects the value to change.
+        """
+        if n <= 0 or len(self) == 0:
+            return np.empty((0, 3))
+        remembered = np.array(
+            [(t, x, y) for t in range(self.n_tools) for x, y in self._points[t]], dtype=float
+        ).reshape(-1, 3)
+        mean, _ = self.predict(remembered)
+        best = remembered[np.argsort(-mean, kind="stable")[:top]]
+        out = best[rng.integers(0, len(best), size=n)].copy()
+        spread = np.array([0.5 * float(self._kernels[int(t)].k2.length_scale) for t in out[:, 0]])
+        out[:, 1:] += rng.normal(0.0, 1.0, size=(n, 2)) * spread[:, None]
+        return out
+
+    def correction(self, actions: np.ndarray) -> np.ndarray:
+        """What real outcomes teach at each (tool, x, y) row, on the reward scale (0 far from all of them).
+
+        The residuals of a tool's real outcomes, interpolated with a Gaussian correlation of length
+        ``failure_reach`` (1 at a real point, fading over that many units) and a little jitter, so
+        that two nearby outcomes share their weight instead of adding up. The reach is fixed rather
+        than the GP's fitted length scale: with a few flat rewards that fit runs to its bound (300
+        units) and one failure would then condemn the tool everywhere.
+        """
+        actions = np.atleast_2d(np.asarray(actions, dtype=float))
+        out = np.zeros(len(actions))
+        tools = actions[:, 0].astype(int)
+        for t in range(self.n_tools):
+            rows = tools == t
+            if not self._residuals[t] or not rows.any():
+                continue
+            length = self.params.failure_reach
+            real = np.asarray(self._real_points[t])
+            corr = np.exp(-0.5 * ((real[:, None, :] - real[None, :, :]) ** 2).sum(-1) / length**2)
+            jitter = self.params.noise_real / max(float(self._kernels[t].k1.constant_value), 1e-9)
+            weights = np.linalg.solve(corr + jitter * np.eye(len(real)), np.asarray(self._residuals[t]))
+            near = np.exp(-0.5 * ((actions[rows, None, 1:] - real[None, :, :]) ** 2).sum(-1) / length**2)
+            out[rows] = near @ weights
+        return out
 
     def incumbent(self) -> float:
         """The best posterior mean at a remembered point (0, doing nothing, when empty)."""
@@ -145,7 +230,8 @@ class GPMemory:
         for t in range(self.n_tools):
             gp = self._model(t)
             if gp is not None:
-                best = max(best, float(np.max(gp.predict(np.asarray(self._points[t])))))
+                with _SKLEARN_LOCK:
+                    best = max(best, float(np.max(gp.predict(np.asarray(self._points[t])))))
         return best
 
     def expected_improvement(self, actions: np.ndarray) -> np.ndarray:

@@ -2,44 +2,72 @@
 
 The defaults follow the structure of the published model (Allen, Smith & Tenenbaum, 2019/2020):
 T = 5 proposals per real attempt, 5 noisy rollouts per proposal, at most 10 real attempts, an
-object-based Gaussian prior and collision noise on contact direction and elasticity. The tuned
-values (act threshold, prior spreads, noise sigmas) are starting points to be fitted against
-people's first placements; they are stored exactly as given (scikit-learn's rule: no silent
-clipping or rewriting), and ``validate()`` says what is wrong with a bad set.
+object-based prior and collision noise on contact direction and elasticity. The tuned values (act
+threshold, prior spreads and uniform weight, noise sigmas) are the ones ``vtlab model fit`` found on
+the published data; they live, with their provenance, in ``fitted_params.json`` beside this file,
+and are the defaults of every ``ModelParams()``. Values are stored exactly as given
+(scikit-learn's rule: no silent clipping or rewriting), and ``validate()`` says what is wrong with a
+bad set.
 
 Randomness never lives here: runs take a ``numpy.random.Generator``.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 from game.noise import NoiseParams
 from game.settings import ORIGINAL, WorldSettings
+
+FITTED_FILE = Path(__file__).with_name("fitted_params.json")
+FITTED_NAMES = ("act_threshold", "sigma_x", "sigma_y", "prior_uniform", "collision_direction", "collision_elasticity")
+
+
+def fitted_file() -> dict[str, Any]:
+    """The shipped fit: ``{"params": {name: value}, "provenance": {...}}`` (see ``vtlab model fit``)."""
+    data: dict[str, Any] = json.loads(FITTED_FILE.read_text(encoding="utf-8"))
+    missing = [n for n in FITTED_NAMES if n not in data.get("params", {})]
+    if missing:
+        raise RuntimeError(f"{FITTED_FILE}: params lacks {', '.join(missing)}; re-run `vtlab model fit --ship`")
+    return data
+
+
+_FITTED: dict[str, float] = {n: float(v) for n, v in fitted_file()["params"].items()}
 
 
 @dataclass(frozen=True)
 class ModelParams:
     """Parameters of one model configuration.
 
-    act_threshold:    epsilon of the act rule, on the reward scale: act on a proposal as soon as the
-                      mean reward of its rollouts reaches this value (1 = only imagined successes).
+    act_threshold:    epsilon of the act rule, on the reward scale: act on a proposal as soon as its
+                      value reaches this (1 = only imagined successes). With a memory the value is
+                      the memory's posterior mean at the proposal, so what real attempts taught counts;
+                      without one, the mean reward of its rollouts.
     n_proposals:      T, proposals considered per real attempt before acting on the best one.
     n_rollouts:       noisy simulations per proposal.
     max_attempts:     real attempts before the run counts as failed.
-    sigma_x, sigma_y: spread (world units) of the object-based prior around an object's position.
+    sigma_x, sigma_y: spread (world units) of the object-based prior around an object's extent.
+    prior_uniform:    share of the object prior's clicks drawn uniformly over the scene.
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
+    n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
     ei_xi:            exploration margin of Expected Improvement (reward units).
     gp_length_scale, gp_amplitude: starting kernel hyper-parameters (world units; reward variance).
     gp_length_bounds, gp_amplitude_bounds: ranges the hyper-parameter fit may explore.
     noise_imagined, noise_real: observation noise variance of an imagined mean reward and of a real
                       outcome in the memory (a real outcome is trusted more).
+    real_failure_discount: a real failure enters the memory at this share of its (bounded) reward:
+                      it did not solve the level, however close it came, so its neighbourhood for
+                      that tool is worth less than imagination said (0 = as little as doing nothing).
+    failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
+                      nearby placements of the same tool (a Gaussian fall-off of this length).
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
@@ -53,16 +81,18 @@ class ModelParams:
                       proposal, learning rate, weight of a real outcome, initial spread (units).
     """
 
-    act_threshold: float = 0.6
+    act_threshold: float = _FITTED["act_threshold"]
     n_proposals: int = 5
     n_rollouts: int = 5
     max_attempts: int = 10
-    sigma_x: float = 20.0
-    sigma_y: float = 20.0
-    collision_direction: float = 0.2
-    collision_elasticity: float = 0.2
+    sigma_x: float = _FITTED["sigma_x"]
+    sigma_y: float = _FITTED["sigma_y"]
+    prior_uniform: float = _FITTED["prior_uniform"]
+    collision_direction: float = _FITTED["collision_direction"]
+    collision_elasticity: float = _FITTED["collision_elasticity"]
     max_redraws: int = 200
     n_candidates: int = 500
+    n_local_candidates: int = 100
     ei_xi: float = 0.01
     gp_length_scale: float = 50.0
     gp_amplitude: float = 0.25
@@ -70,6 +100,8 @@ class ModelParams:
     gp_amplitude_bounds: tuple[float, float] = (0.01, 4.0)
     noise_imagined: float = 0.02
     noise_real: float = 0.005
+    real_failure_discount: float = 0.5
+    failure_reach: float = 25.0
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4
@@ -97,8 +129,10 @@ class ModelParams:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"model parameter {name} must be an integer >= 1, got {value!r}")
-        if not isinstance(self.max_redraws, int) or self.max_redraws < 0:
-            raise ValueError(f"model parameter max_redraws must be an integer >= 0, got {self.max_redraws!r}")
+        for name in ("max_redraws", "n_local_candidates"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise ValueError(f"model parameter {name} must be an integer >= 0, got {value!r}")
         for name in (
             "sigma_x",
             "sigma_y",
@@ -106,6 +140,7 @@ class ModelParams:
             "gp_amplitude",
             "noise_imagined",
             "noise_real",
+            "failure_reach",
             "ssup_lr",
             "ssup_real_weight",
             "ssup_sigma_init",
@@ -123,6 +158,12 @@ class ModelParams:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
+        if not (isinstance(self.prior_uniform, (int, float)) and 0 <= self.prior_uniform < 1):
+            raise ValueError(f"model parameter prior_uniform must be a share in [0, 1), got {self.prior_uniform!r}")
+        if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
+            raise ValueError(
+                f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"
+            )
         if not (0 <= self.ssup_epsilon <= 1):
             raise ValueError(f"model parameter ssup_epsilon must be a probability in [0, 1], got {self.ssup_epsilon!r}")
         for name in ("gp_length_bounds", "gp_amplitude_bounds"):

@@ -1,11 +1,18 @@
 """Where the model looks first: the object-based prior and the uniform prior of the ablations.
 
 Object prior (SSR's "Sample" step): the tool is uniform over the level's three tools; one of the
-level's movable objects is picked uniformly, and the click is ``N(object position, sigma)`` per axis,
-the position being the object's initial centre of mass (area centroid of a polygon, centre of a
-ball). The uniform prior draws the click uniformly over the scene. Illegal samples are redrawn
-(they cost no simulation); after ``max_redraws`` the prior falls back to uniform legal samples, so
-a level whose objects are all boxed in still gets placements.
+level's movable objects is picked uniformly, and the click is drawn around that object's *extent*:
+``x = U(left, right) + N(0, sigma_x)`` and ``y = U(bottom, top) + N(0, sigma_y)``, the box being the
+object's initial bounding box. So the prior covers the object itself, the space above and below it
+(drops from high above, supports under its far end) and beside it, the more so the larger the
+object. With probability ``uniform`` the click is drawn uniformly over the scene instead (people's
+first placements are broad: 89 % of them lie more than 60 units from every movable object's centre).
+The uniform prior draws every click uniformly. Illegal samples are redrawn (they cost no
+simulation); after ``max_redraws`` the prior falls back to uniform legal samples, so a level whose
+objects are all boxed in still gets placements.
+
+``ObjectPrior.density`` is the prior's density of clicks (before the legality truncation), which the
+fit and docs/model.md use to score people's first placements against the uniform density.
 
 An action is a float triple ``(tool index, x, y)``; the tool index is into ``list(level.tools)``.
 """
@@ -14,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 import pymunk
+from scipy.special import ndtr
 
 from game.legality import check_placement
 from game.level import Level
@@ -128,27 +136,84 @@ class UniformPrior(Prior):
 
 
 class ObjectPrior(Prior):
-    """Clicks Gaussian around a uniformly chosen movable object (SSR's prior)."""
+    """Clicks around the extent of a uniformly chosen movable object, with some uniform mass (SSR's prior)."""
 
     kind = "object"
 
-    def __init__(self, level: Level, sigma_x: float, sigma_y: float, max_redraws: int = 200):
+    def __init__(
+        self, level: Level, sigma_x: float, sigma_y: float, *, uniform: float = 0.0, max_redraws: int = 200
+    ):
         super().__init__(level, max_redraws)
+        if not 0.0 <= uniform < 1.0:
+            raise ValueError(f"the object prior's uniform weight must be in [0, 1), got {uniform!r}")
         self.sigma = np.array([sigma_x, sigma_y], dtype=float)
-        world = build_world(level, ORIGINAL)
-        self.centres = np.array([world.position(n) for n in level.dynamic_names()], dtype=float).reshape(-1, 2)
+        self.uniform = float(uniform)
+        self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
 
     def _positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        if len(self.centres) == 0:  # nothing movable: the object prior has nothing to centre on
+        if len(self.boxes) == 0:  # nothing movable: the object prior has nothing to centre on
             return self._uniform_positions(n, rng)
-        which = rng.integers(0, len(self.centres), size=n)
-        return np.asarray(self.centres[which] + rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma)
+        box = self.boxes[rng.integers(0, len(self.boxes), size=n)]
+        inside = rng.uniform(0.0, 1.0, size=(n, 2))
+        out = np.column_stack(
+            [box[:, 0] + inside[:, 0] * (box[:, 1] - box[:, 0]), box[:, 2] + inside[:, 1] * (box[:, 3] - box[:, 2])]
+        )
+        out += rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma
+        if self.uniform > 0:
+            flat = rng.uniform(0.0, 1.0, size=n) < self.uniform
+            out[flat] = self._uniform_positions(int(flat.sum()), rng)
+        return out
+
+    def density(self, xy: np.ndarray) -> np.ndarray:
+        """The density of the prior's clicks at each (x, y) row (per unit area, over the whole plane)."""
+        return object_density(xy, self.boxes, self.sigma, self.uniform, (self.width, self.height))
 
 
-def make_prior(level: Level, kind: str, sigma_x: float, sigma_y: float, max_redraws: int = 200) -> Prior:
+def object_density(
+    xy: np.ndarray, boxes: np.ndarray, sigma: np.ndarray, uniform: float, scene: tuple[float, float]
+) -> np.ndarray:
+    """``ObjectPrior``'s click density at each (x, y) row, from the objects' boxes (see the module doc)."""
+    xy = np.atleast_2d(np.asarray(xy, dtype=float))
+    width, height = scene
+    inside = _in_scene(xy, width, height) / (width * height)
+    if len(boxes) == 0:  # nothing movable: the object prior draws uniformly
+        return np.asarray(inside)
+    dens = np.zeros(len(xy))
+    for left, right, bottom, top in boxes:
+        dens += _smeared_box(xy[:, 0], left, right, sigma[0]) * _smeared_box(xy[:, 1], bottom, top, sigma[1])
+    return np.asarray((1.0 - uniform) * dens / len(boxes) + uniform * inside)
+
+
+def _in_scene(xy: np.ndarray, width: float, height: float) -> np.ndarray:
+    return ((xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < height)).astype(float)
+
+
+def _smeared_box(v: np.ndarray, lo: float, hi: float, sigma: float) -> np.ndarray:
+    """Density of U(lo, hi) + N(0, sigma) at ``v`` (a normal density when the box is a point)."""
+    width = hi - lo
+    if width < 1e-9:
+        return np.asarray(np.exp(-0.5 * ((v - lo) / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi)))
+    return np.asarray((ndtr((v - lo) / sigma) - ndtr((v - hi) / sigma)) / width)
+
+
+def object_boxes(level: Level) -> np.ndarray:
+    """The initial bounding box (left, right, bottom, top) of each movable object, in file order."""
+    world = build_world(level, ORIGINAL)
+    boxes = []
+    for name in level.dynamic_names():
+        bb = world.shapes[name][0].cache_bb()
+        for shape in world.shapes[name][1:]:
+            bb = bb.merge(shape.cache_bb())
+        boxes.append((bb.left, bb.right, bb.bottom, bb.top))
+    return np.array(boxes, dtype=float).reshape(-1, 4)
+
+
+def make_prior(
+    level: Level, kind: str, sigma_x: float, sigma_y: float, *, uniform: float = 0.0, max_redraws: int = 200
+) -> Prior:
     """The prior of a variant: ``"object"`` or ``"uniform"``."""
     if kind == "object":
-        return ObjectPrior(level, sigma_x, sigma_y, max_redraws)
+        return ObjectPrior(level, sigma_x, sigma_y, uniform=uniform, max_redraws=max_redraws)
     if kind == "uniform":
         return UniformPrior(level, max_redraws)
     raise ValueError(f"unknown prior {kind!r}; use 'object' or 'uniform'")

@@ -30,7 +30,7 @@ class State(Protocol):
     n_real: int
 
     def tool_index(self, tool: str | int | float) -> int: ...
-    def observe_real(self, tool: str | int, x: float, y: float, reward: float) -> None: ...
+    def observe_real(self, tool: str | int, x: float, y: float, reward: float | None, *, solved: bool) -> None: ...
     def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
 
 
@@ -135,5 +135,5 @@ def score_session(
             )
         )
         if k + 1 < len(placements):  # nothing is predicted after the last placement
-            state.observe_real(p.Tool, p.PosX, p.PosY, reward)
+            state.observe_real(p.Tool, p.PosX, p.PosY, reward, solved=solved)
     return scores

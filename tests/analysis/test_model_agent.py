@@ -104,9 +104,10 @@ def _mean_distance_to_objects(level: Any, samples: np.ndarray) -> float:
 
 def test_only_object_prior_variants_follow_the_objects() -> None:
     level = push_level()
+    narrow = FAST.with_(sigma_x=20.0, sigma_y=20.0, prior_uniform=0.0)  # the shipped prior is far wider
     medians = {}
     for variant in ("full", "ps", "pm", "prior", "sm", "guess"):
-        state = ModelState(level, variant, FAST)
+        state = ModelState(level, variant, narrow)
         rng = np.random.default_rng(2)
         medians[variant] = _mean_distance_to_objects(level, np.array([state.propose(rng) for _ in range(150)]))
     for variant in ("full", "ps", "pm", "prior"):

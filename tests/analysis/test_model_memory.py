@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from model_helpers import one_blas_thread
 
-from analysis.model.memory import GPMemory
+from analysis.model.memory import GPMemory, bounded_reward, real_value
 from analysis.model.params import ModelParams
 
 
@@ -62,6 +62,59 @@ def test_hyperparameters_change_only_on_refit() -> None:
     assert m._kernels[0].get_params() != before.get_params()
     m.refit()
     assert m.n_fits == 1  # nothing new since the last fit: no work
+
+
+def _near_miss_memory() -> GPMemory:
+    """Imagined rollouts around (300, 400) all said 0.93 for tool 0: a near miss outside the goal."""
+    m = GPMemory(2, ModelParams())
+    for dx, dy in [(0, 0), (15, 0), (0, 15), (-15, 0), (0, -15), (30, 30)]:
+        m.add(0, 300 + dx, 400 + dy, 0.93, real=False)
+    m.add(0, 100, 100, 0.4, real=False)
+    return m
+
+
+def test_a_real_failure_scoring_09_lowers_its_neighbourhood_for_that_tool() -> None:
+    m = _near_miss_memory()
+    spot, beside = np.array([0, 300, 400]), np.array([0, 310, 405])
+    before_spot, before_beside = m.value(spot), m.value(beside)
+    m.add(0, 300, 400, real_value(0.93, False, m.params.real_failure_discount), real=True)
+    m.refit()
+    assert m.value(spot) < before_spot - 0.2
+    assert m.value(beside) < before_beside - 0.1
+    # the correction the agent adds to an imagined estimate: strong at the spot, nothing far away
+    # or for another tool
+    fix = m.correction(np.array([[0, 300, 400], [0, 305, 403], [0, 560, 60], [1, 300, 400]]))
+    assert fix[0] < -0.3 and fix[1] < -0.25
+    assert abs(fix[2]) < 0.01 and fix[3] == 0.0
+    # the failed spot is no longer the incumbent's neighbourhood: EI prefers the unknown elsewhere
+    ei = m.expected_improvement(np.array([[0, 300, 400], [0, 500, 250]]))
+    assert ei[0] < ei[1]
+
+
+def test_a_real_failure_that_scores_1_still_counts_as_a_failure() -> None:
+    # touching the goal without staying in it: distance 0, reward 1, not solved
+    assert real_value(1.0, False, 0.5) == 0.5
+    assert real_value(0.2, True, 0.5) == 1.0
+    m = _near_miss_memory()
+    m.add(0, 300, 400, real_value(1.0, False, m.params.real_failure_discount), real=True)
+    assert m.correction(np.array([[0, 300, 400]]))[0] < -0.3
+
+
+def test_rewards_are_bounded() -> None:
+    # a failure on a level with a small no-action distance can score -11.5
+    assert bounded_reward(-11.5) == 0.0
+    assert bounded_reward(0.42) == 0.42
+    assert bounded_reward(None) == 0.0 and bounded_reward(float("nan")) == 0.0
+    assert bounded_reward(1.7) == 1.0
+
+
+def test_local_candidates_refine_the_best_remembered_point() -> None:
+    m = _near_miss_memory()
+    cands = m.local_candidates(200, np.random.default_rng(0))
+    assert cands.shape == (200, 3) and set(cands[:, 0].tolist()) == {0.0}
+    # around the 0.93 cluster, not around the 0.4 point
+    assert np.median(np.hypot(cands[:, 1] - 300, cands[:, 2] - 400)) < 60
+    assert GPMemory(2, ModelParams()).local_candidates(5, np.random.default_rng(0)).shape == (0, 3)
 
 
 def test_copy_is_independent() -> None:

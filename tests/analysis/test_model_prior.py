@@ -11,15 +11,56 @@ from game import check_placement
 
 
 def _nearest_object_distance(prior: ObjectPrior | UniformPrior, samples: np.ndarray) -> np.ndarray:
-    centres = ObjectPrior(prior.level, 1.0, 1.0).centres
+    boxes = ObjectPrior(prior.level, 1.0, 1.0).boxes
+    centres = np.column_stack([(boxes[:, 0] + boxes[:, 1]) / 2, (boxes[:, 2] + boxes[:, 3]) / 2])
     d = np.linalg.norm(samples[:, None, 1:] - centres[None, :, :], axis=2)
     return np.asarray(d.min(axis=1))
 
 
-def test_object_prior_centres_are_the_movable_objects() -> None:
+def test_object_prior_boxes_are_the_movable_objects() -> None:
     prior = ObjectPrior(push_level(ball_x=240.0), 20.0, 20.0)
-    # the ball's centre and the block's centroid; static objects and the goal are not candidates
-    assert prior.centres.tolist() == [[240.0, 266.0], [485.0, 270.0]]
+    # the ball's and the block's bounding boxes; static objects and the goal are not candidates
+    assert prior.boxes.tolist() == [[225.0, 255.0, 251.0, 281.0], [470.0, 500.0, 250.0, 290.0]]
+
+
+def test_object_prior_reaches_above_and_below_an_object_as_its_spread_says() -> None:
+    # sigma_y 150: drops from high above the ball and supports far below it are within reach;
+    # sigma_x 10 keeps the clicks over the objects' width
+    prior = ObjectPrior(push_level(block=False), 10.0, 150.0)
+    xy = prior.sample_raw(4000, np.random.default_rng(2))[:, 1:]
+    assert np.mean(xy[:, 1] > 281 + 150) > 0.1 and np.mean(xy[:, 1] < 251 - 150) > 0.1
+    assert np.mean(np.abs(xy[:, 0] - 240) < 15 + 25) > 0.9
+
+
+def test_uniform_share_of_the_object_prior() -> None:
+    prior = ObjectPrior(push_level(block=False), 5.0, 5.0, uniform=0.3)
+    xy = prior.sample_raw(4000, np.random.default_rng(3))[:, 1:]
+    far = np.hypot(xy[:, 0] - 240, xy[:, 1] - 266) > 60
+    # a uniform click lands within 60 units of the ball with probability pi 60^2 / 600^2 ~ 3 %
+    assert 0.3 * 0.9 < far.mean() < 0.3 + 0.02  # 0.29 expected; 4000 samples: +-0.007
+    with pytest.raises(ValueError, match="uniform weight"):
+        ObjectPrior(push_level(), 5.0, 5.0, uniform=1.0)
+
+
+def test_object_prior_density_matches_its_samples() -> None:
+    prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1)
+    cell = 10.0
+    centres = np.array([(x, y) for x in np.arange(5, 600, cell) for y in np.arange(5, 600, cell)])
+    dens = prior.density(centres)
+    mass = dens.sum() * cell**2
+    # all of the uniform share and nearly all of the objects' share lie inside the scene
+    assert 0.97 < mass <= 1.0 + 1e-6
+    xy = prior.sample_raw(20000, np.random.default_rng(4))[:, 1:]
+    cells = (np.clip(xy[:, 0] // cell, 0, 59) * 60 + np.clip(xy[:, 1] // cell, 0, 59)).astype(int)
+    inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
+    counts = np.bincount(cells[inside], minlength=3600).reshape(60, 60)
+    expected = (dens * cell**2 * len(xy)).reshape(60, 60)
+    # compare on 60 x 60-unit blocks: sampling noise is a few per cent there
+    block_counts = counts.reshape(10, 6, 10, 6).sum(axis=(1, 3))
+    block_expected = expected.reshape(10, 6, 10, 6).sum(axis=(1, 3))
+    busy = block_expected > 200
+    assert busy.sum() >= 10
+    assert np.allclose(block_counts[busy], block_expected[busy], rtol=0.15)
 
 
 def test_object_prior_samples_are_legal_and_near_objects() -> None:

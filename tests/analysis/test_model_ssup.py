@@ -58,7 +58,7 @@ def test_ssup_solves_in_fewer_attempts_than_guessing() -> None:
 
 def test_ssup_predictive_samples_leave_the_policy_alone() -> None:
     state = ModelState(push_level(), "ssup", FAST.with_(act_threshold=0.2))
-    state.observe_real("box", 250.0, 300.0, 0.0)
+    state.observe_real("box", 250.0, 300.0, 0.0, solved=False)
     assert isinstance(state.memory, PolicyMemory)
     state.sample_next(2, np.random.default_rng(0))  # initialises the policy once, then draws on copies
     seen = len(state.memory)

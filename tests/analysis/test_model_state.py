@@ -17,8 +17,8 @@ from game import check_placement
 def test_sample_next_is_legal_reproducible_and_leaves_the_state_alone() -> None:
     level = push_level()
     state = ModelState(level, "pm", FAST)
-    state.observe_real("bar", 250.0, 300.0, 0.0)
-    state.observe_real(0, 480.0, 320.0, -0.1)
+    state.observe_real("bar", 250.0, 300.0, 0.0, solved=False)
+    state.observe_real(0, 480.0, 320.0, -0.1, solved=False)
     assert state.memory is not None
     before = len(state.memory)
     a = state.sample_next(25, np.random.default_rng(1))
@@ -32,7 +32,7 @@ def test_sample_next_is_legal_reproducible_and_leaves_the_state_alone() -> None:
 
 def test_full_model_samples_imagine_on_a_private_memory() -> None:
     state = ModelState(push_level(), "full", FAST.with_(act_threshold=0.3))
-    state.observe_real("box", 250.0, 300.0, 0.0)
+    state.observe_real("box", 250.0, 300.0, 0.0, solved=False)
     assert state.memory is not None
     samples = state.sample_next(3, np.random.default_rng(0))
     assert samples.shape == (3, 3) and len(state.memory) == 1
@@ -45,7 +45,7 @@ def test_failures_push_the_predicted_placements_away() -> None:
     taught = ModelState(level, "pm", FAST)
     rng = np.random.default_rng(0)
     for _ in range(8):
-        taught.observe_real("wedge", 240.0 + rng.normal(0, 15), 300.0 + rng.normal(0, 15), -0.5)
+        taught.observe_real("wedge", 240.0 + rng.normal(0, 15), 300.0 + rng.normal(0, 15), -0.5, solved=False)
     wedge = fresh.tools.index("wedge")
     share_fresh = np.mean(fresh.sample_next(60, np.random.default_rng(2))[:, 0] == wedge)
     share_taught = np.mean(taught.sample_next(60, np.random.default_rng(2))[:, 0] == wedge)
@@ -55,7 +55,7 @@ def test_failures_push_the_predicted_placements_away() -> None:
 def test_observe_real_checks_the_tool() -> None:
     state = ModelState(push_level(), "full", FAST)
     with pytest.raises(ValueError, match="unknown tool 'hammer'"):
-        state.observe_real("hammer", 1.0, 2.0, 0.0)
+        state.observe_real("hammer", 1.0, 2.0, 0.0, solved=False)
 
 
 def test_parameters_are_stored_unchanged_and_validated() -> None:

@@ -94,7 +94,7 @@ class RecordingState:
     def tool_index(self, tool: str | int | float) -> int:
         return self.inner.tool_index(tool)
 
-    def observe_real(self, tool: str | int, x: float, y: float, reward: float) -> None:
+    def observe_real(self, tool: str | int, x: float, y: float, reward: float | None, *, solved: bool) -> None:
         self.observed.append((str(tool), x, y, reward))
 
     def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray:
