@@ -159,6 +159,11 @@ class PlacementOut(BaseModel):
     replayed: bool
 
 
+class AttemptResultOut(BaseModel):
+    attempt: AttemptOut
+    result: dict[str, Any]  # the run (Result.to_json()), re-simulated with the attempt's recorded settings
+
+
 class RecordedOut(BaseModel):
     recorded: int
 

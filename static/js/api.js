@@ -131,6 +131,12 @@ export class Api {
     return this.request('POST', `/api/sessions/${encodeURIComponent(token)}/next`, { trial_index: trialIndex });
   }
 
+  /** One of this session's attempts with its run, re-simulated by the server (shown again after a reload). */
+  attemptResult(token, trialIndex, attemptNum) {
+    return this.request('GET', `/api/sessions/${encodeURIComponent(token)}/trials/${trialIndex}/attempts/${attemptNum}`,
+      undefined, { retry: false });
+  }
+
   events(token, events) {
     return this.request('POST', `/api/sessions/${encodeURIComponent(token)}/events`, { events });
   }

@@ -14,11 +14,15 @@ const $ = (sel) => document.querySelector(sel);
 
 const connection = $('#connection');
 const api = new Api({
+  // the banner takes room on the page: the level screen is laid out again so that Next stays in view
   onRetry: () => {
+    if (!connection.hidden) return;
     connection.hidden = false;
+    levelScreen?.layout();
   },
   onRecovered: () => {
     connection.hidden = true;
+    levelScreen?.layout();
   },
 });
 

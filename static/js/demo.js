@@ -64,7 +64,7 @@ export function runDemo(canvas) {
   let timer = null;
   const cycle = () => {
     if (stopped) return;
-    // 1. the ghost glides in from the left (legal, blue)
+    // 1. the ghost glides in from the left (legal, in the tool's colour)
     const start = performance.now();
     const glide = () => {
       if (stopped) return;

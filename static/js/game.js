@@ -3,45 +3,43 @@
 // The server is the judge: the ghost's legality is computed here only for feedback, a placement
 // is sent with a fresh attempt id (kept in localStorage until answered, so a reload resends it
 // instead of losing it), and the timer shows the server's remaining time. "Next level" is enabled
-// when the level is solved or the time is up; the server refuses it otherwise.
+// when the level is solved or the time is up; the server refuses it otherwise. The outcome of a run
+// is shown (and Next enabled) only when its animation has ended; a reload shows the last run's end
+// state again (re-simulated by the server), unless it had been reset.
 
 import { Viewport, clientToWorld, fitSize } from './coords.js';
+import { MIN_TOOL_PX, chooseLayout, toolExtent } from './layout.js';
 import { checkPlacement, sceneShapes, toolPolygons } from './geometry.js';
 import { buildScene, drawBody, drawGhost, drawScene, toolBody } from './scene.js';
-import { Player } from './player.js';
+import { Player, posesAt, duration, settledAt } from './player.js';
 import { ApiError, newAttemptId } from './api.js';
 
 const PENDING_KEY = 'vtlab.pendingPlacement';
+const RESET_KEY = 'vtlab.resetAfter'; // {token, trial_index, attempts}: the last run was reset before a reload
+const SETTLE_MARGIN_S = 0.5; // playback goes on this long after the scene has come to rest
+
+const MESSAGES = {
+  choose: 'Choose a tool, then click in the scene to place it.',
+  solved: 'Solved! Press "Next level" to go on.',
+  timeUp: 'Time is up for this level. Press "Next level" to go on.',
+  watching: 'Watch what happens… (Reset stops the run so you can try again.)',
+};
+
+function storage(key, value) {
+  try {
+    if (value === undefined) return JSON.parse(localStorage.getItem(key) || 'null');
+    if (value === null) localStorage.removeItem(key);
+    else localStorage.setItem(key, JSON.stringify(value));
+  } catch {
+    // private mode without storage, or a corrupt entry: nothing kept
+  }
+  return null;
+}
 
 /** mm:ss for a number of milliseconds (rounded up, so 0:00 means the time is really up). */
 export function formatRemaining(ms) {
   const s = Math.max(0, Math.ceil(ms / 1000));
   return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, '0')}`;
-}
-
-/** The extent (world units) of the largest tool, so all three are drawn in equal boxes at scene scale. */
-export function toolExtent(level) {
-  let w = 0;
-  let h = 0;
-  for (const tool of Object.keys(level.tools)) {
-    const pts = toolPolygons(level, tool, 0, 0).flat();
-    const xs = pts.map((p) => p[0]);
-    const ys = pts.map((p) => p[1]);
-    w = Math.max(w, Math.max(...xs) - Math.min(...xs));
-    h = Math.max(h, Math.max(...ys) - Math.min(...ys));
-  }
-  return [w, h];
-}
-
-/**
- * Scene scale (CSS px per world unit) and where the tool panel goes: beside the scene when the
- * window is wide, below it when it is narrow. `chrome` is the height taken by text and buttons.
- */
-export function chooseLayout(availW, availH, world, extent, chrome) {
-  const pad = 40;
-  const side = Math.min((availW - pad) / (world.width + extent[0] + 20), (availH - chrome) / world.height);
-  const below = Math.min((availW - pad) / world.width, (availH - chrome - pad) / (world.height + extent[1] + 20));
-  return side >= below ? { panel: 'side', scale: Math.max(0.2, side) } : { panel: 'below', scale: Math.max(0.2, below) };
 }
 
 export class LevelScreen {
@@ -86,7 +84,9 @@ export class LevelScreen {
     this.scene = buildScene(this.level);
     this.shapes = sceneShapes(this.level);
     this.extent = toolExtent(this.level);
+    this.player?.stop();
     this.syncClock(trial);
+    this.verdict(trial);
     this.mode = 'ready';
     this.placed = null;
     this.poses = {};
@@ -96,8 +96,15 @@ export class LevelScreen {
     this.buildToolButtons();
     this.layout();
     this.updateControls();
-    this.say(trial.solved ? 'Solved! You can go on to the next level.' : 'Choose a tool, then click in the scene to place it.');
-    this.resendPending();
+    this.sayResting();
+    if (!this.resendPending()) this.restoreLastRun();
+  }
+
+  /** What the page says when nothing is running: what the participant can do now. */
+  sayResting() {
+    if (this.solved) this.say(MESSAGES.solved, 'success');
+    else if (this.remaining() <= 0) this.say(MESSAGES.timeUp, 'warn');
+    else this.say(MESSAGES.choose);
   }
 
   /** Remaining time as the server sees it, counted down locally between answers. */
@@ -105,6 +112,10 @@ export class LevelScreen {
     this.remainingAtSync = trial.remaining_ms;
     this.syncedAt = performance.now();
     this.elapsedAtSync = trial.time_limit_ms - trial.remaining_ms;
+  }
+
+  /** Whether the level is solved and may be left, as the server says (shown only when no run is playing). */
+  verdict(trial) {
     this.canAdvance = trial.can_advance;
     this.solved = trial.solved;
   }
@@ -184,17 +195,24 @@ export class LevelScreen {
     }
     if (this.selected) this.paradata?.record('tool_select', { tool: this.selected });
     if (this.ghost) this.updateGhost(this.ghost.x, this.ghost.y);
-    this.say(this.selected ? 'Click in the scene to place the tool.' : 'Choose a tool, then click in the scene to place it.');
+    this.say(this.selected ? 'Click in the scene to place the tool.' : MESSAGES.choose);
     this.draw();
   }
 
   /** Fit the scene and the tool panel to the window, keeping the aspect ratio. */
   layout() {
     const dpr = window.devicePixelRatio || 1;
-    // everything on the screen but the stage: headings, status line, buttons, page padding
-    const chrome = this.root.getBoundingClientRect().height - this.el.stage.getBoundingClientRect().height + 40;
+    // measured in the stacked arrangement: everything on the page but the stage (headings, status line,
+    // buttons, a connection banner, page padding)
+    this.root.dataset.layout = 'stacked';
+    this.root.style.height = '';
+    const page = document.body.getBoundingClientRect().height;
+    const outside = page - this.root.getBoundingClientRect().height;
+    const chrome = page - this.el.stage.getBoundingClientRect().height + 24;
     const world = this.level.world;
-    const { panel, scale } = chooseLayout(document.documentElement.clientWidth, window.innerHeight, world, this.extent, chrome);
+    const { layout, panel, scale } = chooseLayout(document.documentElement.clientWidth, window.innerHeight, world,
+      this.extent, chrome, outside);
+    this.root.dataset.layout = layout;
     this.el.stage.dataset.panel = panel;
     const size = fitSize(world.width, world.height, world.width * scale, world.height * scale, dpr);
     const c = this.el.canvas;
@@ -202,10 +220,14 @@ export class LevelScreen {
     c.style.height = `${size.cssHeight}px`;
     c.width = size.pixelWidth;
     c.height = size.pixelHeight;
+    // compact: the grid is as high as the scene (its border included), the column's last row takes the rest
+    if (layout === 'compact') this.root.style.height = `${size.cssHeight + c.offsetHeight - c.clientHeight}px`;
     this.viewport = new Viewport(world.width, world.height, size.pixelWidth, size.pixelHeight);
     // the tools at the scene's scale, each centred in an equal box
     const [ew, eh] = this.extent;
-    const box = fitSize(ew + 10, eh + 10, (ew + 10) * scale, (eh + 10) * scale, dpr);
+    // at scene scale, but never a smaller touch target than MIN_TOOL_PX (the button adds its padding)
+    const toolScale = Math.max(scale, (MIN_TOOL_PX - 12) / Math.min(ew + 10, eh + 10));
+    const box = fitSize(ew + 10, eh + 10, (ew + 10) * toolScale, (eh + 10) * toolScale, dpr);
     for (const [tool, cv] of Object.entries(this.toolCanvases)) {
       cv.style.width = `${box.cssWidth}px`;
       cv.style.height = `${box.cssHeight}px`;
@@ -292,16 +314,21 @@ export class LevelScreen {
     const ms = this.remaining();
     this.el.timer.textContent = formatRemaining(ms);
     this.el.timer.dataset.remainingMs = String(Math.round(ms));
-    if (ms <= 0 && !this.canAdvance) {
+    // while a run is sent or playing its outcome is not known on screen: the time-up is shown after it
+    if (ms <= 0 && !this.canAdvance && !this.running()) {
       this.canAdvance = true;
-      if (!this.solved) this.say('Time is up for this level. Press "Next level" to go on.', 'warn');
+      if (!this.solved) this.say(MESSAGES.timeUp, 'warn');
       this.draw();
     }
     this.updateControls();
   }
 
+  running() {
+    return this.mode === 'sending' || this.mode === 'playing';
+  }
+
   updateControls() {
-    this.el.next.disabled = !this.canAdvance;
+    this.el.next.disabled = !this.canAdvance || this.running();
     this.el.reset.disabled = this.mode === 'sending' || (this.mode === 'ready' && !this.placed);
     for (const b of this.el.tools.querySelectorAll('button.tool')) b.disabled = this.inputLocked();
     this.el.canvas.classList.toggle('locked', this.inputLocked());
@@ -312,7 +339,10 @@ export class LevelScreen {
       if (this.mode === 'playing' || this.mode === 'shown') this.say('Press Reset to try again.');
       return;
     }
-    if (this.inputLocked()) return;
+    if (this.inputLocked()) {
+      if (this.mode !== 'sending') this.sayResting();
+      return;
+    }
     if (!this.selected) {
       this.say('Choose a tool first: click one of the three tools.', 'warn');
       return;
@@ -338,19 +368,49 @@ export class LevelScreen {
 
   /** A placement that was sent but not answered before the page went away is sent again. */
   resendPending() {
-    let pending = null;
-    try {
-      pending = JSON.parse(localStorage.getItem(PENDING_KEY) || 'null');
-    } catch {
-      pending = null;
-    }
-    if (!pending || pending.token !== this.token) return;
-    if (pending.placement.trial_index !== this.trial.index || this.solved) {
-      localStorage.removeItem(PENDING_KEY);
-      return;
+    const pending = storage(PENDING_KEY);
+    if (!pending || pending.token !== this.token) return false;
+    if (pending.placement?.trial_index !== this.trial.index || this.solved) {
+      storage(PENDING_KEY, null);
+      return false;
     }
     this.selected = pending.placement.tool;
     this.send(pending.placement);
+    return true;
+  }
+
+  /**
+   * After a reload: the run that solved the level, else the last run unless it was reset, drawn as it
+   * ended (the server re-simulates it; the tool is drawn where it was placed until the answer comes).
+   */
+  async restoreLastRun() {
+    const attempts = this.trial.attempts || [];
+    if (!attempts.length) return;
+    const reset = storage(RESET_KEY);
+    const wasReset = reset && reset.token === this.token && reset.trial_index === this.trial.index
+      && reset.attempts === attempts.length;
+    const attempt = this.solved ? attempts.find((a) => a.outcome === 'solved') : (wasReset ? null : attempts[attempts.length - 1]);
+    if (!attempt) return;
+    const trialIndex = this.trial.index;
+    this.mode = 'shown';
+    this.placed = toolBody(this.level, attempt.tool, attempt.x, attempt.y);
+    this.el.canvas.dataset.restored = 'pending';
+    this.updateControls();
+    this.draw();
+    let answer = null;
+    try {
+      answer = await this.api.attemptResult(this.token, trialIndex, attempt.attempt_num);
+    } catch {
+      answer = null; // the placed tool alone still shows where the last try went
+    }
+    if (this.trial.index !== trialIndex || this.mode !== 'shown') return; // moved on or reset meanwhile
+    const traj = answer?.result?.trajectory;
+    if (traj?.times?.length) this.poses = posesAt(traj, duration(traj));
+    this.el.canvas.dataset.restored = answer ? `${trialIndex}:${attempt.attempt_num}` : 'failed';
+    const outcome = this.solved ? MESSAGES.solved : (this.remaining() <= 0 ? MESSAGES.timeUp : 'Your last try, as it ended: not solved. Press Reset to try again.');
+    this.say(outcome, this.solved ? 'success' : 'warn');
+    this.updateControls();
+    this.draw();
   }
 
   async send(placement) {
@@ -378,10 +438,10 @@ export class LevelScreen {
       return;
     }
     localStorage.removeItem(PENDING_KEY);
-    this.syncClock({ ...answer.trial, time_limit_ms: answer.trial.time_limit_ms });
+    this.syncClock(answer.trial);
     this.trial = { ...this.trial, ...answer.trial, level: this.level };
     this.lastOutcome = answer.attempt.outcome;
-    this.play(answer.result.trajectory, answer.attempt.outcome === 'solved');
+    this.play(answer.result.trajectory, answer.trial);
   }
 
   refused(err) {
@@ -393,7 +453,7 @@ export class LevelScreen {
     } else if (code === 'time_up') {
       this.remainingAtSync = 0;
       this.canAdvance = true;
-      this.say('Time is up for this level. Press "Next level" to go on.', 'warn');
+      this.say(MESSAGES.timeUp, 'warn');
     } else if (code === 'already_solved') {
       this.solved = true;
       this.canAdvance = true;
@@ -408,11 +468,13 @@ export class LevelScreen {
     this.draw();
   }
 
-  play(trajectory, solved) {
+  /** Play a run; `trial` is the server's answer, whose verdict is shown when the animation ends. */
+  play(trajectory, trial) {
     this.mode = 'playing';
     this.updateControls();
     this.player = null;
     const startedAt = performance.now();
+    const solved = trial.solved && this.lastOutcome === 'solved';
     const finish = () => {
       this.mode = 'shown';
       // for benchmarks/browser_playback.py: how smoothly and how soon the scene played
@@ -422,10 +484,10 @@ export class LevelScreen {
         game_s: trajectory?.times?.length ? trajectory.times[trajectory.times.length - 1] : 0,
         round_trip_ms: this.roundTripMs,
       });
+      this.verdict(trial);
+      if (this.remaining() <= 0) this.canAdvance = true;
       if (solved) {
-        this.solved = true;
-        this.canAdvance = true;
-        this.say('Solved! Press "Next level" to go on.', 'success');
+        this.say(MESSAGES.solved, 'success');
       } else {
         this.say(this.canAdvance ? 'Not solved, and the time is up. Press "Next level".' : 'Not solved. Press Reset to try again.', 'warn');
       }
@@ -442,19 +504,24 @@ export class LevelScreen {
         this.draw();
       },
       onEnd: finish,
+      endAt: settledAt(trajectory) + SETTLE_MARGIN_S,
     });
-    this.say('Watch what happens…');
+    this.say(MESSAGES.watching);
     this.player.play();
   }
 
   reset() {
     if (this.mode === 'sending') return;
+    const interrupted = this.mode === 'playing';
     this.player?.stop();
     this.mode = 'ready';
     this.placed = null;
     this.poses = {};
     this.paradata?.record('reset');
-    if (!this.solved && !this.canAdvance) this.say('Choose a tool, then click in the scene to place it.');
+    storage(RESET_KEY, { token: this.token, trial_index: this.trial.index, attempts: (this.trial.attempts || []).length });
+    if (interrupted) this.verdict(this.trial); // the stopped run's outcome is now on screen
+    if (this.remaining() <= 0) this.canAdvance = true;
+    this.sayResting();
     this.updateControls();
     this.draw();
   }

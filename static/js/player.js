@@ -17,6 +17,30 @@ export function duration(trajectory) {
   return t.length ? t[t.length - 1] : 0;
 }
 
+/**
+ * The game time from which nothing moves any more (no body's position changes by more than `eps`
+ * world units, nor its angle by more than `eps` / 100 radians, up to the last frame): a failed run
+ * shows nothing new after it, so playback can end there instead of running the full 20 s.
+ */
+export function settledAt(trajectory, eps = 0.05) {
+  const times = trajectory.times;
+  const n = times.length;
+  if (n === 0) return 0;
+  let last = 0; // the last frame index at which some body still differs from its final pose
+  for (const flat of Object.values(trajectory.bodies)) {
+    if (flat.length < 3 * n) continue;
+    const [fx, fy, fa] = [flat[3 * n - 3], flat[3 * n - 2], flat[3 * n - 1]];
+    for (let k = n - 1; k > last; k--) {
+      const i = 3 * k;
+      if (Math.abs(flat[i] - fx) > eps || Math.abs(flat[i + 1] - fy) > eps || Math.abs(flat[i + 2] - fa) > eps / 100) {
+        last = k;
+        break;
+      }
+    }
+  }
+  return times[Math.min(n - 1, last + 1)];
+}
+
 // Index k with times[k] <= t < times[k+1] (binary search; times are increasing).
 function frameBefore(times, t) {
   let lo = 0;
@@ -53,12 +77,14 @@ export function posesAt(trajectory, t) {
 
 /**
  * Plays a trajectory: calls onFrame(poses, t) once per display frame and onEnd() after the last
- * recorded frame. `clock` and `schedule`/`cancel` default to performance.now and
+ * recorded frame (or at `endAt`). `clock` and `schedule`/`cancel` default to performance.now and
  * requestAnimationFrame, and can be replaced in tests.
  */
 export class Player {
-  constructor(trajectory, { onFrame, onEnd = () => {}, speed = 1, clock, schedule, cancel } = {}) {
+  constructor(trajectory, { onFrame, onEnd = () => {}, speed = 1, clock, schedule, cancel, endAt } = {}) {
     this.trajectory = trajectory;
+    // `endAt` (game seconds) ends the playback early, e.g. once the scene has settled
+    this.endAt = endAt === undefined ? duration(trajectory) : Math.min(endAt, duration(trajectory));
     this.onFrame = onFrame;
     this.onEnd = onEnd;
     this.speed = speed;
@@ -76,7 +102,7 @@ export class Player {
     this.playing = true;
     this.start = this.clock();
     this.frames = 0;
-    const end = duration(this.trajectory);
+    const end = this.endAt;
     const tick = () => {
       if (!this.playing) return;
       const t = Math.min(end, ((this.clock() - this.start) / 1000) * this.speed);

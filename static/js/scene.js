@@ -15,7 +15,8 @@ export const COLORS = {
   movable: '#1f5fd6',
   static: '#000000',
   forbidden: 'rgba(128, 128, 128, 0.55)',
-  tool: '#1f5fd6',
+  // the participant's own tool: purple, so that it is never mistaken for a blue movable object
+  tool: '#9b2fce',
 };
 
 /** A level colour (name, [r, g, b] or [r, g, b, a] with 0..255 components) as a CSS colour. */

@@ -1,6 +1,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { chooseLayout, formatRemaining, toolExtent } from '../js/game.js';
+import { formatRemaining } from '../js/game.js';
+import { COMPACT_COLUMN_PX, MIN_STACKED_PX, chooseLayout, toolExtent } from '../js/layout.js';
 
 test('remaining time is shown as m:ss, rounded up', () => {
   assert.equal(formatRemaining(120000), '2:00');
@@ -24,7 +25,24 @@ test('the panel goes beside the scene on wide windows and below on narrow ones',
   const narrow = chooseLayout(400, 900, world, [100, 100], 150);
   assert.equal(narrow.panel, 'below');
   assert.ok(600 * narrow.scale <= 400 - 40);
-  // 200 % zoom of a 1280x800 window: 640x400 CSS pixels; still laid out, scene smaller
-  const zoomed = chooseLayout(640, 400, world, [100, 100], 180);
-  assert.ok(zoomed.scale > 0.2 && 600 * zoomed.scale <= 400);
+  assert.equal(wide.layout, 'stacked');
+});
+
+test('a short window (200 % zoom, a phone held sideways) gives the scene its full height, text beside it', () => {
+  const world = { width: 600, height: 600 };
+  // 200 % zoom of a 1280x800 window: 640x400 CSS pixels
+  const zoomed = chooseLayout(640, 400, world, [100, 100], 230, 16);
+  assert.equal(zoomed.layout, 'compact');
+  assert.equal(600 * zoomed.scale, Math.min(400 - 16 - 8, 640 - 40 - COMPACT_COLUMN_PX));
+  const phone = chooseLayout(667, 375, world, [100, 100], 230, 16);
+  assert.equal(phone.layout, 'compact');
+  assert.equal(600 * phone.scale, 375 - 16 - 8);
+  // a desktop window keeps the original arrangement as long as the scene stays large
+  const desktop = chooseLayout(1280, 800, world, [100, 100], 230, 16);
+  assert.equal(desktop.layout, 'stacked');
+  assert.ok(600 * desktop.scale >= MIN_STACKED_PX);
+  // a portrait phone is width-limited: moving the text aside would not make the scene larger
+  const portrait = chooseLayout(375, 667, world, [100, 100], 230, 16);
+  assert.equal(portrait.layout, 'stacked');
+  assert.equal(portrait.panel, 'below');
 });

@@ -1,6 +1,6 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { Player, duration, posesAt } from '../js/player.js';
+import { Player, duration, posesAt, settledAt } from '../js/player.js';
 
 const traj = {
   fps: 10,
@@ -66,4 +66,28 @@ test('stop() ends playback without calling onEnd', () => {
   while (queue.length) queue.shift()();
   assert.equal(ended, false);
   assert.equal(player.playing, false);
+});
+
+test('a run has settled once no body moves any more until the end', () => {
+  const times = [0, 0.1, 0.2, 0.3, 0.4, 0.5];
+  const moving = { times, bodies: { A: [0, 10, 0, 0, 8, 0, 0, 6, 0, 0, 5, 0, 0, 5, 0, 0, 5, 0], B: Array(18).fill(1) } };
+  assert.equal(settledAt(moving), 0.3);
+  const wobble = { times, bodies: { A: [0, 5, 0, 0, 5, 0, 0, 5, 0, 0, 5, 0, 0, 5, 0.2, 0, 5, 0] } };
+  assert.equal(settledAt(wobble), 0.5, 'a rotation late in the run counts');
+  const still = { times, bodies: { A: Array(18).fill(2) } };
+  assert.equal(settledAt(still), 0.1);
+});
+
+test('endAt stops the playback early and still calls onEnd', () => {
+  let now = 0;
+  let ended = 0;
+  let last = null;
+  const traj = { times: [0, 1, 2, 3], bodies: { A: [0, 0, 0, 1, 0, 0, 2, 0, 0, 3, 0, 0] } };
+  const queue = [];
+  const p = new Player(traj, { onFrame: (poses, t) => { last = t; }, onEnd: () => { ended += 1; }, endAt: 1.5,
+    clock: () => now, schedule: (f) => queue.push(f), cancel: () => {} });
+  p.play();
+  while (queue.length) { now += 100; queue.shift()(); }
+  assert.equal(ended, 1);
+  assert.equal(last, 1.5);
 });

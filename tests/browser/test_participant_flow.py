@@ -105,10 +105,10 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
         painted = admin.evaluate("""() => {
             const c = document.querySelector('#replay');
             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-            let blue = 0;
-            for (let i = 0; i < d.length; i += 4) if (d[i + 2] > 150 && d[i] < 100) blue++;
-            return blue; }""")
-        assert painted > 100, "the replay canvas shows no blue (placed tool) pixels"
+            let tool = 0;  // the placed tool's purple (#9b2fce)
+            for (let i = 0; i < d.length; i += 4) if (d[i] > 120 && d[i + 1] < 90 && d[i + 2] > 160) tool++;
+            return tool; }""")
+        assert painted > 100, "the replay canvas shows no pixels of the placed tool"
         screenshot(admin, "08b-dashboard-replay")
         # the export buttons download with the token (a plain link could not carry it)
         with admin.expect_download() as download:
