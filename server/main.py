@@ -15,7 +15,7 @@ from server.db import make_engine, read_sessionmaker, write_sessionmaker
 from server.errors import BodyLimit, install_error_handlers
 from server.experiment import Experiment, load_experiment
 from server.predictions import Predictor
-from server.routes import admin, events, export, pages, placements, predictions, results, sessions
+from server.routes import admin, dashboard, events, export, pages, placements, predictions, results, sessions
 from server.routes import experiment as experiment_routes
 from server.simulator import Simulator
 
@@ -70,7 +70,7 @@ def create_app(
     app.state.ctx = ctx
     install_error_handlers(app)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
-    for module in (experiment_routes, sessions, placements, results, events, admin, export, predictions, pages):
+    for module in (experiment_routes, sessions, placements, results, events, admin, dashboard, export, predictions, pages):
         app.include_router(module.router)
     if settings.static_dir.is_dir():
         app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
