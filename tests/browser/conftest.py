@@ -83,10 +83,10 @@ class Server:
         return json.loads(self.admin(path))
 
 
-def _experiment(folder: Path, time_limit_s: float = TIME_LIMIT_S) -> Path:
+def _experiment(folder: Path, time_limit_s: float = TIME_LIMIT_S, overrides: dict[str, Any] | None = None) -> Path:
     lv = folder / "levels"
     lv.mkdir()
-    for level in levels.all_levels():
+    for level in [*levels.all_levels(), levels.pair_level()]:
         write_level(level, lv / f"{level.id}.json")
     exp = folder / "experiment.json"
     exp.write_text(
@@ -101,6 +101,7 @@ def _experiment(folder: Path, time_limit_s: float = TIME_LIMIT_S) -> Path:
                 "time_limit_s": time_limit_s,
                 "completion_codes": {"completed": "BROWSER-OK", "declined": "BROWSER-NO"},
                 "redirect_url": "https://example.invalid/complete?cc={code}",
+                **(overrides or {}),
             }
         ),
         encoding="utf-8",
@@ -108,9 +109,10 @@ def _experiment(folder: Path, time_limit_s: float = TIME_LIMIT_S) -> Path:
     return exp
 
 
-def start_server(folder: Path, time_limit_s: float = TIME_LIMIT_S) -> Server:
-    """`vtlab serve` as a real process on a free port, with a fresh SQLite database in `folder`."""
-    exp = _experiment(folder, time_limit_s)
+def start_server(folder: Path, time_limit_s: float = TIME_LIMIT_S, overrides: dict[str, Any] | None = None) -> Server:
+    """`vtlab serve` as a real process on a free port, with a fresh SQLite database in `folder`; `overrides`
+    replace fields of the browser-test experiment."""
+    exp = _experiment(folder, time_limit_s, overrides)
     port = free_port()
     token = secrets.token_urlsafe(24)
     log = folder / "serve.log"

@@ -103,5 +103,10 @@ def practice_level(level_id: str = "ui_practice") -> Level:
     return parse_level(data, level_id)
 
 
+def pair_level() -> Level:
+    """A second member for a pair with ui_mixed (the dashboard's pair balance)."""
+    return drop_level("ui_drop_b")
+
+
 def all_levels() -> list[Level]:
     return [drop_level(), mixed_level(), practice_level()]
