@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
 from pathlib import Path
+
+import pytest
 
 import yaml
 
@@ -33,3 +37,28 @@ def test_dockerfile_serves_with_migrations_and_copies_what_the_server_needs() ->
     assert (ROOT / "alembic.ini").exists()
     assert 'CMD ["vtlab", "serve", "--host", "0.0.0.0"' in text  # serve applies the migrations first
     assert "USER vtlab" in text
+
+
+def _dry_run(target: str, venv: Path) -> list[str]:
+    """The commands `make <target>` would run on a fresh clone (nothing is executed)."""
+    if shutil.which("make") is None:
+        pytest.skip("make is not installed")
+    out = subprocess.run(["make", "-n", target, f"VENV={venv}"], cwd=ROOT, capture_output=True, text=True, check=True)
+    return out.stdout.splitlines()
+
+
+def test_make_run_installs_only_the_server_and_make_test_everything_ci_needs(tmp_path: Path) -> None:
+    installs = [line for line in _dry_run("run", tmp_path / "v") if "pip install" in line and "--upgrade pip" not in line]
+    assert installs == [f"{tmp_path / 'v'}/bin/python -m pip install -q -e ."], "no extras (PyTorch) before serving"
+    assert _dry_run("run", tmp_path / "v")[-1] == f"{tmp_path / 'v'}/bin/vtlab serve"
+    test = _dry_run("test", tmp_path / "w")
+    assert f"{tmp_path / 'w'}/bin/python -m pip install -q -e '.[test,dask,rl]'" in test
+    assert "node --test static/tests/" in test and f"{tmp_path / 'w'}/bin/python -m pytest" in test
+
+
+def test_ci_runs_the_readme_s_test_command() -> None:
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    command = re.search(r"^(make \S+)\s+# .*run every test", readme, flags=re.M)
+    assert command is not None, "the README names its test command first"
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert command.group(1) in ci
