@@ -49,6 +49,12 @@ export function pairedBins(a, b, { nBins = 8, integers = false, scale = 1, unit 
   }));
 }
 
+/** The level to show first: the trial level with the most attempts, else the practice level, else the first. */
+export function busiestLevel(levels) {
+  const byAttempts = (list) => list.filter((l) => l.attempts > 0).sort((a, b) => b.attempts - a.attempts)[0];
+  return (byAttempts(levels.filter((l) => !l.practice)) || byAttempts(levels) || levels[0])?.level_id ?? null;
+}
+
 export class StudyView {
   /** @param {object} o {api, root: the dashboard element, say(text)} */
   constructor({ api, root, say }) {
@@ -74,7 +80,7 @@ export class StudyView {
     const [stats, summary] = await Promise.all([this.api.adminStats(includeTest), this.get(`/api/admin/dashboard/summary${flag}`)]);
     this.summary = summary;
     this.levelStats(stats, summary);
-    if (!this.levelId) this.levelId = (summary.levels.find((l) => !l.practice && l.participants) || summary.levels[0])?.level_id || null;
+    if (!this.levelId) this.levelId = busiestLevel(summary.levels);
     if (this.levelId) this.picture = await this.get(`/api/admin/dashboard/levels/${encodeURIComponent(this.levelId)}${flag}`);
     this.draw();
   }

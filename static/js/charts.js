@@ -145,7 +145,7 @@ export function drawBarChart(canvas, { groups, series, xLabel, yLabel }) {
   const slot = (box.right - box.left) / Math.max(1, groups.length);
   const barW = (slot * 0.8) / Math.max(1, series.length);
   const bars = [];
-  const every = Math.ceil(groups.length / 10);
+  let labelEnd = -Infinity; // a label that would overlap the one before is left out
   groups.forEach((g, i) => {
     const x0 = box.left + i * slot + slot * 0.1;
     g.values.forEach((v, j) => {
@@ -154,11 +154,14 @@ export function drawBarChart(canvas, { groups, series, xLabel, yLabel }) {
       ctx.fillRect(rect.x, rect.y, rect.w, rect.h);
       bars.push({ group: g.label, series: series[j].name, value: v, ...rect });
     });
-    if (i % every === 0) {
+    const centre = box.left + (i + 0.5) * slot;
+    const half = ctx.measureText(g.label).width / 2;
+    if (centre - half > labelEnd + 0.5 * f) {
       ctx.fillStyle = AXIS;
       ctx.textAlign = 'center';
       ctx.textBaseline = 'top';
-      ctx.fillText(g.label, box.left + (i + 0.5) * slot, box.bottom + 0.3 * f);
+      ctx.fillText(g.label, centre, box.bottom + 0.3 * f);
+      labelEnd = centre + half;
     }
   });
   if (series.length > 1) legend(ctx, box, f, series);

@@ -81,11 +81,12 @@ export function densityGrid(points, world, { cell = 10, sigma = 25 } = {}) {
   return { cols, rows, cell, values, max };
 }
 
-/** The heat colour of a density share in [0, 1]: transparent yellow to opaque red (or a given hue ramp). */
-export function heatColor(share, ramp = 'warm') {
+/** The heat colour of a density share in [0, 1] as [r, g, b, a] (0..255): transparent to strong. */
+export function heatRGBA(share, ramp = 'warm') {
   const s = Math.max(0, Math.min(1, share));
-  if (ramp === 'cool') return `rgba(${Math.round(40 * (1 - s))}, ${Math.round(90 + 60 * (1 - s))}, 220, ${(0.85 * s).toFixed(3)})`;
-  return `rgba(${Math.round(230 - 20 * s)}, ${Math.round(200 * (1 - s))}, 0, ${(0.85 * s).toFixed(3)})`;
+  const a = Math.round(255 * 0.85 * s);
+  if (ramp === 'cool') return [Math.round(40 * (1 - s)), Math.round(90 + 60 * (1 - s)), 220, a];
+  return [Math.round(230 - 20 * s), Math.round(200 * (1 - s)), 0, a];
 }
 
 /**
@@ -96,17 +97,24 @@ export function drawHeatMap(canvas, level, points, { ramp = 'warm', cell = 5, si
   const { ctx, vp } = fadedScene(canvas, level);
   if (!points.length) return { n: 0 };
   const grid = densityGrid(points, level.world, { cell, sigma });
+  // one pixel per cell, scaled up smoothly onto the scene
+  const off = document.createElement('canvas');
+  off.width = grid.cols;
+  off.height = grid.rows;
+  const img = off.getContext('2d').createImageData(grid.cols, grid.rows);
   let best = 0;
   for (let j = 0; j < grid.rows; j++) {
     for (let i = 0; i < grid.cols; i++) {
       const v = grid.values[j * grid.cols + i];
       if (v > grid.values[best]) best = j * grid.cols + i;
-      if (v < grid.max * 0.02) continue;
-      const [x0, y0] = vp.toCanvas(i * cell, (j + 1) * cell);
-      ctx.fillStyle = heatColor(v / grid.max, ramp);
-      ctx.fillRect(Math.floor(x0), Math.floor(y0), Math.ceil(vp.length(cell)) + 1, Math.ceil(vp.length(cell)) + 1);
+      const k = 4 * ((grid.rows - 1 - j) * grid.cols + i); // image rows run top-down, the world's y up
+      img.data.set(heatRGBA(v / grid.max, ramp), k);
     }
   }
+  off.getContext('2d').putImageData(img, 0, 0);
+  const [x0, y0] = vp.toCanvas(0, grid.rows * cell);
+  ctx.imageSmoothingEnabled = true;
+  ctx.drawImage(off, x0, y0, vp.length(grid.cols * cell), vp.length(grid.rows * cell));
   const x = ((best % grid.cols) + 0.5) * cell;
   const y = (Math.floor(best / grid.cols) + 0.5) * cell;
   const [px, py] = vp.toCanvas(x, y);

@@ -1,8 +1,8 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { histogram, niceTicks } from '../js/charts.js';
-import { densityGrid, heatColor, toolColors, TOOL_COLORS } from '../js/placement-maps.js';
-import { pairedBins, short } from '../js/admin-study.js';
+import { densityGrid, heatRGBA, toolColors, TOOL_COLORS } from '../js/placement-maps.js';
+import { busiestLevel, pairedBins, short } from '../js/admin-study.js';
 import { formatAgo, sessionQuery } from '../js/admin-live.js';
 import { COLORS } from '../js/scene.js';
 
@@ -45,8 +45,9 @@ test('the density peaks at a cluster and is symmetric around a lone point', () =
 });
 
 test('heat colours go from transparent to strong; tools get distinct colours that are not the scene\'s', () => {
-  assert.match(heatColor(0), /, 0\.000\)$/);
-  assert.match(heatColor(1), /, 0\.850\)$/);
+  assert.equal(heatRGBA(0)[3], 0);
+  assert.equal(heatRGBA(1)[3], 217);
+  assert.ok(heatRGBA(1, 'cool')[2] > heatRGBA(1, 'cool')[0], 'the model is drawn in blue');
   assert.deepEqual(toolColors(['obj1', 'obj2', 'obj3']), { obj1: TOOL_COLORS[0], obj2: TOOL_COLORS[1], obj3: TOOL_COLORS[2] });
   assert.equal(new Set(TOOL_COLORS).size, TOOL_COLORS.length);
   for (const c of [COLORS.target, COLORS.goal, COLORS.movable, COLORS.static]) assert.ok(!TOOL_COLORS.includes(c));
@@ -57,4 +58,13 @@ test('the live monitor says how long ago and asks only for the filters that are 
   assert.equal(formatAgo(5 * 60_000), '5 min ago');
   assert.equal(formatAgo(3 * 3600_000), '3 h ago');
   assert.equal(sessionQuery({ status: 'active', kind: '', q: 'a b', limit: '25' }, 50), 'status=active&q=a+b&limit=25&offset=50');
+});
+
+test('the level shown first is the busiest trial level', () => {
+  const levels = [{ level_id: 'P', practice: true, attempts: 9 }, { level_id: 'A', practice: false, attempts: 2 },
+    { level_id: 'B', practice: false, attempts: 5 }];
+  assert.equal(busiestLevel(levels), 'B');
+  assert.equal(busiestLevel(levels.map((l) => ({ ...l, attempts: l.practice ? 3 : 0 }))), 'P');
+  assert.equal(busiestLevel([{ level_id: 'A', practice: false, attempts: 0 }]), 'A');
+  assert.equal(busiestLevel([]), null);
 });
