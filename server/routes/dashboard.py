@@ -26,7 +26,8 @@ def sessions(
     status: Status | None = None,
     kind: Kind | None = None,
     phase: Phase | None = None,
-    q: Annotated[str | None, Query(max_length=200, description="part of a session id or recruiter id")] = None,
+    q: Annotated[str | None, Query(max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$",
+                                   description="part of a session id or recruiter id (no control characters)")] = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 25,
     offset: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
 ) -> LiveSessionsPage:

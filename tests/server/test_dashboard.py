@@ -87,7 +87,8 @@ def test_sessions_are_filtered_and_paged(client: TestClient, clock: FakeClock) -
     assert get(client, f"{DASH}/sessions?q=worker_%25")["total"] == 0
     assert get(client, f"{DASH}/sessions?q=")["total"] == 6
 
-    for bad in ("status=lost", "kind=real", "limit=0", "limit=201", "offset=-1", "phase=nowhere", "q=" + "x" * 201):
+    for bad in ("status=lost", "kind=real", "limit=0", "limit=201", "offset=-1", "phase=nowhere", "q=" + "x" * 201,
+                "q=a%00b", "q=%0A"):
         r = client.get(f"{DASH}/sessions?{bad}", headers=auth())
         assert r.status_code == 422 and r.json()["error"]["code"] == "validation_error", (bad, r.text)
     for path in ("/sessions", "/summary", "/levels/P"):
