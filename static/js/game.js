@@ -8,9 +8,10 @@
 // state again (re-simulated by the server), unless it had been reset.
 
 import { Viewport, clientToWorld, fitSize } from './coords.js';
-import { MIN_TOOL_PX, chooseLayout, toolExtent } from './layout.js';
-import { checkPlacement, sceneShapes, toolPolygons } from './geometry.js';
-import { buildScene, drawBody, drawGhost, drawScene, toolBody } from './scene.js';
+import { chooseLayout, toolExtent } from './layout.js';
+import { checkPlacement, sceneShapes } from './geometry.js';
+import { buildScene, drawGhost, drawScene, toolBody } from './scene.js';
+import { ToolPanel } from './tool-panel.js';
 import { Player, posesAt, duration, settledAt } from './player.js';
 import { ApiError, newAttemptId } from './api.js';
 
@@ -66,6 +67,7 @@ export class LevelScreen {
       next: root.querySelector('[data-role=next]'),
     };
     this.ctx = this.el.canvas.getContext('2d');
+    this.tools = new ToolPanel(this.el.tools, (tool) => this.select(tool));
     this.mode = 'ready'; // ready | sending | playing | shown
     this.selected = null;
     this.ghost = null; // {x, y, legal, reason}
@@ -93,7 +95,7 @@ export class LevelScreen {
     this.selected = null;
     this.el.title.textContent = trial.practice ? 'Practice level' : `Level ${trial.trial_order} of ${trial.n_trials}`;
     this.el.instruction.textContent = this.level.instruction || 'Get the red object into the green goal';
-    this.buildToolButtons();
+    this.tools.build(this.level);
     this.layout();
     this.updateControls();
     this.sayResting();
@@ -168,31 +170,10 @@ export class LevelScreen {
     this.listeners = [];
   }
 
-  buildToolButtons() {
-    this.el.tools.replaceChildren();
-    this.toolCanvases = {};
-    Object.keys(this.level.tools).forEach((tool, i) => {
-      const b = document.createElement('button');
-      b.type = 'button';
-      b.className = 'tool';
-      b.dataset.tool = tool;
-      b.setAttribute('aria-pressed', 'false');
-      b.setAttribute('aria-label', `Tool ${i + 1}`);
-      const cv = document.createElement('canvas');
-      cv.setAttribute('aria-hidden', 'true');
-      b.append(cv);
-      b.addEventListener('click', () => this.select(tool));
-      this.el.tools.append(b);
-      this.toolCanvases[tool] = cv;
-    });
-  }
-
   select(tool) {
     if (this.inputLocked()) return;
     this.selected = this.selected === tool ? null : tool;
-    for (const b of this.el.tools.querySelectorAll('button.tool')) {
-      b.setAttribute('aria-pressed', String(b.dataset.tool === this.selected));
-    }
+    this.tools.press(this.selected);
     if (this.selected) this.paradata?.record('tool_select', { tool: this.selected });
     if (this.ghost) this.updateGhost(this.ghost.x, this.ghost.y);
     this.say(this.selected ? 'Click in the scene to place the tool.' : MESSAGES.choose);
@@ -223,25 +204,7 @@ export class LevelScreen {
     // compact: the grid is as high as the scene (its border included), the column's last row takes the rest
     if (layout === 'compact') this.root.style.height = `${size.cssHeight + c.offsetHeight - c.clientHeight}px`;
     this.viewport = new Viewport(world.width, world.height, size.pixelWidth, size.pixelHeight);
-    // the tools at the scene's scale, each centred in an equal box
-    const [ew, eh] = this.extent;
-    // at scene scale, but never a smaller touch target than MIN_TOOL_PX (the button adds its padding)
-    const toolScale = Math.max(scale, (MIN_TOOL_PX - 12) / Math.min(ew + 10, eh + 10));
-    const box = fitSize(ew + 10, eh + 10, (ew + 10) * toolScale, (eh + 10) * toolScale, dpr);
-    for (const [tool, cv] of Object.entries(this.toolCanvases)) {
-      cv.style.width = `${box.cssWidth}px`;
-      cv.style.height = `${box.cssHeight}px`;
-      cv.width = box.pixelWidth;
-      cv.height = box.pixelHeight;
-      const vp = new Viewport(ew + 10, eh + 10, box.pixelWidth, box.pixelHeight);
-      const pts = toolPolygons(this.level, tool, 0, 0).flat();
-      const cx = (Math.min(...pts.map((p) => p[0])) + Math.max(...pts.map((p) => p[0]))) / 2;
-      const cy = (Math.min(...pts.map((p) => p[1])) + Math.max(...pts.map((p) => p[1]))) / 2;
-      const body = toolBody(this.level, tool, (ew + 10) / 2 - cx, (eh + 10) / 2 - cy);
-      const g = cv.getContext('2d');
-      g.clearRect(0, 0, cv.width, cv.height);
-      drawBody(g, vp, body);
-    }
+    this.tools.draw(this.extent, scale, dpr);
     this.draw();
   }
 
@@ -330,7 +293,7 @@ export class LevelScreen {
   updateControls() {
     this.el.next.disabled = !this.canAdvance || this.running();
     this.el.reset.disabled = this.mode === 'sending' || (this.mode === 'ready' && !this.placed);
-    for (const b of this.el.tools.querySelectorAll('button.tool')) b.disabled = this.inputLocked();
+    this.tools.disable(this.inputLocked());
     this.el.canvas.classList.toggle('locked', this.inputLocked());
   }
 

@@ -110,6 +110,8 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
             return tool; }""")
         assert painted > 100, "the replay canvas shows no pixels of the placed tool"
         screenshot(admin, "08b-dashboard-replay")
+        admin.keyboard.press("Escape")  # the session's dialog closes; the page behind it is usable again
+        assert not admin.is_visible("#detail")
         # the export buttons download with the token (a plain link could not carry it)
         with admin.expect_download() as download:
             admin.click("[data-export='attempts.csv']")
