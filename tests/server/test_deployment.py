@@ -1,4 +1,4 @@
-"""What can be checked of the container set-up without a Docker engine: the compose file and Dockerfile."""
+"""What can be checked of the set-up without a Docker engine: the compose file, the Dockerfile, the Makefile."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
