@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import statistics
 from collections import defaultdict
+from dataclasses import dataclass
 from datetime import datetime
+from typing import Any, TypeVar
 
 from sqlalchemy import Select, func, or_, select
 from sqlalchemy.orm import Session, selectinload
@@ -28,7 +30,7 @@ from server.dashboard_schemas import (
 )
 from server.errors import ApiError
 from server.experiment import Experiment
-from server.models import EventRow, SessionRow, TrialRow
+from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.services.sessions import COUNTED_STATUSES
 from server.services.views import current_trial, iso, remaining_ms
 
@@ -87,42 +89,65 @@ def live_sessions(db: Session, experiment: Experiment, now: datetime, *, status:
     return LiveSessionsPage(total=total, offset=offset, limit=limit, sessions=out)
 
 
-def _trials(db: Session, experiment_id: str, include_test: bool, level_id: str | None = None) -> list[TrialRow]:
-    """Started trials (with their attempts and session) of the experiment's counted sessions."""
-    query = (select(TrialRow).join(SessionRow, TrialRow.session_id == SessionRow.id)
-             .where(SessionRow.experiment_id == experiment_id, TrialRow.started_at.is_not(None))
-             .options(selectinload(TrialRow.attempts), selectinload(TrialRow.session))
-             .order_by(TrialRow.id))
+@dataclass(frozen=True)
+class _Trial:
+    """What the statistics need of one started trial (read as columns: a study has many thousand attempts)."""
+
+    session_id: int
+    public_id: str
+    level_id: str
+    practice: bool
+    trial_order: int | None
+    attempts: int
+    attempts_to_solve: int | None  # the solving attempt's number + 1; None when not solved
+    solve_time_ms: float | None
+
+
+Q = TypeVar("Q", bound=Select[*tuple[Any, ...]])
+
+
+def _counted(query: Q, experiment_id: str, include_test: bool, level_id: str | None) -> Q:
+    """Only started trials of the experiment's counted sessions (live ones unless tests are included)."""
+    query = query.where(SessionRow.experiment_id == experiment_id, TrialRow.started_at.is_not(None))
     if level_id is not None:
         query = query.where(TrialRow.level_id == level_id)
-    if not include_test:
-        query = query.where(SessionRow.kind == "live")
-    return list(db.scalars(query))
+    return query if include_test else query.where(SessionRow.kind == "live")
 
 
-def _attempts_to_solve(trial: TrialRow) -> int | None:
-    """How many attempts it took (the solving one included), or None when the trial was not solved."""
-    return next((a.attempt_num + 1 for a in trial.attempts if a.outcome == "solved"), None)
+def _trials(db: Session, experiment_id: str, include_test: bool, level_id: str | None = None) -> list[_Trial]:
+    """The started trials of the experiment's counted sessions (live ones unless tests are included)."""
+    first_solve: dict[int, int] = dict(db.execute(_counted(
+        select(AttemptRow.trial_id, func.min(AttemptRow.attempt_num))
+        .join(TrialRow, AttemptRow.trial_id == TrialRow.id).join(SessionRow, TrialRow.session_id == SessionRow.id)
+        .where(AttemptRow.outcome == "solved").group_by(AttemptRow.trial_id),
+        experiment_id, include_test, level_id)).all())
+    rows = db.execute(_counted(
+        select(TrialRow.id, TrialRow.session_id, SessionRow.public_id, TrialRow.level_id, TrialRow.practice,
+               TrialRow.trial_order, TrialRow.n_attempts, TrialRow.started_at, TrialRow.solved_at)
+        .join(SessionRow, TrialRow.session_id == SessionRow.id).order_by(TrialRow.id),
+        experiment_id, include_test, level_id)).all()
+    out = []
+    for tid, sid, public_id, lid, practice, order, n, started, solved in rows:
+        solve_ms = (solved - started).total_seconds() * 1000 if solved is not None and started is not None else None
+        first = first_solve.get(tid)
+        out.append(_Trial(sid, public_id, lid, practice, order, n, None if first is None else first + 1, solve_ms))
+    return out
 
 
-def solution_curve(trials: list[TrialRow], max_k: int | None = None) -> list[CurvePoint]:
-    """People's cumulative solution curve: the share of trials solved within k attempts, k = 1..max_k
-    (default: the most attempts anyone needed, at least 1)."""
-    needed = [_attempts_to_solve(t) for t in trials]
+def solution_curve(needed: list[int | None], max_k: int | None = None) -> list[CurvePoint]:
+    """People's cumulative solution curve from each trial's attempts to solve (None: not solved): the share
+    solved within k attempts, k = 1..max_k (default: the most attempts anyone needed, at least 1)."""
     solved = [n for n in needed if n is not None]
     top = max_k if max_k is not None else max(solved, default=1)
-    n = len(trials)
     within = [sum(1 for s in solved if s <= k) for k in range(1, top + 1)]
+    n = len(needed)
     return [CurvePoint(k=k, solved=m, share=m / n if n else 0.0) for k, m in enumerate(within, start=1)]
 
 
-def _participant(t: TrialRow) -> ParticipantOnLevel:
-    solve_ms = None
-    if t.solved_at is not None and t.started_at is not None:
-        solve_ms = (t.solved_at - t.started_at).total_seconds() * 1000
-    return ParticipantOnLevel(session_id=t.session.public_id, trial_order=t.trial_order, attempts=len(t.attempts),
-                              solved=t.solved_at is not None, attempts_to_solve=_attempts_to_solve(t),
-                              solve_time_ms=solve_ms)
+def _participant(t: _Trial) -> ParticipantOnLevel:
+    return ParticipantOnLevel(session_id=t.public_id, trial_order=t.trial_order, attempts=t.attempts,
+                              solved=t.attempts_to_solve is not None, attempts_to_solve=t.attempts_to_solve,
+                              solve_time_ms=t.solve_time_ms)
 
 
 def level_picture(db: Session, experiment: Experiment, level_id: str, include_test: bool) -> LevelPicture:
@@ -132,14 +157,17 @@ def level_picture(db: Session, experiment: Experiment, level_id: str, include_te
         raise ApiError(404, "unknown_level", f"no level {level_id!r} in experiment {experiment.id!r}; known: "
                        f"{', '.join(sorted(experiment.levels))}", {"level_id": level_id})
     trials = _trials(db, experiment.id, include_test, level_id)
-    placements = [
-        PlacementPoint(session_id=t.session.public_id, attempt_num=a.attempt_num, tool=a.tool, x=a.x, y=a.y,
-                       solved=a.outcome == "solved", first=a.attempt_num == 0)
-        for t in trials for a in t.attempts
-    ]
+    rows = db.execute(_counted(
+        select(SessionRow.public_id, AttemptRow.attempt_num, AttemptRow.tool, AttemptRow.x, AttemptRow.y,
+               AttemptRow.outcome)
+        .join(TrialRow, AttemptRow.trial_id == TrialRow.id).join(SessionRow, TrialRow.session_id == SessionRow.id)
+        .order_by(AttemptRow.id),
+        experiment.id, include_test, level_id)).all()
+    placements = [PlacementPoint(session_id=sid, attempt_num=num, tool=tool, x=x, y=y, solved=outcome == "solved",
+                                 first=num == 0) for sid, num, tool, x, y, outcome in rows]
     return LevelPicture(level_id=level_id, level=level.public_dict(), tools=sorted(level.tools),
                         placements=placements, participants=[_participant(t) for t in trials],
-                        curve=solution_curve(trials))
+                        curve=solution_curve([t.attempts_to_solve for t in trials]))
 
 
 def _pairs(db: Session, experiment: Experiment) -> list[PairBalance]:
@@ -165,35 +193,28 @@ def _pairs(db: Session, experiment: Experiment) -> list[PairBalance]:
 
 def study_summary(db: Session, experiment: Experiment, include_test: bool) -> StudySummary:
     """The study at a glance: per level and overall solution curves, solve times, attempts; pair balance."""
-    by_level: dict[str, list[TrialRow]] = defaultdict(list)
+    by_level: dict[str, list[_Trial]] = defaultdict(list)
     for t in _trials(db, experiment.id, include_test):
         by_level[t.level_id].append(t)
     counted = [t for trials in by_level.values() for t in trials if not t.practice]
-    top = max((n for t in counted if (n := _attempts_to_solve(t)) is not None), default=1)
+    top = max((t.attempts_to_solve for t in counted if t.attempts_to_solve is not None), default=1)
     levels = []
     for level_id in experiment.definition.level_ids():
         trials = by_level.get(level_id, [])
-        people = [_participant(t) for t in trials]
-        times = [p.solve_time_ms for p in people if p.solve_time_ms is not None]
+        times = [t.solve_time_ms for t in trials if t.solve_time_ms is not None]
         levels.append(LevelSummary(
             level_id=level_id, practice=level_id == experiment.definition.practice, participants=len(trials),
-            solved=sum(1 for p in people if p.solved), attempts=sum(p.attempts for p in people),
-            median_solve_time_ms=statistics.median(times) if times else None, curve=solution_curve(trials, top),
+            solved=sum(1 for t in trials if t.attempts_to_solve is not None), attempts=sum(t.attempts for t in trials),
+            median_solve_time_ms=statistics.median(times) if times else None,
+            curve=solution_curve([t.attempts_to_solve for t in trials], top),
         ))
-    people = [_participant(t) for t in counted]
+    per_session: dict[int, int] = defaultdict(int)
+    for t in counted:
+        per_session[t.session_id] += t.attempts
     return StudySummary(
         levels=levels,
-        curve=solution_curve(counted, top),
-        solve_times_ms=[p.solve_time_ms for p in people if p.solve_time_ms is not None],
-        attempts_per_participant=_attempts_per_session(counted),
+        curve=solution_curve([t.attempts_to_solve for t in counted], top),
+        solve_times_ms=[t.solve_time_ms for t in counted if t.solve_time_ms is not None],
+        attempts_per_participant=[per_session[k] for k in sorted(per_session)],
         pairs=_pairs(db, experiment),
     )
-
-
-def _attempts_per_session(trials: list[TrialRow]) -> list[int]:
-    """Each participant's number of attempts over all (non-practice) levels they started."""
-    per: dict[int, int] = defaultdict(int)
-    for t in trials:
-        per[t.session_id] += len(t.attempts)
-    return [per[k] for k in sorted(per)]
-
