@@ -294,8 +294,8 @@ class Level(_Strict):
         return copy
 
     def public_dict(self) -> dict[str, Any]:
-        """What a participant's browser may see: no reference solutions, no solution notes."""
-        data = self.model_dump(mode="json", exclude={"solutions", "intended_solutions"})
+        """What a participant's browser may see: no reference solutions, no solution notes, no concept (a hint)."""
+        data = self.model_dump(mode="json", exclude={"solutions", "intended_solutions", "concept"})
         data["content_hash"] = self.content_hash
         return data
 

@@ -93,9 +93,11 @@ def test_winding_does_not_change_the_hash() -> None:
 
 
 def test_public_view_hides_solutions() -> None:
-    level = parse_level(table_level(solutions=[{"tool": "obj1", "x": 300, "y": 300}], intended_solutions="push"))
+    level = parse_level(table_level(solutions=[{"tool": "obj1", "x": 300, "y": 300}], intended_solutions="push",
+                                    concept="the left leg is missing"))
     public = level.public_dict()
     assert "solutions" not in public and "intended_solutions" not in public
+    assert "concept" not in public and "left leg" not in json.dumps(public)  # a hint, not for participants
     assert public["content_hash"] == level.content_hash
     assert "300" not in json.dumps(public["tools"])
 
