@@ -8,6 +8,7 @@ bodies and any unexpected exception are all turned into the same shape (tests ch
 
 from __future__ import annotations
 
+import codecs
 import logging
 from typing import Any
 
@@ -57,7 +58,8 @@ def _field(loc: tuple[Any, ...] | list[Any]) -> str:
 
 
 def _validation_message(errors: list[dict[str, Any]]) -> tuple[str, list[dict[str, str]]]:
-    items = [{"field": _field(e.get("loc", ())), "problem": str(e.get("msg", "invalid"))} for e in errors]
+    items = [{"field": _field(e.get("loc", ())), "problem": str(e.get("msg", "invalid")).removeprefix("Value error, ")}
+             for e in errors]
     first = items[0] if items else {"field": "body", "problem": "invalid"}
     more = f" (and {len(items) - 1} more)" if len(items) > 1 else ""
     return f"{first['field']}: {first['problem']}{more}", items
@@ -79,6 +81,9 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         if isinstance(exc.__cause__, _TooLarge):  # FastAPI wraps errors while reading the body in a 400
             return error_response(413, "body_too_large", str(exc.__cause__), {"limit": exc.__cause__.limit})
+        if exc.status_code == 400 and isinstance(exc.__cause__, ValueError):
+            # what json.loads raises besides JSONDecodeError: invalid UTF-8, a number too long to convert
+            return error_response(400, "invalid_json", f"the request body is not valid UTF-8 JSON: {exc.__cause__}", {})
         code = _HTTP_CODES.get(exc.status_code, "http_error")
         message = str(exc.detail) if exc.detail else code.replace("_", " ")
         if exc.status_code == 404:
@@ -97,12 +102,17 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        from server.security import headers_for  # this handler runs outside every middleware
+
         log.exception("unexpected error on %s %s", request.method, request.url.path)
-        return error_response(500, "internal_error", "an unexpected server error; nothing was recorded twice", {})
+        return error_response(500, "internal_error", "an unexpected server error; nothing was recorded twice", {},
+                              headers_for(request.url.path))
 
 
 class BodyLimit:
-    """ASGI middleware refusing request bodies over ``limit`` bytes with 413 (declared or streamed)."""
+    """ASGI middleware refusing request bodies over ``limit`` bytes with 413 (declared or streamed), and bodies
+    that are not UTF-8 with 400 ``invalid_json`` (every body of the API is JSON, which is UTF-8; Python's JSON
+    parser would otherwise let UTF-8-encoded surrogates through)."""
 
     def __init__(self, app: ASGIApp, limit: int):
         self.app = app
@@ -117,20 +127,26 @@ class BodyLimit:
             await self._refuse(scope, receive, send)
             return
         seen = 0
+        utf8 = codecs.getincrementaldecoder("utf-8")("strict")
 
         async def limited() -> Message:
             nonlocal seen
             message = await receive()
             if message["type"] == "http.request":
-                seen += len(message.get("body", b""))
+                chunk = message.get("body", b"")
+                seen += len(chunk)
                 if seen > self.limit:
                     raise _TooLarge(self.limit)
+                utf8.decode(chunk, final=not message.get("more_body", False))  # UnicodeDecodeError if not UTF-8
             return message
 
         try:
             await self.app(scope, limited, send)
         except _TooLarge:
             await self._refuse(scope, receive, send)
+        except UnicodeDecodeError as exc:
+            await error_response(400, "invalid_json", f"the request body is not valid UTF-8 JSON: {exc}",
+                                 {})(scope, receive, send)
 
     async def _refuse(self, scope: Scope, receive: Receive, send: Send) -> None:
         response = error_response(413, "body_too_large", f"the request body is over the limit of {self.limit} bytes",

@@ -1,39 +1,86 @@
-"""Request and response bodies of the HTTP API (pydantic). Requests forbid extra fields and non-finite
-numbers, so bad input is refused with 422 before any service runs."""
+"""Request and response bodies of the HTTP API (pydantic).
+
+Requests are strict: extra fields, non-finite numbers, strings where numbers belong (``"x": "300"``), numbers or
+strings where booleans belong, and text with control characters or lone surrogates are all refused with 422
+before any service runs, so what is stored is the same valid text and JSON on SQLite and PostgreSQL.
+"""
 
 from __future__ import annotations
 
+import math
+import re
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 LEVEL_ID = r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$"
 Kind = Literal["live", "test", "pilot"]
 Phase = Literal["consent", "instructions", "practice", "trials", "done", "declined"]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Pixels = Annotated[int, Field(ge=0, le=100_000)]
-ShortText = Annotated[str, Field(max_length=500)]
+
+# C0 controls (NUL included), DEL and lone surrogates: PostgreSQL cannot store NUL in text, no database can store
+# a lone surrogate as UTF-8, and none of them belongs in an identifier or in paradata
+_UNSAFE = re.compile(r"[\x00-\x1f\x7f\ud800-\udfff]")
+MAX_JSON_DEPTH = 8
+
+
+def safe_text(value: str) -> str:
+    """``value`` unchanged, or a ValueError naming the first control character or lone surrogate."""
+    m = _UNSAFE.search(value)
+    if m is not None:
+        what = "a lone surrogate" if m.group() >= "\ud800" else "a control character"
+        raise ValueError(f"contains {what} (U+{ord(m.group()):04X}) at position {m.start()}; "
+                         "text may not contain control characters")
+    return value
+
+
+def safe_json(value: Any, depth: int = 0) -> Any:
+    """A JSON value that every database stores and every parser reads back: finite numbers, safe text, shallow."""
+    if depth > MAX_JSON_DEPTH:
+        raise ValueError(f"is nested deeper than {MAX_JSON_DEPTH} levels")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            safe_text(k)
+            safe_json(v, depth + 1)
+    elif isinstance(value, list):
+        for v in value:
+            safe_json(v, depth + 1)
+    elif isinstance(value, str):
+        safe_text(value)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ValueError("contains NaN or an infinity, which JSON cannot represent")
+    elif isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 2**63:
+        raise ValueError("contains an integer beyond 64 bits")
+    return value
+
+
+SafeText = Annotated[str, AfterValidator(safe_text)]
+"""A string without control characters or lone surrogates."""
+Name = Annotated[SafeText, Field(max_length=100)]
+ShortText = Annotated[SafeText, Field(max_length=500)]
+JsonObject = Annotated[dict[Name, Any], Field(max_length=50), AfterValidator(safe_json)]
 
 
 class _In(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
 
 class ClientInfo(_In):
     """Browser paradata; every field optional."""
 
-    user_agent: Annotated[str, Field(max_length=1000)] | None = None
+    user_agent: Annotated[SafeText, Field(max_length=1000)] | None = None
     screen_width: Pixels | None = None
     screen_height: Pixels | None = None
     window_width: Pixels | None = None
     window_height: Pixels | None = None
     device_pixel_ratio: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] | None = None
-    language: Annotated[str, Field(max_length=100)] | None = None
-    timezone: Annotated[str, Field(max_length=100)] | None = None
+    language: Name | None = None
+    timezone: Name | None = None
 
 
 class CreateSessionIn(_In):
-    params: Annotated[dict[Annotated[str, Field(max_length=100)], ShortText], Field(max_length=50)] = {}
+    params: Annotated[dict[Name, ShortText], Field(max_length=50)] = {}
     client: ClientInfo | None = None
     kind: Kind = "live"
 
@@ -53,7 +100,7 @@ class EmptyIn(_In):
 class PlacementIn(_In):
     trial_index: Annotated[int, Field(ge=0, le=10_000)]
     level_id: Annotated[str, Field(pattern=LEVEL_ID)]
-    tool: Annotated[str, Field(min_length=1, max_length=64)]
+    tool: Annotated[SafeText, Field(min_length=1, max_length=64)]
     x: Annotated[float, Field(ge=-10_000, le=10_000, allow_inf_nan=False)]
     y: Annotated[float, Field(ge=-10_000, le=10_000, allow_inf_nan=False)]
     client_time_ms: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)]
@@ -72,7 +119,7 @@ class EventIn(_In):
     type: EventType
     client_time_ms: Annotated[float, Field(ge=0, le=1e14, allow_inf_nan=False)] | None = None
     level_time_ms: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)] | None = None
-    data: Annotated[dict[Annotated[str, Field(max_length=100)], Any], Field(max_length=50)] = {}
+    data: JsonObject = {}
 
 
 class EventsIn(_In):
@@ -150,6 +197,7 @@ class StateOut(BaseModel):
 class CreatedOut(BaseModel):
     token: str
     state: StateOut
+    resumed: bool = False  # an unfinished session of the same recruiter id, continued with a new token
 
 
 class PlacementOut(BaseModel):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import statistics
 from collections import defaultdict
 
@@ -31,8 +32,12 @@ def list_sessions(db: Session, experiment_id: str) -> list[SessionSummary]:
     return [SessionSummary(**_summary_fields(s, attempts.get(s.id, 0), solved.get(s.id, 0))) for s in rows]  # type: ignore[arg-type]
 
 
+PUBLIC_ID = re.compile(r"[0-9a-f]{16}")  # secrets.token_hex(8), as create_session makes them
+
+
 def _by_public_id(db: Session, session_id: str) -> SessionRow:
-    row = db.scalar(
+    # anything else is no session's id; it never reaches the database (PostgreSQL refuses NUL in text)
+    row = None if PUBLIC_ID.fullmatch(session_id) is None else db.scalar(
         select(SessionRow).where(SessionRow.public_id == session_id)
         .options(selectinload(SessionRow.trials).selectinload(TrialRow.attempts))
     )
