@@ -17,6 +17,7 @@ from sqlalchemy.orm import Session, selectinload, sessionmaker
 
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.records import (
+    FORMULA_STARTS,
     AttemptRecord,
     EventRecord,
     SessionRecord,
@@ -30,13 +31,25 @@ from server.records import (
 BATCH = 500
 
 
+def spreadsheet_safe(value: object) -> object:
+    """A CSV cell a spreadsheet shows as text: a string it would run as a formula gets a leading ``'``.
+
+    The characters that start a formula in Excel, LibreOffice or Google Sheets (=, +, -, @, tab, carriage
+    return, and their full-width forms) and the quote itself (so the prefix can be undone unambiguously:
+    strip one leading ``'``). Numbers are left alone; the JSON export is never changed.
+    """
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+        return "'" + value
+    return "" if value is None else value
+
+
 def _csv_chunks(columns: list[str], rows: Iterable[list[object]]) -> Iterator[str]:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\r\n")  # RFC 4180, which spreadsheets expect
     writer.writerow(columns)
     n = 0
     for row in rows:
-        writer.writerow(["" if v is None else v for v in row])
+        writer.writerow([spreadsheet_safe(v) for v in row])
         n += 1
         if n % BATCH == 0:
             yield buf.getvalue()

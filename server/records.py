@@ -14,9 +14,20 @@ from pydantic import BaseModel, Field
 
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r", "\uff1d", "\uff0b", "\uff0d", "\uff20", "'")
+"""A text cell starting with one of these is written to CSV with a ``'`` in front (``server.export``)."""
+NEUTRALISED = ("; in CSV a value starting with = + - @ tab, carriage return (or their full-width forms) or ' has "
+               "one ' put in front so that spreadsheets do not run it as a formula (strip one leading ' to undo; "
+               "the JSON export is exact)")
+
 
 def _d(description: str) -> Any:
     return Field(description=description)
+
+
+def _p(description: str) -> Any:
+    """A column of text the participant's browser supplied: neutralised in CSV, as its description says."""
+    return Field(description=description + NEUTRALISED)
 
 
 class AttemptRecord(BaseModel):
@@ -36,17 +47,19 @@ class AttemptRecord(BaseModel):
     experiment_version: str = _d("version field of the experiment file")
     experiment_hash: str = _d("SHA-256 of the experiment definition and its levels' content hashes")
     session_kind: str = _d("live, test or pilot (test and pilot are left out of balancing)")
-    session_status: str = _d("active, completed or declined, at export time")
+    session_status: str = _d("active, completed, declined or abandoned (idle too long; out of balancing), at "
+                                "export time")
     recruiter: str = _d("prolific, mturk, or empty")
-    recruiter_id: str = _d("the recruiter's participant id (PROLIFIC_PID or workerId), verbatim")
-    prolific_study_id: str = _d("Prolific STUDY_ID, verbatim")
-    prolific_session_id: str = _d("Prolific SESSION_ID, verbatim")
-    mturk_assignment_id: str = _d("MTurk assignmentId, verbatim")
-    mturk_hit_id: str = _d("MTurk hitId, verbatim")
+    recruiter_id: str = _p("the recruiter's participant id (PROLIFIC_PID or workerId), trimmed, lower-case for "
+                            "Prolific, upper-case for MTurk (params_json keeps it verbatim)")
+    prolific_study_id: str = _p("Prolific STUDY_ID, verbatim")
+    prolific_session_id: str = _p("Prolific SESSION_ID, verbatim")
+    mturk_assignment_id: str = _p("MTurk assignmentId, verbatim")
+    mturk_hit_id: str = _p("MTurk hitId, verbatim")
     pair: str = _d("matched pair this level was drawn from (empty for unmatched levels); Trial is the member")
     practice: bool = _d("whether this is the practice level")
     trial_index: int = _d("index in the session's sequence, from 0 (practice first when present)")
-    attempt_id: str = _d("client-generated attempt id (idempotency key)")
+    attempt_id: str = _p("client-generated attempt id (idempotency key)")
     server_time: str = _d("when the server received the placement, UTC ISO-8601")
     server_elapsed_ms: int = _d("ms since the level started, by the server's clock")
     remaining_ms: int = _d("ms of the level's time limit left when the placement arrived (server clock)")
@@ -65,10 +78,11 @@ class SessionRecord(BaseModel):
     experiment_version: str = _d("version field of the experiment file")
     experiment_hash: str = _d("SHA-256 of the experiment definition and its levels")
     kind: str = _d("live, test or pilot")
-    status: str = _d("active, completed or declined")
+    status: str = _d("active, completed, declined or abandoned (no request for VTLAB_ABANDON_AFTER_MINUTES; "
+                      "kept, but out of the balancing of pairs)")
     phase: str = _d("consent, instructions, practice, trials, done or declined")
     recruiter: str = _d("prolific, mturk, or empty")
-    recruiter_id: str = _d("PROLIFIC_PID or workerId, verbatim")
+    recruiter_id: str = _p("PROLIFIC_PID or workerId, trimmed, lower-case for Prolific, upper-case for MTurk")
     params_json: str = _d("every query parameter the participant arrived with, verbatim, as JSON")
     seed: int = _d("seed of the random level order and tie-breaks of the assignment")
     assignment: str = _d("pair=member for each matched pair, ';'-separated")
@@ -78,15 +92,16 @@ class SessionRecord(BaseModel):
     attempts: int = _d("attempts recorded")
     solved: int = _d("levels solved (practice included)")
     created_at: str = _d("session start, UTC ISO-8601")
+    last_seen_at: str = _d("the participant's last request that recorded something, UTC ISO-8601")
     consent_at: str = _d("consent answered, UTC ISO-8601")
     completed_at: str = _d("completed or declined, UTC ISO-8601")
     completion_code: str = _d("completion code given")
-    user_agent: str = _d("browser user agent at session start")
+    user_agent: str = _p("browser user agent at session start")
     screen: str = _d("screen width x height (CSS px) at session start")
     window: str = _d("window width x height (CSS px) at session start")
     device_pixel_ratio: float | None = _d("device pixel ratio at session start")
-    language: str = _d("browser language")
-    timezone: str = _d("browser time zone")
+    language: str = _p("browser language")
+    timezone: str = _p("browser time zone")
 
 
 class EventRecord(BaseModel):
@@ -94,7 +109,8 @@ class EventRecord(BaseModel):
 
     ID: str = _d("participant (session) id")
     event_id: int = _d("event id (increasing in arrival order)")
-    type: str = _d("focus, blur, visibility, resize, reset, reload, paradata, illegal_placement, …")
+    type: str = _d("focus, blur, visibility, resize, reset, reload (data.via = recruiter_id: resumed from "
+                    "another device), paradata, illegal_placement, …")
     trial_index: int | None = _d("index of the level current when the event arrived")
     client_time_ms: float | None = _d("the client's clock (Date.now(), ms since 1970)")
     level_time_ms: float | None = _d("the client's ms since the level started")
@@ -164,7 +180,7 @@ def session_record(s: SessionRow, attempts: int) -> SessionRecord:
         assignment=";".join(f"{t.pair}={t.level_id}" for t in sorted(s.trials, key=lambda t: t.pair or "") if t.pair),
         level_order=";".join(t.level_id for t in s.trials), current_index=s.current_index, n_trials=s.n_trials,
         attempts=attempts, solved=sum(1 for t in s.trials if t.solved_at is not None),
-        created_at=s.created_at.isoformat(), consent_at=_s(s.consent_at and s.consent_at.isoformat()),
+        created_at=s.created_at.isoformat(), last_seen_at=s.last_seen_at.isoformat(), consent_at=_s(s.consent_at and s.consent_at.isoformat()),
         completed_at=_s(s.completed_at and s.completed_at.isoformat()), completion_code=_s(s.completion_code),
         user_agent=_s(c.get("user_agent")), screen=dims("screen_width", "screen_height"),
         window=dims("window_width", "window_height"), device_pixel_ratio=c.get("device_pixel_ratio"),
