@@ -73,6 +73,28 @@ def current_trial(session: SessionRow) -> TrialRow | None:
     return None
 
 
+MTURK_HOSTS = ("www.mturk.com", "workersandbox.mturk.com")
+"""Where an MTurk HIT may be submitted: the live marketplace and the sandbox, over HTTPS."""
+
+
+def mturk_submit_url(turk_submit_to: str) -> str | None:
+    """The externalSubmit URL for a ``turkSubmitTo`` parameter, or None unless it is one of MTurk's own origins.
+
+    The participant supplies the parameter, so only the exact origins ``https://www.mturk.com`` and
+    ``https://workersandbox.mturk.com`` are accepted (no other scheme, host, port or credentials), and the URL
+    is rebuilt from the host alone rather than from the participant's string.
+    """
+    try:
+        parts = urlsplit(turk_submit_to.strip())
+        port = parts.port
+    except ValueError:
+        return None
+    host = parts.hostname or ""
+    if parts.scheme != "https" or host not in MTURK_HOSTS or port not in (None, 443) or "@" in parts.netloc:
+        return None
+    return f"https://{host}/mturk/externalSubmit"
+
+
 def completion_out(session: SessionRow, experiment: Experiment) -> CompletionOut | None:
     if session.phase not in ("done", "declined"):
         return None
@@ -81,12 +103,10 @@ def completion_out(session: SessionRow, experiment: Experiment) -> CompletionOut
     redirect = template.replace("{code}", quote(code, safe="")) if (template and code) else None
     mturk = None
     params = session.params or {}
-    submit_to = params.get("turkSubmitTo", "")
-    # only MTurk's own hosts: a participant-supplied URL must not become a place we send people to
-    host = urlsplit(submit_to).hostname or ""
-    if session.recruiter == "mturk" and host.endswith("mturk.com") and params.get("assignmentId"):
-        base = submit_to.rstrip("/")
-        mturk = MTurkSubmit(submit_url=f"{base}/mturk/externalSubmit", assignment_id=params["assignmentId"])
+    submit_url = mturk_submit_url(params.get("turkSubmitTo", ""))
+    # only MTurk's own origins: a participant-supplied URL must not become a place we send people (and data) to
+    if session.recruiter == "mturk" and submit_url is not None and params.get("assignmentId"):
+        mturk = MTurkSubmit(submit_url=submit_url, assignment_id=params["assignmentId"])
         redirect = None
     return CompletionOut(code=code, redirect_url=redirect, mturk=mturk)
 
