@@ -10,7 +10,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic import Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 REPO = Path(__file__).resolve().parent.parent
@@ -32,6 +32,18 @@ class Settings(BaseSettings):
     workers: int = Field(default_factory=lambda: max(1, os.cpu_count() or 1), ge=1, le=64)
     placement_rate: float = Field(default=2.0, gt=0, description="placements per second a session may sustain")
     placement_burst: int = Field(default=5, ge=1, description="placements a session may send at once")
+    events_rate: float = Field(default=5.0, gt=0, description="paradata events per second a session may sustain")
+    events_burst: int = Field(default=300, ge=100, description="paradata events a session may send at once")
+    event_bytes_rate: float = Field(default=512.0, gt=0, description="bytes of paradata per second per session")
+    event_bytes_burst: int = Field(default=256 * 1024, ge=64 * 1024, description="bytes of paradata at once")
+    address_factor: float = Field(default=20.0, ge=1, description="per client address: this many times the "
+                                  "per-session placement and event limits")
+    sessions_per_address_rate: float = Field(default=0.1, gt=0, description="sessions per second one client "
+                                             "address may start, sustained")
+    sessions_per_address_burst: int = Field(default=20, ge=1, description="sessions one address may start at once")
+    abandon_after_minutes: float = Field(default=30.0, gt=0, description="an active session idle this long is "
+                                         "abandoned")
+    api_docs: bool = Field(default=False, description="serve the interactive API documentation at /docs")
     max_body_bytes: int = Field(default=64 * 1024, ge=1024)
     predictions_public: bool = Field(default=False, description="serve model predictions without the admin token")
 
@@ -57,3 +69,13 @@ class Settings(BaseSettings):
 def get_settings() -> Settings:
     """The process's settings, read once."""
     return Settings()
+
+
+def settings_problems(exc: ValidationError) -> str:
+    """A settings error as the user can act on it: the environment variable and the problem, ``; ``-separated."""
+    parts = []
+    for e in exc.errors():
+        where = "".join(f"VTLAB_{str(p).upper()}" for p in e["loc"][:1])
+        problem = str(e["msg"]).removeprefix("Value error, ")
+        parts.append(f"{where}: {problem}" if where else problem)
+    return "; ".join(parts)

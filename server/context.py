@@ -1,11 +1,10 @@
-"""What every request needs, built once per app: settings, experiment, database, simulator, clock, limiter,
+"""What every request needs, built once per app: settings, experiment, database, simulator, limiter, clock,
 prediction worker."""
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Protocol
 
 from sqlalchemy import Engine
@@ -13,6 +12,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from server.config import Settings
 from server.experiment import Experiment
+from server.limits import Limiter
 from server.predictions import Predictor
 from server.simulator import Simulator
 
@@ -28,27 +28,6 @@ class SystemClock:
         return datetime.now(UTC)
 
 
-class RateLimiter:
-    """A token bucket per session: ``rate`` placements per second sustained, ``burst`` at once."""
-
-    def __init__(self, rate: float, burst: int):
-        self.rate = rate
-        self.burst = float(burst)
-        self._buckets: dict[int, tuple[float, float]] = {}
-        self._lock = threading.Lock()
-
-    def take(self, key: int, now: float) -> float:
-        """Take one token; return 0 if allowed, else the seconds until one is available."""
-        with self._lock:
-            tokens, last = self._buckets.get(key, (self.burst, now))
-            tokens = min(self.burst, tokens + (now - last) * self.rate)
-            if tokens >= 1.0:
-                self._buckets[key] = (tokens - 1.0, now)
-                return 0.0
-            self._buckets[key] = (tokens, now)
-            return (1.0 - tokens) / self.rate
-
-
 @dataclass
 class AppContext:
     settings: Settings
@@ -58,6 +37,11 @@ class AppContext:
     read: sessionmaker[Session]
     simulator: Simulator
     admin_token: str
+    limiter: Limiter  # in the database: shared by every server process
     clock: Clock = field(default_factory=SystemClock)
-    limiter: RateLimiter = field(default_factory=lambda: RateLimiter(2.0, 5))
     predictor: Predictor = field(default_factory=Predictor)  # started on the first prediction request
+
+    @property
+    def idle_limit(self) -> timedelta:
+        """How long an active session may go without a participant's request before it is abandoned."""
+        return timedelta(minutes=self.settings.abandon_after_minutes)

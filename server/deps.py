@@ -30,3 +30,9 @@ def require_admin(ctx: CtxDep, creds: Annotated[HTTPAuthorizationCredentials | N
 
 
 AdminDep = Depends(require_admin)
+
+
+def client_address(request: Request) -> str:
+    """The client's address, for the per-address limits (behind a proxy, the address the server was told:
+    ``vtlab serve`` trusts ``X-Forwarded-For`` from 127.0.0.1 only)."""
+    return request.client.host if request.client is not None else "unknown"

@@ -10,13 +10,15 @@ from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
 from server.config import Settings, get_settings
-from server.context import AppContext, Clock, RateLimiter, SystemClock
+from server.context import AppContext, Clock, SystemClock
 from server.db import make_engine, read_sessionmaker, write_sessionmaker
 from server.errors import BodyLimit, install_error_handlers
 from server.experiment import Experiment, load_experiment
+from server.limits import limiter_for
 from server.predictions import Predictor
 from server.routes import admin, events, export, pages, placements, predictions, sessions
 from server.routes import experiment as experiment_routes
+from server.security import SecurityHeaders
 from server.simulator import Simulator
 
 
@@ -49,7 +51,7 @@ def create_app(
         simulator=simulator or Simulator(exp.levels.values(), settings.workers, baseline=exp.settings),
         admin_token=token,
         clock=clock or SystemClock(),
-        limiter=RateLimiter(settings.placement_rate, settings.placement_burst),
+        limiter=limiter_for(settings),
         predictor=predictor or Predictor(),
     )
 
@@ -64,12 +66,16 @@ def create_app(
                 ctx.predictor.close()
             engine.dispose()
 
-    app = FastAPI(title="vtlab experiment server", version="1", lifespan=lifespan,
+    # the interactive docs load Swagger UI from a CDN, so they are off unless asked for (/openapi.json is always
+    # served: it is the machine-readable description, loaded from nowhere)
+    docs = "/docs" if settings.api_docs else None
+    app = FastAPI(title="vtlab experiment server", version="1", lifespan=lifespan, docs_url=docs, redoc_url=None,
                   description="Participant sessions, authoritative simulation of placements, experimenter exports. "
                   "See docs/api.md.")
     app.state.ctx = ctx
     install_error_handlers(app)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
+    app.add_middleware(SecurityHeaders)  # added last: the outermost layer, so every response gets the headers
     for module in (experiment_routes, sessions, placements, events, admin, export, predictions, pages):
         app.include_router(module.router)
     if settings.static_dir.is_dir():

@@ -1,4 +1,5 @@
-"""Database tables (SQLAlchemy 2 declarative, ``Mapped[...]``): sessions, trials, attempts, events, predictions.
+"""Database tables (SQLAlchemy 2 declarative, ``Mapped[...]``): sessions, trials, attempts, events, predictions,
+rate limits.
 
 A session owns its trials (one per level it will see, in order, created at the start); a trial owns its
 attempts. Illegal placements and paradata are events. Times are stored as timezone-aware UTC.
@@ -84,6 +85,8 @@ class SessionRow(Base):
     current_index: Mapped[int] = mapped_column(Integer, default=0)
     n_trials: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    # the participant's last request that changed something; idle past VTLAB_ABANDON_AFTER_MINUTES -> "abandoned"
+    last_seen_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     consent_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     completed_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     completion_code: Mapped[str | None] = mapped_column(String(100))
@@ -189,3 +192,16 @@ class PredictionRow(Base):
     seconds: Mapped[float | None] = mapped_column(Float)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+
+
+class RateLimitRow(Base):
+    """One token bucket of ``server.limits``: what is left of it, and when it was last refilled.
+
+    Kept in the database so that every server process against it shares one limit per session and address.
+    """
+
+    __tablename__ = "rate_limits"
+
+    key: Mapped[str] = mapped_column(String(200), primary_key=True)
+    tokens: Mapped[float] = mapped_column(Float)
+    refilled_at: Mapped[float] = mapped_column(Float)  # seconds since 1970 (UTC), the server clock's

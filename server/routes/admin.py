@@ -12,6 +12,7 @@ from server.errors import ApiError, ErrorOut
 from server.schemas import KindIn, LevelStats, ReplayOut, SessionDetail, SessionSummary
 from server.services import admin as svc
 from server.services.placements import recorded_settings
+from server.services.sessions import sweep
 from server.services.views import attempt_out
 
 router = APIRouter(prefix="/api/admin", tags=["experimenter"], dependencies=[AdminDep],
@@ -22,6 +23,7 @@ SessionId = Path(max_length=64, description="a session's public id")
 
 @router.get("/sessions", response_model=list[SessionSummary])
 def sessions(ctx: CtxDep) -> list[SessionSummary]:
+    sweep(ctx)
     with transaction(ctx.read) as db:
         return svc.list_sessions(db, ctx.experiment.id)
 
@@ -58,5 +60,6 @@ def replay(ctx: CtxDep, trial_index: Annotated[int, Path(ge=0, le=10_000)],
 
 @router.get("/stats", response_model=list[LevelStats])
 def stats(ctx: CtxDep, include_test: bool = False) -> list[LevelStats]:
+    sweep(ctx)
     with transaction(ctx.read) as db:
         return svc.level_stats(db, ctx.experiment.id, include_test)

@@ -11,6 +11,7 @@ from fastapi.responses import StreamingResponse
 from server import export
 from server.deps import AdminDep, CtxDep
 from server.errors import ErrorOut
+from server.services.sessions import sweep
 
 router = APIRouter(prefix="/api/admin/export", tags=["experimenter"], dependencies=[AdminDep],
                    responses={401: {"model": ErrorOut}})
@@ -29,10 +30,12 @@ def table_csv(table: Literal["attempts", "sessions", "events", "dictionary"], ct
     name = f"{ctx.experiment.id}-{table}.csv"
     if table == "dictionary":
         return _download(export.dictionary_csv(), CSV, name)
+    sweep(ctx)  # idle sessions are exported as abandoned
     return _download(export.stream_csv(ctx.read, table), CSV, name)
 
 
 @router.get("/data.json", response_class=StreamingResponse,
             responses={200: {"content": {"application/json": {}}, "description": "everything as JSON"}})
 def data_json(ctx: CtxDep) -> StreamingResponse:
+    sweep(ctx)
     return _download(export.stream_json(ctx.read), "application/json", f"{ctx.experiment.id}-data.json")

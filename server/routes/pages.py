@@ -10,8 +10,8 @@ from server.deps import CtxDep
 router = APIRouter(include_in_schema=False)
 
 _MISSING = """<!doctype html><meta charset="utf-8"><title>vtlab</title>
-<p>The vtlab server is running, but <code>{file}</code> does not exist yet. The API is described at
-<a href="/docs">/docs</a>.</p>"""
+<p>The vtlab server is running, but <code>{file}</code> does not exist yet. The API is described in
+docs/api.md and, machine-readably, at <a href="/openapi.json">/openapi.json</a>.</p>"""
 
 
 def _page(ctx: CtxDep, name: str) -> Response:

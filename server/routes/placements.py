@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, Path, Request
 
-from server.deps import CtxDep
+from server.deps import CtxDep, client_address
 from server.errors import ErrorOut
 from server.schemas import PlacementIn, PlacementOut
 from server.services.placements import place
@@ -15,7 +15,7 @@ router = APIRouter(prefix="/api/sessions", tags=["participant"])
 @router.post("/{token}/placements", response_model=PlacementOut, responses={
     404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}, 429: {"model": ErrorOut},
     503: {"model": ErrorOut}})
-def create_placement(body: PlacementIn, ctx: CtxDep, token: str = Path(max_length=200)) -> PlacementOut:
+def create_placement(body: PlacementIn, ctx: CtxDep, request: Request, token: str = Path(max_length=200)) -> PlacementOut:
     # a plain def: FastAPI runs it in a worker thread, which then waits on the process pool,
     # so neither the database nor the simulation ever blocks the event loop
-    return place(ctx, token, body)
+    return place(ctx, token, body, client_address(request))

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, Path, Request, Response
 
+from server import limits
 from server.db import transaction
-from server.deps import CtxDep
+from server.deps import CtxDep, client_address
 from server.errors import ErrorOut
 from server.schemas import ConsentIn, CreatedOut, CreateSessionIn, EmptyIn, NextIn, ResumeIn, StateOut
 from server.services import sessions as svc
@@ -17,29 +18,37 @@ router = APIRouter(prefix="/api/sessions", tags=["participant"], responses={
 Token = Path(max_length=200, description="the session token returned by POST /api/sessions")
 
 
-@router.post("", response_model=CreatedOut, status_code=201)
-def create(body: CreateSessionIn, ctx: CtxDep) -> CreatedOut:
+@router.post("", response_model=CreatedOut, status_code=201, responses={
+    200: {"model": CreatedOut, "description": "an unfinished session of this recruiter id, resumed"},
+    429: {"model": ErrorOut}})
+def create(body: CreateSessionIn, ctx: CtxDep, request: Request, response: Response) -> CreatedOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
+        ctx.limiter.enforce(db, now.timestamp(), limits.session_start(client_address(request)))
         client = body.client.model_dump(exclude_none=True) if body.client else {}
-        token, row = svc.create_session(db, experiment=ctx.experiment, params=body.params, client=client,
-                                        kind=body.kind, now=now)
+        token, row, resumed = svc.create_session(db, experiment=ctx.experiment, params=body.params, client=client,
+                                                 kind=body.kind, now=now, idle=ctx.idle_limit)
+        db.flush()
         state = state_out(row, ctx.experiment, now)
-    return CreatedOut(token=token, state=state)
+    if resumed:
+        response.status_code = 200
+    return CreatedOut(token=token, state=state, resumed=resumed)
 
 
 @router.get("/{token}", response_model=StateOut)
 def get_state(ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.read) as db:
-        return state_out(svc.get_session(db, token, experiment_id=ctx.experiment.id), ctx.experiment, now)
+        s = svc.participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit)
+        return state_out(s, ctx.experiment, now)
 
 
 @router.post("/{token}/resume", response_model=StateOut)
 def resume(ctx: CtxDep, body: ResumeIn | None = None, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, experiment_id=ctx.experiment.id)
+        s = svc.participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit,
+                                    touch=True)
         client = body.client.model_dump(exclude_none=True) if (body and body.client) else None
         svc.resume(db, s, client, now)
         return state_out(s, ctx.experiment, now)
@@ -49,7 +58,8 @@ def resume(ctx: CtxDep, body: ResumeIn | None = None, token: str = Token) -> Sta
 def consent(body: ConsentIn, ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, experiment_id=ctx.experiment.id, lock=True)
+        s = svc.participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit,
+                                    lock=True, touch=True)
         svc.consent(db, s, body.agree, ctx.experiment, now)
         db.flush()
         state = state_out(s, ctx.experiment, now)
@@ -60,7 +70,8 @@ def consent(body: ConsentIn, ctx: CtxDep, token: str = Token) -> StateOut:
 def instructions(body: EmptyIn, ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, experiment_id=ctx.experiment.id, lock=True)
+        s = svc.participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit,
+                                    lock=True, touch=True)
         svc.instructions_done(db, s, now)
         db.flush()
         state = state_out(s, ctx.experiment, now)
@@ -71,7 +82,8 @@ def instructions(body: EmptyIn, ctx: CtxDep, token: str = Token) -> StateOut:
 def next_level(body: NextIn, ctx: CtxDep, token: str = Token) -> StateOut:
     now = ctx.clock.now()
     with transaction(ctx.write) as db:
-        s = svc.get_session(db, token, experiment_id=ctx.experiment.id, lock=True)
+        s = svc.participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit,
+                                    lock=True, touch=True)
         svc.advance(db, s, body.trial_index, ctx.experiment, now)
         db.flush()
         state = state_out(s, ctx.experiment, now)

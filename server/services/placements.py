@@ -1,15 +1,16 @@
-"""A placement: check, simulate (in the worker pool, outside any transaction), commit, answer.
+"""A placement: limit and check, simulate (in the worker pool, outside any transaction), commit, answer.
 
 The two transactions are deliberate: the simulation takes tens of milliseconds and must not hold SQLite's
-write lock (or a PostgreSQL row lock) meanwhile. The deadline is judged at the moment the request arrived;
-the attempt number is assigned in the second transaction under the session's row lock, and the
-(session, attempt_id) unique constraint makes a retried request a replay instead of a second row.
-A new placement is simulated with the experiment's engine; a stored one is re-simulated with its own row's settings.
+write lock (or a PostgreSQL row lock) meanwhile. The first takes the rate limits (in the database, shared by
+every server process; a replay and a refused placement cost a token too, so nothing sidesteps them) and checks
+the session, trial and deadline, judged at the moment the request arrived; the attempt number is assigned in
+the second transaction under the session's row lock, and the (session, attempt_id) unique constraint makes a
+retried request a replay instead of a second row. A replay is answered from the stored row, never simulated
+again. A new placement is simulated with the experiment's engine.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from datetime import datetime
 
@@ -18,12 +19,13 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from game.settings import WorldSettings
+from server import limits
 from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
 from server.models import AttemptRow, SessionRow, TrialRow
 from server.schemas import PlacementIn, PlacementOut
-from server.services.sessions import get_session, log_event
+from server.services.sessions import get_session, log_event, participant_session
 from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
 
@@ -83,27 +85,40 @@ def _check(db: Session, session: SessionRow, body: PlacementIn, received: dateti
     return trial
 
 
-def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
+def _admit(ctx: AppContext, db: Session, session: SessionRow, body: PlacementIn,
+           received: datetime) -> PlacementOut | _Checked:
+    """A replay's answer, or what the simulation needs; ApiError when the placement is refused."""
+    prior = _find_attempt(db, session.id, body.attempt_id)
+    if prior is not None:
+        return _replay(ctx, db, session, prior, body)
+    trial = _check(db, session, body, received)
+    if not ctx.simulator.knows(trial.level_hash):
+        # the level file was edited after this session started: its attempts would not be comparable
+        raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
+                       "the researchers must restore it (its content hash is in the trials table)",
+                       {"level_hash": trial.level_hash})
+    assert trial.started_at is not None and trial.deadline_at is not None
+    return _Checked(session.id, trial.id, trial.level_hash, trial.started_at, trial.deadline_at)
+
+
+def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknown") -> PlacementOut:
     """Handle one placement request end to end (runs in a worker thread)."""
     received = ctx.clock.now()
-    # the checks only read: a deferred transaction, so they never wait for SQLite's write lock
-    with transaction(ctx.read) as db:
-        session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
-        prior = _find_attempt(db, session.id, body.attempt_id)
-        if prior is not None:
-            return _replay(ctx, db, session, prior, body)
-        trial = _check(db, session, body, received)
-        if not ctx.simulator.knows(trial.level_hash):
-            # the level file was edited after this session started: its attempts would not be comparable
-            raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
-                           "the researchers must restore it (its content hash is in the trials table)",
-                           {"level_hash": trial.level_hash})
-        wait = ctx.limiter.take(session.id, time.monotonic())
-        if wait > 0:
-            raise ApiError(429, "rate_limited", f"too many placements: wait {wait:.1f} s",
-                           {"retry_after_ms": int(wait * 1000) + 1})
-        assert trial.started_at is not None and trial.deadline_at is not None
-        checked = _Checked(session.id, trial.id, trial.level_hash, trial.started_at, trial.deadline_at)
+    refused: ApiError | None = None
+    with transaction(ctx.write) as db:
+        ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_address(address))
+        try:
+            session = participant_session(db, token, experiment_id=ctx.experiment.id, now=received,
+                                          idle=ctx.idle_limit, eager=False, touch=True)
+            ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_session(session.id))
+            admitted = _admit(ctx, db, session, body, received)
+        except ApiError as exc:
+            refused = exc  # raised after the commit: a refused placement still spends what it took
+    if refused is not None:
+        raise refused
+    if isinstance(admitted, PlacementOut):
+        return admitted
+    checked = admitted
     settings = ctx.experiment.settings
     try:
         sim = ctx.simulator.run(checked.level_hash, body.tool, body.x, body.y, settings=settings)
@@ -166,19 +181,24 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     return out
 
 
+def stored_result(attempt: AttemptRow) -> dict[str, object]:
+    """What the row of an attempt records of its result (its trajectory is not stored; the experimenter's
+    replay endpoint re-simulates it)."""
+    return {"outcome": attempt.outcome, "reason": None, "success_time": attempt.success_time,
+            "reward": attempt.reward, "trajectory": None}
+
+
 def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow, body: PlacementIn,
             result: dict[str, object] | None = None) -> PlacementOut:
-    """The first answer to an attempt id again (the simulation is deterministic, so it is re-run if needed)."""
-    if not _same(prior, body):
-        raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
-                       "generate a new id for every placement", {"attempt_num": prior.attempt_num})
-    if result is None:
-        if not ctx.simulator.knows(prior.level_hash):
-            raise ApiError(409, "level_changed", "the level of this attempt has changed since it was recorded")
-        settings = recorded_settings(prior)
-        result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y, settings=settings).result_json
+    """The first answer to an attempt id again, from its row (``result``: the simulation just run, if any).
+
+    An attempt id belongs to one placement on one trial: the same id sent for another trial or another
+    placement is refused."""
     trial = db.get_one(TrialRow, prior.trial_id)
-    return PlacementOut(attempt=attempt_out(prior), result=result,
+    if not _same(prior, body) or trial.index != body.trial_index or trial.level_id != body.level_id:
+        raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
+                       "generate a new id for every placement",
+                       {"attempt_num": prior.attempt_num, "trial_index": trial.index})
+    return PlacementOut(attempt=attempt_out(prior), result=result if result is not None else stored_result(prior),
                         trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False),
                         replayed=True)
-

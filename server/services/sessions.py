@@ -1,25 +1,29 @@
-"""Participant sessions: creation with balanced assignment, lookup by token, and the phase transitions
-consent -> instructions -> practice -> trials -> done."""
+"""Participant sessions: creation with balanced assignment (or resumption by recruiter id), lookup by token,
+abandonment of idle sessions, and the phase transitions consent -> instructions -> practice -> trials -> done."""
 
 from __future__ import annotations
 
 import hashlib
 import secrets
 from datetime import datetime, timedelta
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
-from sqlalchemy import func, select, text
+from sqlalchemy import func, select, text, update
 from sqlalchemy.orm import Session, selectinload
 
 from server.assignment import choose_members, plan_trials
+from server.context import AppContext
+from server.db import transaction
 from server.errors import ApiError
 from server.experiment import Experiment
 from server.models import EventRow, SessionRow, TrialRow
 from server.services.views import current_trial, remaining_ms
 
 MTURK_PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
-COUNTED_STATUSES = ("active", "completed")  # balancing counts started and completed sessions
+COUNTED_STATUSES = ("active", "completed")  # balancing counts started and completed sessions, not abandoned ones
+# the recruiter's id of one submission: a participant resumes only the submission they started
+SUBMISSION_PARAM = {"prolific": "SESSION_ID", "mturk": "assignmentId"}
 
 
 def hash_token(token: str) -> str:
@@ -27,13 +31,46 @@ def hash_token(token: str) -> str:
     return hashlib.sha256(token.encode("utf-8", "replace")).hexdigest()
 
 
+def normalise_recruiter_id(recruiter: str, raw: str) -> str:
+    """The recruiter's id as the recruiter compares it: trimmed; Prolific ids (hexadecimal) in lower case,
+    MTurk worker ids (upper-case letters and digits) in upper case."""
+    trimmed = raw.strip()
+    return trimmed.upper() if recruiter == "mturk" else trimmed.casefold()
+
+
 def recruiter_of(params: dict[str, str]) -> tuple[str | None, str | None]:
-    """Which recruiter sent the participant, and their id there (verbatim)."""
-    if params.get("PROLIFIC_PID"):
-        return "prolific", params["PROLIFIC_PID"]
-    if params.get("workerId"):
-        return "mturk", params["workerId"]
+    """Which recruiter sent the participant, and their id there (normalised; ``params`` keeps it verbatim)."""
+    for recruiter, name in (("prolific", "PROLIFIC_PID"), ("mturk", "workerId")):
+        rid = normalise_recruiter_id(recruiter, params.get(name, ""))
+        if rid:
+            return recruiter, rid
     return None, None
+
+
+def mark_abandoned(db: Session, experiment_id: str, now: datetime, idle: timedelta) -> int:
+    """Mark the experiment's active sessions idle for ``idle`` or longer as abandoned; returns how many.
+
+    Run before balancing, before the experimenter's lists and exports; idempotent, so any number of server
+    processes may run it."""
+    result = db.execute(
+        update(SessionRow)
+        .where(SessionRow.experiment_id == experiment_id, SessionRow.status == "active",
+               SessionRow.last_seen_at <= now - idle)
+        .values(status="abandoned")
+        .execution_options(synchronize_session=False)
+    )
+    return int(getattr(result, "rowcount", 0) or 0)
+
+
+def _abandoned(session: SessionRow, now: datetime, idle: timedelta) -> bool:
+    return session.status == "abandoned" or (session.status == "active" and session.last_seen_at <= now - idle)
+
+
+def _refuse_abandoned(session: SessionRow, idle: timedelta) -> NoReturn:
+    minutes = idle.total_seconds() / 60
+    raise ApiError(409, "session_abandoned",
+                   f"this session was closed after {minutes:g} minutes without activity, so it cannot continue; "
+                   "contact the researchers", {"status": "abandoned"})
 
 
 def member_counts(db: Session, experiment: Experiment) -> dict[str, int]:
@@ -53,31 +90,32 @@ def member_counts(db: Session, experiment: Experiment) -> dict[str, int]:
 
 
 def create_session(
-    db: Session, *, experiment: Experiment, params: dict[str, str], client: dict[str, Any], kind: str, now: datetime
-) -> tuple[str, SessionRow]:
-    """Start a session; return (token, row). Refuses MTurk previews and a second run per recruiter id."""
+    db: Session, *, experiment: Experiment, params: dict[str, str], client: dict[str, Any], kind: str, now: datetime,
+    idle: timedelta,
+) -> tuple[str, SessionRow, bool]:
+    """Start a session, or resume this recruiter id's unfinished one; return (token, row, resumed).
+
+    Refuses MTurk previews and a second run per recruiter id. The same recruiter id (trimmed, case-folded) with
+    the same submission (Prolific SESSION_ID, MTurk assignmentId) resumes an active session from any device:
+    it gets a new token, and the old one stops working.
+    """
     if params.get("assignmentId") == MTURK_PREVIEW:
         raise ApiError(409, "mturk_preview", "this is an MTurk preview: accept the HIT to start the task")
     recruiter, recruiter_id = recruiter_of(params)
     if db.get_bind().dialect.name == "postgresql":
         # serialise balancing decisions across processes (SQLite already serialises with BEGIN IMMEDIATE)
         db.execute(text("SELECT pg_advisory_xact_lock(4242)"))
-    if recruiter_id is not None:
+    mark_abandoned(db, experiment.id, now, idle)
+    if recruiter is not None and recruiter_id is not None:
         existing = db.scalar(
-            select(SessionRow.id).where(
+            select(SessionRow).where(
                 SessionRow.experiment_id == experiment.id,
                 SessionRow.recruiter == recruiter,
                 SessionRow.recruiter_id == recruiter_id,
             )
         )
         if existing is not None:
-            raise ApiError(
-                409,
-                "already_participated",
-                f"the {recruiter} id {recruiter_id!r} has already taken part in this study; "
-                "each person may take part once. If you think this is a mistake, contact the researchers.",
-                {"recruiter": recruiter, "recruiter_id": recruiter_id},
-            )
+            return _resume_by_recruiter_id(db, existing, recruiter, params, client, now, idle)
     seed = secrets.randbits(63)
     rng = np.random.default_rng(seed)
     members = choose_members(experiment.definition, member_counts(db, experiment), rng)
@@ -101,6 +139,7 @@ def create_session(
         current_index=0,
         n_trials=experiment.definition.n_trials,
         created_at=now,
+        last_seen_at=now,
     )
     row.trials = [
         TrialRow(
@@ -119,7 +158,28 @@ def create_session(
     db.flush()
     if client:
         db.add(EventRow(session_id=row.id, type="paradata", server_time=now, data=client))
-    return token, row
+    return token, row, False
+
+
+def _resume_by_recruiter_id(db: Session, existing: SessionRow, recruiter: str, params: dict[str, str],
+                            client: dict[str, Any], now: datetime, idle: timedelta) -> tuple[str, SessionRow, bool]:
+    submission = SUBMISSION_PARAM[recruiter]
+    same_submission = (existing.params or {}).get(submission, "").strip() == params.get(submission, "").strip()
+    if existing.status == "abandoned":
+        _refuse_abandoned(existing, idle)
+    if existing.status != "active" or not same_submission:
+        raise ApiError(
+            409,
+            "already_participated",
+            f"the {recruiter} id {existing.recruiter_id!r} has already taken part in this study; "
+            "each person may take part once. If you think this is a mistake, contact the researchers.",
+            {"recruiter": recruiter, "recruiter_id": existing.recruiter_id},
+        )
+    token = secrets.token_urlsafe(32)
+    existing.token_hash = hash_token(token)  # the old device's token stops working
+    existing.last_seen_at = now
+    resume(db, existing, client or None, now, via="recruiter_id")
+    return token, existing, True
 
 
 def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = True,
@@ -149,10 +209,26 @@ def log_event(db: Session, session: SessionRow, type_: str, now: datetime, data:
                     client_time_ms=client_time_ms, level_time_ms=level_time_ms, server_time=now, data=data))
 
 
-def resume(db: Session, session: SessionRow, client: dict[str, Any] | None, now: datetime) -> None:
-    """A page load with a stored token (reload, new tab): log it; the state itself is all on the server."""
+def participant_session(db: Session, token: str, *, experiment_id: str, now: datetime, idle: timedelta,
+                        lock: bool = False, eager: bool = True, touch: bool = False) -> SessionRow:
+    """The session of this token for a participant's request: 409 ``session_abandoned`` once it has been idle
+    too long; ``touch`` (a request that records something) makes ``now`` its last activity."""
+    s = get_session(db, token, lock=lock, eager=eager, experiment_id=experiment_id)
+    if _abandoned(s, now, idle):  # marked so by the next sweep (mark_abandoned) if not yet
+        _refuse_abandoned(s, idle)
+    if touch:
+        s.last_seen_at = now
+    return s
+
+
+def resume(db: Session, session: SessionRow, client: dict[str, Any] | None, now: datetime,
+           via: str = "token") -> None:
+    """A page load with a stored token (reload, new tab), or a return by recruiter id (``via``): log it; the
+    state itself is all on the server."""
     trial = current_trial(session)
     data: dict[str, Any] = {"phase": session.phase}
+    if via != "token":
+        data["via"] = via
     if trial is not None:
         data.update(trial_index=trial.index, level_id=trial.level_id, remaining_ms=remaining_ms(trial, now))
     log_event(db, session, "reload", now, data)
@@ -217,3 +293,12 @@ def advance(db: Session, session: SessionRow, trial_index: int, experiment: Expe
     session.current_index = nxt.index
     session.phase = "practice" if nxt.practice else "trials"
     _start(nxt, now)
+
+
+def sweep(ctx: AppContext) -> None:
+    """Mark idle sessions abandoned and drop stale rate-limit rows, in a short write transaction of its own
+    (before the experimenter's lists, statistics and exports, which then read the current statuses)."""
+    now = ctx.clock.now()
+    with transaction(ctx.write) as db:
+        mark_abandoned(db, ctx.experiment.id, now, ctx.idle_limit)
+        ctx.limiter.purge(db, now.timestamp())

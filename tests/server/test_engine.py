@@ -148,8 +148,11 @@ def test_replays_use_the_rows_own_settings(client: TestClient, settings: Setting
     r = client.get(url, headers=auth())
     assert r.status_code == 200, r.text
     assert r.json()["settings"] == FAITHFUL.as_dict() and r.json()["result"] == faithful
-    retry = p.place(*MISSING, attempt_id="kept-attempt-id")  # a participant's retry is answered from the row too
-    assert retry.status_code == 200 and retry.json()["replayed"] and retry.json()["result"] == faithful
+    # a participant's retry is answered from the row, never simulated again (so its trajectory is not resent)
+    retry = p.place(*MISSING, attempt_id="kept-attempt-id")
+    assert retry.status_code == 200 and retry.json()["replayed"] and retry.json()["attempt"] == first.json()["attempt"]
+    assert retry.json()["result"] == {"outcome": "not_solved", "reason": None, "success_time": None,
+                                      "reward": first.json()["result"]["reward"], "trajectory": None}
 
 
 def test_a_row_with_settings_this_version_cannot_run_is_a_clear_409(client: TestClient, settings: Settings) -> None:

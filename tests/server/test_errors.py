@@ -149,13 +149,3 @@ def test_oversized_streamed_body_without_length_is_refused(client) -> None:
 
     r = client.post(p.url("/events"), content=chunks(), headers={"Content-Type": "application/json"})
     assert_error(r, 413, "body_too_large")
-
-
-def test_rate_limiter_refills() -> None:
-    from server.context import RateLimiter
-
-    lim = RateLimiter(rate=2.0, burst=2)
-    assert lim.take(1, 0.0) == 0 and lim.take(1, 0.0) == 0
-    assert lim.take(1, 0.0) == pytest.approx(0.5)
-    assert lim.take(1, 0.5) == 0  # half a second later one token is back
-    assert lim.take(2, 0.5) == 0  # buckets are per session

@@ -87,7 +87,9 @@ def test_a_retry_returns_the_first_answer_and_records_nothing_twice(client) -> N
     assert first.status_code == again.status_code == 200
     assert again.json()["replayed"] and not first.json()["replayed"]
     assert again.json()["attempt"] == first.json()["attempt"]
-    assert again.json()["result"] == first.json()["result"]
+    # answered from the stored row, not simulated again: the outcome without the trajectory
+    kept = {k: first.json()["result"][k] for k in ("outcome", "success_time", "reward")}
+    assert again.json()["result"] == {**kept, "reason": None, "trajectory": None}
     other = p.place(*MISSING, attempt_id="retry-me-0001")
     assert other.status_code == 409 and other.json()["error"]["code"] == "attempt_id_reused"
     assert len(p.state()["trial"]["attempts"]) == 1
@@ -129,15 +131,17 @@ def test_declining_consent_ends_the_session(client) -> None:
     assert p.post("/instructions", {}).status_code == 409
 
 
-def test_recruiter_ids_verbatim_and_one_session_each(client) -> None:
+def test_recruiter_ids_normalised_params_verbatim_and_one_session_each(client) -> None:
     params = {"PROLIFIC_PID": "5f3 odd/ID ü", "STUDY_ID": "s-1", "SESSION_ID": "x", "extra": "kept"}
     p = Participant.start(client, params=params)
+    # another submission (no SESSION_ID) of the same person: refused, not resumed
     r = client.post("/api/sessions", json={"params": {"PROLIFIC_PID": "5f3 odd/ID ü"}})
     assert r.status_code == 409 and r.json()["error"]["code"] == "already_participated"
     assert "already taken part" in r.json()["error"]["message"]
     sid = p.state()["session_id"]
     detail = client.get(f"/api/admin/sessions/{sid}", headers=auth()).json()
-    assert detail["params"] == params and detail["recruiter"] == "prolific" and detail["recruiter_id"] == params["PROLIFIC_PID"]
+    assert detail["params"] == params and detail["recruiter"] == "prolific"
+    assert detail["recruiter_id"] == "5f3 odd/id ü"  # trimmed and case-folded; params keep it verbatim
 
 
 def test_mturk_preview_does_not_start_and_submit_goes_to_mturk(client, clock: FakeClock) -> None:

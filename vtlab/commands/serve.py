@@ -32,7 +32,7 @@ def settings_from(args: argparse.Namespace) -> Any:
     """Settings from the environment, overridden by the command line."""
     from pydantic import ValidationError
 
-    from server.config import Settings
+    from server.config import Settings, settings_problems
 
     overrides: dict[str, Any] = {}
     for arg, field in (("database", "database_url"), ("experiment", "experiment"), ("levels", "levels_dir"),
@@ -43,7 +43,7 @@ def settings_from(args: argparse.Namespace) -> Any:
     try:
         return Settings(**overrides)
     except ValidationError as exc:
-        raise CommandError("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())) from None
+        raise CommandError(settings_problems(exc)) from None
 
 
 def migrate(url: str) -> None:
