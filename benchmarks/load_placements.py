@@ -48,7 +48,8 @@ def free_port() -> int:
 
 
 def start_server(db_url: str, experiment: Path, levels: Path, port: int, workers: int | None) -> subprocess.Popen[bytes]:
-    env = dict(os.environ, VTLAB_ADMIN_TOKEN=TOKEN)
+    # every simulated participant comes from this machine's address: lift the per-address limits
+    env = dict(os.environ, VTLAB_ADMIN_TOKEN=TOKEN, VTLAB_ADDRESS_FACTOR="1000", VTLAB_SESSIONS_PER_ADDRESS_BURST="10000")
     cmd = [sys.executable, "-m", "vtlab.cli", "serve", "--database", db_url, "--experiment", str(experiment),
            "--levels", str(levels), "--port", str(port)]
     if workers:

@@ -27,3 +27,18 @@ def test_environment_is_read(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("VTLAB_WORKERS", "3")
     s = Settings()
     assert s.database_url == "sqlite:///x.db" and s.workers == 3
+
+
+def test_a_short_admin_token_stops_serve_with_a_clean_message(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    from vtlab.cli import main as vtlab
+
+    monkeypatch.delenv("VTLAB_ENVIRONMENT", raising=False)
+    monkeypatch.setenv("VTLAB_ADMIN_TOKEN", "short")
+    assert vtlab(["serve", "--port", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("vtlab: error: VTLAB_ADMIN_TOKEN is a placeholder or shorter than 16 characters")
+    assert ": :" not in err and "Value error" not in err
+    monkeypatch.setenv("VTLAB_ADMIN_TOKEN", "x" * 32)
+    monkeypatch.setenv("VTLAB_PLACEMENT_RATE", "-1")
+    assert vtlab(["serve", "--port", "1"]) == 2
+    assert "vtlab: error: VTLAB_PLACEMENT_RATE: Input should be greater than 0" in capsys.readouterr().err
