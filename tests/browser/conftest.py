@@ -173,8 +173,17 @@ def page(browser: Any) -> Iterator[Any]:
     """A fresh browser context (own localStorage) and page, 1200x800."""
     context = browser.new_context(viewport={"width": 1200, "height": 800})
     p = context.new_page()
+    refused = csp_violations(p)
     yield p
     context.close()
+    assert not refused, f"the page broke its Content-Security-Policy: {refused}"
+
+
+def csp_violations(page: Any) -> list[str]:
+    """What the server's Content-Security-Policy blocks on ``page`` from now on (the app must need none of it)."""
+    refused: list[str] = []
+    page.on("console", lambda m: refused.append(m.text) if "Content Security Policy" in m.text else None)
+    return refused
 
 
 def screenshot(page: Any, name: str) -> None:

@@ -21,7 +21,7 @@ import pytest
 
 from game.legality import check_placement
 from tests.browser import levels
-from tests.browser.conftest import TIME_LIMIT_S, Server, screenshot
+from tests.browser.conftest import TIME_LIMIT_S, Server, csp_violations, screenshot
 
 pytestmark = pytest.mark.browser
 
@@ -53,7 +53,9 @@ def hover_world(page: Any, x: float, y: float) -> None:
 
 
 def wait_mode(page: Any, mode: str, timeout_s: float = 30) -> None:
-    page.wait_for_function(f"document.querySelector('{SCENE}').dataset.mode === '{mode}'", timeout=timeout_s * 1000)
+    # predicates are functions, not expressions: the page's CSP forbids the eval Playwright polls an expression with
+    page.wait_for_function(f"() => document.querySelector('{SCENE}').dataset.mode === '{mode}'",
+                           timeout=timeout_s * 1000)
 
 
 def solve(page: Any, level_id: str) -> float:
@@ -73,7 +75,7 @@ def solve(page: Any, level_id: str) -> float:
 def next_level(page: Any, title: str) -> None:
     page.click("[data-role=next]")
     page.wait_for_function(
-        f"(document.querySelector('[data-role=title]').textContent.startsWith({json.dumps(title)}))"
+        f"() => (document.querySelector('[data-role=title]').textContent.startsWith({json.dumps(title)}))"
         " || !document.querySelector('#screen-debrief').hidden"
     )
 
@@ -87,6 +89,7 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
     ctx = browser.new_context(viewport={"width": 1200, "height": 800})
     try:
         admin = ctx.new_page()
+        refused = csp_violations(admin)
         admin.goto(server.url + "/admin")
         admin.fill("#token", server.token)
         admin.click("#login button[type=submit]")
@@ -98,7 +101,7 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
         admin.click(f"{row} button")
         admin.click("#detail [data-role=attempts] button:text('replay')")
         admin.wait_for_function(
-            "document.querySelector('#replay-caption').textContent.includes(' at (')", timeout=10000)
+            "() => document.querySelector('#replay-caption').textContent.includes(' at (')", timeout=10000)
         caption = admin.text_content("#replay-caption")
         assert caption and "Cannot" not in caption and "no replay endpoint" not in caption
         admin.wait_for_timeout(500)
@@ -115,6 +118,7 @@ def check_dashboard(browser: Any, server: Server, session_id: str) -> None:
             admin.click("[data-export='attempts.csv']")
         header = Path(download.value.path()).read_text(encoding="utf-8").splitlines()[0]
         assert header.startswith("ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace")
+        assert not refused, f"the dashboard broke its Content-Security-Policy: {refused}"
     finally:
         ctx.close()
 
@@ -166,7 +170,7 @@ def mixed_level_steps(page: Any, browser: Any, server: Server) -> float:
     left = remaining_ms(page)
     page.reload()
     page.wait_for_selector("#screen-game:not([hidden])")
-    page.wait_for_function("document.querySelector('[data-role=timer]').dataset.remainingMs !== undefined")
+    page.wait_for_function("() => document.querySelector('[data-role=timer]').dataset.remainingMs !== undefined")
     after = remaining_ms(page)
     # the client counts down from its last answer, so it may run a network latency behind the server
     assert -500 <= left - after < 3000, (left, after)
@@ -175,7 +179,8 @@ def mixed_level_steps(page: Any, browser: Any, server: Server) -> float:
     check_dashboard(browser, server, state(server, page)["session_id"])
 
     # the limit passes: Next becomes available without solving
-    page.wait_for_function("!document.querySelector('[data-role=next]').disabled", timeout=(TIME_LIMIT_S + 5) * 1000)
+    page.wait_for_function("() => !document.querySelector('[data-role=next]').disabled",
+                           timeout=(TIME_LIMIT_S + 5) * 1000)
     assert "Time is up" in page.text_content("[data-role=status]")
     screenshot(page, "09-time-up")
     return clicked
