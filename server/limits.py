@@ -6,7 +6,9 @@ tokens (one placement, n events, n bytes) or is refused with how long to wait. E
 with one atomic ``INSERT ... ON CONFLICT DO UPDATE ... WHERE enough RETURNING``: PostgreSQL serialises
 concurrent takes of one row on its row lock, SQLite on its single writer, so two processes can never both
 spend the last token. Taking happens in the caller's write transaction: if the request fails afterwards,
-the rollback gives the tokens back.
+the rollback gives the tokens back (unless the caller commits the refusal on purpose). Callers take a client
+address's buckets before they lock the session's row, and its session's buckets after: one lock order, so
+concurrent requests of one participant never deadlock on PostgreSQL.
 
     limiter = Limiter({"placements": Bucket(rate=2, burst=5)})
     limiter.enforce(db, now, [("placements", f"session:{sid}", 1)])   # ApiError 429 when over the limit
@@ -116,10 +118,14 @@ def placement_by_session(session_id: int) -> list[tuple[str, str, float]]:
     return [("placements", f"session:{session_id}", 1)]
 
 
-def events(session_id: int, address: str, count: int, size: int) -> list[tuple[str, str, float]]:
-    """What a batch of ``count`` events of ``size`` bytes takes."""
-    return [("events", f"session:{session_id}", count), ("event_bytes", f"session:{session_id}", size),
-            ("address_events", f"address:{address}", count), ("address_event_bytes", f"address:{address}", size)]
+def events_by_address(address: str, count: int, size: int) -> list[tuple[str, str, float]]:
+    """What a batch of ``count`` events of ``size`` bytes takes from its client address (taken first)."""
+    return [("address_events", f"address:{address}", count), ("address_event_bytes", f"address:{address}", size)]
+
+
+def events_by_session(session_id: int, count: int, size: int) -> list[tuple[str, str, float]]:
+    """What a batch of ``count`` events of ``size`` bytes takes from its session."""
+    return [("events", f"session:{session_id}", count), ("event_bytes", f"session:{session_id}", size)]
 
 
 def session_start(address: str) -> list[tuple[str, str, float]]:

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Path, Request
 from server import limits
 from server.db import transaction
 from server.deps import CtxDep, client_address
-from server.errors import ErrorOut
+from server.errors import ApiError, ErrorOut
 from server.schemas import EventsIn, RecordedOut
 from server.services.sessions import log_event, participant_session
 
@@ -22,9 +22,18 @@ def post_events(body: EventsIn, ctx: CtxDep, request: Request, token: str = Path
     now = ctx.clock.now()
     # the limits count what is stored: the events and the bytes of their JSON
     size = sum(len(json.dumps(e.model_dump(), ensure_ascii=False).encode("utf-8")) for e in body.events)
+    n, t = len(body.events), now.timestamp()
+    refused: ApiError | None = None
     with transaction(ctx.write) as db:
-        s = participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit, touch=True)
-        ctx.limiter.enforce(db, now.timestamp(), limits.events(s.id, client_address(request), len(body.events), size))
-        for e in body.events:
-            log_event(db, s, e.type, now, e.data, client_time_ms=e.client_time_ms, level_time_ms=e.level_time_ms)
-    return RecordedOut(recorded=len(body.events))
+        ctx.limiter.enforce(db, t, limits.events_by_address(client_address(request), n, size))
+        try:
+            s = participant_session(db, token, experiment_id=ctx.experiment.id, now=now, idle=ctx.idle_limit,
+                                    touch=True)
+            ctx.limiter.enforce(db, t, limits.events_by_session(s.id, n, size))
+            for e in body.events:
+                log_event(db, s, e.type, now, e.data, client_time_ms=e.client_time_ms, level_time_ms=e.level_time_ms)
+        except ApiError as exc:
+            refused = exc  # raised after the commit: a refused request still spends its address's tokens
+    if refused is not None:
+        raise refused
+    return RecordedOut(recorded=n)

@@ -28,6 +28,7 @@ def create(body: CreateSessionIn, ctx: CtxDep, request: Request, response: Respo
         client = body.client.model_dump(exclude_none=True) if body.client else {}
         token, row, resumed = svc.create_session(db, experiment=ctx.experiment, params=body.params, client=client,
                                                  kind=body.kind, now=now, idle=ctx.idle_limit)
+        ctx.limiter.purge(db, now.timestamp())  # under create_session's lock: one purger at a time
         db.flush()
         state = state_out(row, ctx.experiment, now)
     if resumed:

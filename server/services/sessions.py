@@ -296,9 +296,19 @@ def advance(db: Session, session: SessionRow, trial_index: int, experiment: Expe
 
 
 def sweep(ctx: AppContext) -> None:
-    """Mark idle sessions abandoned and drop stale rate-limit rows, in a short write transaction of its own
-    (before the experimenter's lists, statistics and exports, which then read the current statuses)."""
+    """Mark idle sessions abandoned and drop stale rate-limit rows (before the experimenter's lists, statistics
+    and exports, which then read the current statuses). A read finds whether there is anything to mark, so the
+    dashboard's polling does not take the write lock for nothing."""
     now = ctx.clock.now()
+    idle_since = now - ctx.idle_limit
+    with transaction(ctx.read) as db:
+        idle = db.scalar(select(SessionRow.id).where(
+            SessionRow.experiment_id == ctx.experiment.id, SessionRow.status == "active",
+            SessionRow.last_seen_at <= idle_since).limit(1))
+    if idle is None:
+        return
     with transaction(ctx.write) as db:
+        if db.get_bind().dialect.name == "postgresql":
+            db.execute(text("SELECT pg_advisory_xact_lock(4242)"))  # one marker at a time, as in create_session
         mark_abandoned(db, ctx.experiment.id, now, ctx.idle_limit)
         ctx.limiter.purge(db, now.timestamp())
