@@ -192,3 +192,38 @@ def test_idle_sessions_are_abandoned_kept_flagged_and_left_out_of_balancing(app_
     r = c.post("/api/sessions", json={"params": {"PROLIFIC_PID": "gone", "SESSION_ID": "s"}})
     assert_error(r, 409, "session_abandoned")
     assert fresh.state()["phase"] == "consent"
+
+
+def test_one_participants_concurrent_requests_are_limited_exactly_and_never_fail(app_with) -> None:
+    """Placements (new and replayed) and events at once, from several threads: exactly the burst is admitted,
+    the rest is 429, nothing deadlocks or answers 5xx (on PostgreSQL the row locks are taken in one order)."""
+    c, sim = app_with(placement_rate=0.001, placement_burst=6, events_rate=0.001, events_burst=100)
+    p = Participant.start(c)
+    p.begin()
+    base = {"trial_index": 0, "level_id": "P", "tool": "obj1", "y": 300.0, "client_time_ms": 1.0}
+    codes: list[tuple[str, int]] = []
+    lock = threading.Lock()
+
+    def send(k: int) -> None:
+        for i in range(4):
+            if (k + i) % 3 == 0:
+                r = p.post("/events", {"events": [{"type": "blur"}] * 20})
+                kind = "events"
+            else:
+                n = (k * 4 + i) % 9  # some attempt ids are sent twice: replays
+                r = p.post("/placements", dict(base, x=60.0 + n, attempt_id=f"concurrent-{n:04d}"))
+                kind = "placements"
+            with lock:
+                codes.append((kind, r.status_code))
+
+    threads = [threading.Thread(target=send, args=(k,)) for k in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(code in (200, 429) for _, code in codes), codes
+    assert sum(1 for kind, code in codes if kind == "placements" and code == 200) == 6
+    assert sum(1 for kind, code in codes if kind == "events" and code == 200) == 5  # 100 events, 20 a request
+    stored = p.state()["trial"]["attempts"]
+    # a duplicate sent while its twin was being simulated is simulated too, then answered as a replay
+    assert len(stored) <= sim.runs <= 6 and sorted(a["attempt_num"] for a in stored) == list(range(len(stored)))
