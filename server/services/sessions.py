@@ -24,6 +24,8 @@ MTURK_PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
 COUNTED_STATUSES = ("active", "completed")  # balancing counts started and completed sessions, not abandoned ones
 # the recruiter's id of one submission: a participant resumes only the submission they started
 SUBMISSION_PARAM = {"prolific": "SESSION_ID", "mturk": "assignmentId"}
+# last_seen_at is written at most this often (abandonment is a matter of minutes; most requests write nothing)
+TOUCH_EVERY = timedelta(seconds=60)
 
 
 def hash_token(token: str) -> str:
@@ -212,11 +214,11 @@ def log_event(db: Session, session: SessionRow, type_: str, now: datetime, data:
 def participant_session(db: Session, token: str, *, experiment_id: str, now: datetime, idle: timedelta,
                         lock: bool = False, eager: bool = True, touch: bool = False) -> SessionRow:
     """The session of this token for a participant's request: 409 ``session_abandoned`` once it has been idle
-    too long; ``touch`` (a request that records something) makes ``now`` its last activity."""
+    too long; ``touch`` (a request that records something) makes ``now`` its last activity (to the minute)."""
     s = get_session(db, token, lock=lock, eager=eager, experiment_id=experiment_id)
     if _abandoned(s, now, idle):  # marked so by the next sweep (mark_abandoned) if not yet
         _refuse_abandoned(s, idle)
-    if touch:
+    if touch and now - s.last_seen_at >= TOUCH_EVERY:
         s.last_seen_at = now
     return s
 
