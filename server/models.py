@@ -86,7 +86,8 @@ class SessionRow(Base):
     n_trials: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     # the participant's last request that changed something; idle past VTLAB_ABANDON_AFTER_MINUTES -> "abandoned"
-    last_seen_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    # (always set; nullable only so that migration 0003 could add it to SQLite tables in place)
+    last_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime, default=utcnow)
     consent_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     completed_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     completion_code: Mapped[str | None] = mapped_column(String(100))
@@ -94,6 +95,11 @@ class SessionRow(Base):
     trials: Mapped[list[TrialRow]] = relationship(
         back_populates="session", order_by="TrialRow.index", cascade="all, delete-orphan"
     )
+
+    @property
+    def last_seen(self) -> datetime:
+        """The participant's last recorded activity (``last_seen_at``, which the server always sets)."""
+        return self.last_seen_at or self.created_at
 
 
 class TrialRow(Base):

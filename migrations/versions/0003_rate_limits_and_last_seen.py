@@ -25,17 +25,16 @@ def upgrade() -> None:
     sa.Column('refilled_at', sa.Float(), nullable=False),
     sa.PrimaryKeyConstraint('key', name=op.f('pk_rate_limits'))
     )
-    with op.batch_alter_table('sessions') as batch_op:
-        batch_op.add_column(sa.Column('last_seen_at', sa.DateTime(timezone=True), nullable=True))
+    # nullable: SQLite can add such a column in place, where NOT NULL would rebuild the table, which its foreign
+    # keys (trials, attempts, events) forbid once sessions exist; the server always sets it
+    op.add_column('sessions', sa.Column('last_seen_at', sa.DateTime(timezone=True), nullable=True))
     # sessions recorded before this column: their last known activity (events include reloads and paradata)
     op.execute("UPDATE sessions SET last_seen_at = COALESCE(completed_at, "
                "(SELECT MAX(events.server_time) FROM events WHERE events.session_id = sessions.id), "
                "consent_at, created_at)")
-    with op.batch_alter_table('sessions') as batch_op:
-        batch_op.alter_column('last_seen_at', existing_type=sa.DateTime(timezone=True), nullable=False)
 
 
 def downgrade() -> None:
     with op.batch_alter_table('sessions') as batch_op:
-        batch_op.drop_column('last_seen_at')
+        batch_op.drop_column('last_seen_at')  # (SQLite: with foreign keys off, as for any table rebuild)
     op.drop_table('rate_limits')

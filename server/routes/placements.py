@@ -15,7 +15,8 @@ router = APIRouter(prefix="/api/sessions", tags=["participant"])
 @router.post("/{token}/placements", response_model=PlacementOut, responses={
     404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}, 429: {"model": ErrorOut},
     503: {"model": ErrorOut}})
-def create_placement(body: PlacementIn, ctx: CtxDep, request: Request, token: str = Path(max_length=200)) -> PlacementOut:
+def create_placement(body: PlacementIn, ctx: CtxDep, request: Request,
+                     token: str = Path(max_length=200)) -> PlacementOut:
     # a plain def: FastAPI runs it in a worker thread, which then waits on the process pool,
     # so neither the database nor the simulation ever blocks the event loop
     return place(ctx, token, body, client_address(request))

@@ -65,7 +65,7 @@ def mark_abandoned(db: Session, experiment_id: str, now: datetime, idle: timedel
 
 
 def _abandoned(session: SessionRow, now: datetime, idle: timedelta) -> bool:
-    return session.status == "abandoned" or (session.status == "active" and session.last_seen_at <= now - idle)
+    return session.status == "abandoned" or (session.status == "active" and session.last_seen <= now - idle)
 
 
 def _refuse_abandoned(session: SessionRow, idle: timedelta) -> NoReturn:
@@ -218,7 +218,7 @@ def participant_session(db: Session, token: str, *, experiment_id: str, now: dat
     s = get_session(db, token, lock=lock, eager=eager, experiment_id=experiment_id)
     if _abandoned(s, now, idle):  # marked so by the next sweep (mark_abandoned) if not yet
         _refuse_abandoned(s, idle)
-    if touch and now - s.last_seen_at >= TOUCH_EVERY:
+    if touch and now - s.last_seen >= TOUCH_EVERY:
         s.last_seen_at = now
     return s
 
