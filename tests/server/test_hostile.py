@@ -89,7 +89,8 @@ def test_an_id_no_session_can_have_is_404_not_a_server_error(client) -> None:
 
 def test_invalid_utf8_is_the_documented_invalid_json(client) -> None:
     p = Participant.start(client)
-    for raw in (b'{"params": {"PROLIFIC_PID": "\xff"}}', b'{"events": [{"type": "blur", "data": {"v": "\xed\xa0\x80"}}]}'):
+    encoded_surrogate = b'{"events": [{"type": "blur", "data": {"v": "\xed\xa0\x80"}}]}'  # UTF-8 forbids these
+    for raw in (b'{"params": {"PROLIFIC_PID": "\xff"}}', encoded_surrogate):
         path = "/api/sessions" if b"params" in raw else p.url("/events")
         r = client.post(path, content=raw, headers={"Content-Type": "application/json"})
         assert_error(r, 400, "invalid_json")
