@@ -6,8 +6,7 @@ engine settings recorded on the attempt's row (as the experimenter's replay does
 
 from __future__ import annotations
 
-import time
-
+from server import limits
 from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
@@ -36,11 +35,9 @@ def attempt_result(ctx: AppContext, token: str, trial_index: int, attempt_num: i
     if not ctx.simulator.knows(level_hash):
         raise ApiError(409, "level_changed", "the level of this attempt has changed since it was recorded",
                        {"level_hash": level_hash})
-    # a re-simulation costs as much as a placement: the same per-session budget
-    wait = ctx.limiter.take(session_id, time.monotonic())
-    if wait > 0:
-        raise ApiError(429, "rate_limited", f"too many requests: wait {wait:.1f} s",
-                       {"retry_after_ms": int(wait * 1000) + 1})
+    # a re-simulation costs as much as a placement: the same per-session budget (kept in the database)
+    with transaction(ctx.write) as db:
+        ctx.limiter.enforce(db, ctx.clock.now().timestamp(), limits.placement_by_session(session_id))
     try:
         run = ctx.simulator.run(level_hash, out.tool, out.x, out.y, settings=settings)
     except SimulationUnavailable as exc:
