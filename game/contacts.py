@@ -6,29 +6,33 @@ only the callbacks the run needs, because every Python callback costs time on ev
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import ffi as _ffi
+from pymunk._chipmunk import lib as _lib
 
 from game.broadphase import missing_static_pairs
+from game.errors import SimulationError
 from game.goals import make_tracker
 from game.level import Level
-from game.narrow_phase import OriginalNarrowPhase
 from game.noise import NoiseParams, truncated_normal
+from game.original_contacts import OriginalContacts
 from game.world import PLACED, SENSOR, SOLID, World
 
-try:  # pymunk's ContactPointSet setter copies point 0 into every point; set the normal directly
-    from pymunk._chipmunk import ffi as _ffi
-    from pymunk._chipmunk import lib as _lib
-except ImportError:  # pragma: no cover - a pymunk without the cffi module
-    _ffi = _lib = None
+Callback = Callable[[pymunk.Arbiter, pymunk.Space, Any], None]
 
 
 class RunState:
-    """One run's clock, goal tracker and noise source, shared with the collision callbacks."""
+    """One run's clock, goal tracker and noise source, shared with the collision callbacks.
+
+    pymunk prints and ignores an exception raised in a callback; every callback here is guarded
+    instead: the first exception is kept, and ``check()`` (called after every frame) raises it as a
+    ``SimulationError``, so a run whose callbacks failed never produces an outcome."""
 
     def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None,
                  late_contacts: bool = True, original_narrow_phase: bool = False, substep: float = 0.01):
@@ -38,29 +42,44 @@ class RunState:
         self.tracker = make_tracker(level.goal)
         self.noise = noise
         self.rng = rng if noise.collision else None
+        self.error: BaseException | None = None
         space = world.space
+        guard = self._guarded
         if self.tracker.uses_regions:
             for a in (SOLID, PLACED):
-                space.on_collision(a, SENSOR, begin=self._region_begin, separate=self._region_separate)
+                space.on_collision(a, SENSOR, begin=guard(self._region_begin), separate=guard(self._region_separate))
         self.touch = not self.tracker.uses_regions
         if self.touch or self.rng is not None:
-            separate = self._solid_separate if self.touch else None
+            separate = guard(self._solid_separate) if self.touch else None
             for a in (SOLID, PLACED):
-                space.on_collision(a, SOLID, begin=self._solid_begin, separate=separate)
+                space.on_collision(a, SOLID, begin=guard(self._solid_begin), separate=separate)
         # (body, static shape) contacts the original engine does not see until the body moves
         self.late: dict[str, set[pymunk.Shape]] = missing_static_pairs(level, world) if late_contacts else {}
         self._start = {n: (world.bodies[n].position, world.bodies[n].angle) for n in self.late}
         self._held: set[tuple[pymunk.Shape, pymunk.Shape]] = set()
-        self._points: Callable[[pymunk.Arbiter, pymunk.Space, Any], None] | None = None
-        self._narrow: OriginalNarrowPhase | None = None
-        if original_narrow_phase and _lib is not None:
-            self._narrow = OriginalNarrowPhase(world, level, substep)
-            self._points = self._narrow
-        if self._points is not None:
-            for a in (SOLID, PLACED):
-                space.on_collision(a, SOLID, pre_solve=self._points)
+        self._narrow: OriginalContacts | None = None
+        if original_narrow_phase:
+            self._narrow = OriginalContacts(world, level, substep)
+            self._narrow.install([(SOLID, SOLID), (PLACED, SOLID)])
         if self.late:
-            space.on_collision(SOLID, SOLID, pre_solve=self._late_pre_solve)
+            space.on_collision(SOLID, SOLID, pre_solve=guard(self._late_pre_solve))
+
+    def _guarded(self, callback: Callback) -> Callback:
+        @functools.wraps(callback)
+        def guarded(arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+            try:
+                callback(arb, space, data)
+            except Exception as exc:  # kept and raised by check(): pymunk would print and ignore it
+                if self.error is None:
+                    self.error = exc
+        return guarded
+
+    def check(self) -> None:
+        """Raise ``SimulationError`` if a callback or the compiled contacts failed so far."""
+        if self.error is not None:
+            raise SimulationError(f"a collision callback failed: {self.error!r}") from self.error
+        if self._narrow is not None:
+            self._narrow.check()
 
     # --- goal regions ----------------------------------------------------------------------
     def centre_inside(self, obj: str, region: str) -> bool:
@@ -122,8 +141,8 @@ class RunState:
             self._held.discard((a, b))
             arb.process_collision = True
             self._contact_begins(arb)
-        if self._points is not None:
-            self._points(arb, space, data)
+        if self._narrow is not None:
+            self._narrow(arb, space, data)
 
     def settle_late_contacts(self) -> None:
         """Forget bodies that have moved; drop the pre-solve callback once none is left."""
@@ -132,22 +151,21 @@ class RunState:
         for name in [n for n in self.late if not self._unmoved(n)]:
             del self.late[name]
         if not self.late and not self._held:
-            after = self._points if self._points is not None else pymunk.empty_callback
-            self.world.space.on_collision(SOLID, SOLID, pre_solve=after)
+            self.world.space.on_collision(SOLID, SOLID, pre_solve=pymunk.empty_callback)
+            if self._narrow is not None:
+                self._narrow.install([(SOLID, SOLID)])
 
 
 def set_normal(arb: pymunk.Arbiter, normal: pymunk.Vec2d) -> None:
-    """Replace an arbiter's contact normal, keeping its points."""
-    if _lib is not None:
-        cps = _lib.cpArbiterGetContactPointSet(arb._arbiter)
-        cps.normal = (normal.x, normal.y)
-        _lib.cpArbiterSetContactPointSet(arb._arbiter, _ffi.addressof(cps))
-    else:  # pragma: no cover
-        arb.contact_point_set = pymunk.ContactPointSet(normal, arb.contact_point_set.points)
+    """Replace an arbiter's contact normal, keeping its points (pymunk's ContactPointSet setter
+    would copy point 0 into every point)."""
+    cps = _lib.cpArbiterGetContactPointSet(arb._arbiter)
+    cps.normal = (normal.x, normal.y)
+    _lib.cpArbiterSetContactPointSet(arb._arbiter, _ffi.addressof(cps))
 
 
 def perturb_contact(arb: pymunk.Arbiter, noise: NoiseParams, rng: np.random.Generator,
-                    narrow: OriginalNarrowPhase | None = None) -> None:
+                    narrow: OriginalContacts | None = None) -> None:
     """Noise on a new contact: restitution += TruncNormal(0, sd, lower=-e); normal rotated.
 
     With the original's narrow phase the rotation is handed to it, as it replaces the normal."""

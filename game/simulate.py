@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import lib as _cp  # for stepping the space directly (see _stepper)
 
 from game.contacts import RunState
 from game.goals import distance_functions
@@ -21,12 +22,6 @@ from game.level import Level
 from game.noise import NO_NOISE, NoiseParams, perturb_positions, truncated_normal
 from game.settings import ORIGINAL, WorldSettings
 from game.world import World, body_pose, build_world
-
-try:  # Space.step's Python bookkeeping (deferred adds/removes, post-step callbacks) is unused
-    # here; stepping the Chipmunk space directly gives the same results with less overhead
-    from pymunk._chipmunk import lib as _cp
-except ImportError:  # pragma: no cover
-    _cp = None
 
 
 class Outcome(StrEnum):
@@ -133,6 +128,9 @@ def simulate(
     settings let bodies sleep, a sleeping body counts as still, and the run ends at once when every
     dynamic body sleeps with no goal timer running (a sleeping body keeps its contacts, so one asleep
     inside a goal region keeps its timer).
+
+    Raises ``game.errors.SimulationError`` when the run fails inside the engine (a collision callback
+    raised, or the compiled original contacts reported an error): such a run has no outcome.
     """
     if noise.any and rng is None:
         raise ValueError("a noisy simulation needs rng=numpy.random.Generator")
@@ -176,10 +174,10 @@ def _asleep(bodies: list[pymunk.Body]) -> bool:
 
 
 def _stepper(space: pymunk.Space, dt: float) -> Any:
-    """A no-argument function doing one physics step of ``dt`` on ``space``."""
+    """A no-argument function doing one physics step of ``dt`` on ``space``. (Space.step's Python
+    bookkeeping, deferred adds and removes and post-step callbacks, is unused here: stepping the
+    Chipmunk space directly gives the same results with less overhead.)"""
     space.step(dt)  # the first step through pymunk: it validates the bodies' mass and moment
-    if _cp is None:  # pragma: no cover
-        return lambda: space.step(dt)
     handle, step = space._space, _cp.cpSpaceStep
     return lambda: step(handle, dt)
 
@@ -247,6 +245,7 @@ def _run(
                 step = _stepper(world.space, dt)
             else:
                 step()
+        run.check()
         if run.late:
             run.settle_late_contacts()
         t += frame

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass, field
 
 import pymunk
+from pymunk._chipmunk import ffi as _ffi  # direct Chipmunk calls: pymunk's Python properties cost
+from pymunk._chipmunk import lib as _cp  # several microseconds each
 
 from game import geometry
 from game.level import Ball, Compound, Container, Goal, Level, Poly, Segment
@@ -26,18 +28,10 @@ BLOCKED = 103
 TOOL_NAME = "PLACED"
 TOOL_DENSITY = 1.0
 
-try:  # direct Chipmunk calls: pymunk's Python properties cost several microseconds each
-    from pymunk._chipmunk import ffi as _ffi
-    from pymunk._chipmunk import lib as _cp
-except ImportError:  # pragma: no cover - a pymunk without the cffi module
-    _cp = _ffi = None
 
 
 def body_pose(body: pymunk.Body) -> tuple[float, float, float]:
     """(x, y, angle) of a body, read cheaply (same values as body.position and body.angle)."""
-    if _cp is None:  # pragma: no cover
-        p = body.position
-        return (p.x, p.y, body.angle)
     h = body._body
     v = _cp.cpBodyGetPosition(h)
     return (v.x, v.y, _cp.cpBodyGetAngle(h))
@@ -45,8 +39,6 @@ def body_pose(body: pymunk.Body) -> tuple[float, float, float]:
 
 def point_distance(shape: pymunk.Shape, x: float, y: float) -> float:
     """Signed distance from (x, y) to ``shape`` (negative inside), as Shape.point_query gives it."""
-    if _cp is None:  # pragma: no cover
-        return float(shape.point_query((x, y)).distance)
     return float(_cp.cpShapePointQuery(shape._shape, (x, y), _ffi.NULL))
 
 

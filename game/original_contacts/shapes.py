@@ -1,0 +1,156 @@
+"""Each shape of a built world as chipmunk-js 6.1 sees it: its creation order, vertex order and first box.
+
+The original numbers every shape it creates from 0 (its hash id, which also seeds the contact
+hashes), keeps polygon vertices clockwise in the file's order (container walls in the order its
+loader builds their corners) and indexes some shapes at the origin before their body is placed.
+``shape_specs`` gives the compiled engine exactly that, once per run.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pymunk
+
+from game import geometry
+from game.level import Ball, Compound, Container, Level, Poly
+from game.world import TOOL_NAME, World
+
+CIRCLE, SEGMENT, POLY = 0, 1, 2
+Vec = tuple[float, float]
+# (kind, hash id, body address or None, shape address, sensor, radius, centre, a, b, normal, vertices, planes)
+Spec = tuple[int, int, int | None, int, bool, float, Vec, Vec, Vec, Vec, list[Vec], list[tuple[float, float, float]]]
+
+
+def _address(cdata: Any) -> int:
+    from pymunk._chipmunk import ffi
+
+    return int(ffi.cast("uintptr_t", cdata))
+
+
+def _original_polygons(level: Level | None, world: World, name: str) -> list[list[Vec]] | None:
+    """The world-coordinate polygons of an object in the original's vertex order, or None."""
+    if name == TOOL_NAME:
+        return [list(p) for p in world.tool_polys] if world.tool_polys else None
+    if level is None:
+        return None
+    obj = level.objects.get(name)
+    if isinstance(obj, Poly):
+        return [list(obj.vertices)]
+    if isinstance(obj, Compound):
+        return [list(p) for p in obj.polys]
+    if isinstance(obj, Container):
+        return original_wall_order(obj.points, obj.width / 2.0)
+    return None
+
+
+def _cap(dx: float, dy: float, x: float, y: float, r: float) -> tuple[Vec, Vec]:
+    ang = math.atan2(dy, dx)
+    q = math.pi / 4
+    if -3 * q <= ang <= -q:
+        return (x - r, y), (x + r, y)
+    if q <= ang <= 3 * q:
+        return (x + r, y), (x - r, y)
+    if -q <= ang <= q:
+        return (x, y - r), (x, y + r)
+    return (x, y + r), (x, y - r)
+
+
+def original_wall_order(points: list[tuple[float, float]], r: float) -> list[list[Vec]]:
+    """A container's wall polygons with their corners in the order the original game builds them
+    (the same corners as game.geometry.container_walls; the order decides contact order)."""
+    pts = [(float(x), float(y)) for x, y in points]
+    prev1, prev2 = _cap(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1], pts[0][0], pts[0][1], r)
+    walls = []
+    for i in range(1, len(pts) - 1):
+        px, py = pts[i]
+        am = math.atan2(pts[i - 1][1] - py, pts[i - 1][0] - px)
+        ap = math.atan2(pts[i + 1][1] - py, pts[i + 1][0] - px)
+        an = math.fmod(ap + math.fmod(am - ap, 2 * math.pi) / 2, 2 * math.pi)  # JavaScript's %
+        if an < 0:
+            an += 2 * math.pi
+        dx = r if math.cos(an) >= 0 else -r
+        dy = r if math.sin(an) >= 0 else -r
+        n3, n4 = (px + dx, py + dy), (px - dx, py - dy)
+        if (n3[0] - prev2[0]) * (n4[1] - prev2[1]) - (n3[1] - prev2[1]) * (n4[0] - prev2[0]) > 0:
+            n3, n4 = n4, n3
+        walls.append([prev1, prev2, n3, n4])
+        prev1, prev2 = n4, n3
+    n3, n4 = _cap(pts[-2][0] - pts[-1][0], pts[-2][1] - pts[-1][1], pts[-1][0], pts[-1][1], r)
+    walls.append([prev1, prev2, n3, n4])
+    return walls
+
+
+def _ordered_local(shape: pymunk.Poly, world_poly: list[Vec] | None) -> list[Vec]:
+    """The shape's local vertices (Chipmunk 7 keeps them counter-clockwise from its own start) put
+    in the original's clockwise order, matched through the world-coordinate polygon."""
+    local = [(v.x, v.y) for v in shape.get_vertices()]
+    body = shape.body
+    ox, oy = (0.0, 0.0) if body is None or body.body_type == pymunk.Body.STATIC else body.position
+    if world_poly is None or len(world_poly) != len(local):
+        return local[::-1]
+    out = []
+    for wx, wy in world_poly:
+        out.append(min(local, key=lambda v: (v[0] + ox - wx) ** 2 + (v[1] + oy - wy) ** 2))
+    return out
+
+
+def clockwise_polygon(verts: list[Vec]) -> tuple[list[Vec], list[tuple[float, float, float]]]:
+    """Vertices clockwise (y up), as chipmunk-js 6 requires, and its planes, which point outwards."""
+    if geometry.signed_area(verts) > 0:
+        verts = verts[::-1]
+    planes = []
+    for i, (ax, ay) in enumerate(verts):
+        bx, by = verts[(i + 1) % len(verts)]
+        px, py = -(by - ay), bx - ax  # vperp
+        inv = 1 / math.sqrt(px * px + py * py)
+        nx, ny = px * inv, py * inv
+        planes.append((nx, ny, nx * ax + ny * ay))
+    return list(verts), planes
+
+
+def segment_normal(a: Vec, b: Vec) -> Vec:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    inv = 1 / math.sqrt(dx * dx + dy * dy)
+    return (-(dy * inv), dx * inv)  # vperp(vnormalize(b - a))
+
+
+def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
+    """(spec, positioned) per shape (sensors too) in the original's creation order, which is its hash id.
+
+    positioned: the original indexed it at its body's pose (a ball or polygon, or a static shape);
+    otherwise at the origin, as the original adds the shapes of a compound, container, segment or the
+    tool before it positions their body (see game.late_contacts); the first step re-indexes them."""
+    out: list[tuple[Spec, bool]] = []
+    hashid = -1
+    static = world.space.static_body
+    zero = (0.0, 0.0)
+    for name, shapes in world.shapes.items():
+        polys = _original_polygons(level, world, name)
+        poly_index = 0
+        for s in shapes:
+            hashid += 1  # chipmunk-js numbers every shape it creates from 0 (sensors too)
+            body = None if s.body is None or s.body is static else s.body
+            body_address = None if body is None else _address(body._body)
+            spec: Spec
+            if isinstance(s, pymunk.Circle):
+                spec = (CIRCLE, hashid, body_address, _address(s._shape), s.sensor, s.radius,
+                        (s.offset.x, s.offset.y), zero, zero, zero, [], [])
+            elif isinstance(s, pymunk.Segment):
+                a, b = (s.a.x, s.a.y), (s.b.x, s.b.y)
+                spec = (SEGMENT, hashid, body_address, _address(s._shape), s.sensor, s.radius,
+                        zero, a, b, segment_normal(a, b), [], [])
+            elif isinstance(s, pymunk.Poly):
+                wp = None
+                if not s.sensor:
+                    wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
+                    poly_index += 1
+                verts, planes = clockwise_polygon(_ordered_local(s, wp))
+                spec = (POLY, hashid, body_address, _address(s._shape), s.sensor, 0.0, zero, zero, zero, zero,
+                        verts, planes)
+            else:  # pragma: no cover - build_world makes only these three
+                raise TypeError(f"{name}: unsupported shape {type(s).__name__}")
+            positioned = body is None or isinstance(level.objects.get(name) if level else None, (Ball, Poly))
+            out.append((spec, positioned))
+    return out

@@ -1,0 +1,397 @@
+/* game.original_contacts._native: the Python face of the original's contacts (engine.c). */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stddef.h>
+#include "engine.h"
+
+cpBodyGetPositionFn vt_body_position = NULL;
+cpBodyGetAngleFn vt_body_angle = NULL;
+cpSpaceGetUserDataFn vt_space_user_data = NULL;
+int vt_state_first_collision = -1, vt_state_normal = -1;
+
+typedef struct { PyObject_HEAD Engine *engine; } EngineObject;
+
+static int read_vec(PyObject *o, Vec *v)
+{
+    return PyArg_ParseTuple(o, "dd", &v->x, &v->y);
+}
+
+static void *read_address(PyObject *o)
+{
+    return o == Py_None ? NULL : PyLong_AsVoidPtr(o);
+}
+
+/* a Geom from (kind, hashid, body, shape, sensor, r, c, a, b, n, verts, planes) */
+static Geom *geom_from(PyObject *args)
+{
+    int kind, sensor;
+    long hashid;
+    double r;
+    PyObject *body, *shape, *c, *a, *b, *n, *verts, *planes;
+    if (!PyArg_ParseTuple(args, "ilOOpdOOOOOO", &kind, &hashid, &body, &shape, &sensor, &r, &c, &a, &b, &n,
+                          &verts, &planes))
+        return NULL;
+    if (kind < VT_CIRCLE || kind > VT_POLY) {
+        PyErr_Format(PyExc_ValueError, "unknown shape kind %d", kind);
+        return NULL;
+    }
+    Geom *g = calloc(1, sizeof(Geom));
+    if (!g) { PyErr_NoMemory(); return NULL; }
+    g->kind = kind;
+    g->hashid = hashid;
+    g->sensor = sensor;
+    g->r = r;
+    g->body = read_address(body);
+    g->shape = read_address(shape);
+    if (PyErr_Occurred() || !read_vec(c, &g->c) || !read_vec(a, &g->a) || !read_vec(b, &g->b) || !read_vec(n, &g->n))
+        goto fail;
+    g->tc = g->c; g->ta = g->a; g->tb = g->b; g->tn = g->n;
+    if (kind == VT_POLY) {
+        Py_ssize_t nv = PySequence_Size(verts), np = PySequence_Size(planes);
+        if (nv < 3 || np != nv) {
+            PyErr_SetString(PyExc_ValueError, "a polygon needs at least 3 vertices and one plane per vertex");
+            goto fail;
+        }
+        g->nverts = (int)nv;
+        g->verts = malloc((size_t)nv * sizeof(Vec));
+        g->tverts = malloc((size_t)nv * sizeof(Vec));
+        g->planes = malloc((size_t)nv * sizeof(Plane));
+        g->tplanes = malloc((size_t)nv * sizeof(Plane));
+        if (!g->verts || !g->tverts || !g->planes || !g->tplanes) { PyErr_NoMemory(); goto fail; }
+        for (Py_ssize_t i = 0; i < nv; i++) {
+            PyObject *v = PySequence_GetItem(verts, i), *p = PySequence_GetItem(planes, i);
+            int ok = v && p && read_vec(v, &g->verts[i])
+                     && PyArg_ParseTuple(p, "ddd", &g->planes[i].nx, &g->planes[i].ny, &g->planes[i].d);
+            Py_XDECREF(v);
+            Py_XDECREF(p);
+            if (!ok) goto fail;
+            g->tverts[i] = g->verts[i];
+            g->tplanes[i] = g->planes[i];
+        }
+    }
+    return g;
+fail:
+    free(g->verts); free(g->tverts); free(g->planes); free(g->tplanes); free(g);
+    return NULL;
+}
+
+static int ensure_bound(void)
+{
+    if (vt_body_position && vt_body_angle && vt_space_user_data) return 0;
+    PyErr_SetString(PyExc_RuntimeError, "game.original_contacts._native.bind() was not called");
+    return -1;
+}
+
+static PyObject *engine_error(Engine *e)
+{
+    if (!e->error[0]) Py_RETURN_NONE;
+    return PyUnicode_FromString(e->error);
+}
+
+/* --- Engine ------------------------------------------------------------------------------ */
+
+static int Engine_init(EngineObject *self, PyObject *args, PyObject *kwds)
+{
+    static char *names[] = {"dt", "slop", "bias_coef", "persistence", NULL};
+    double dt, slop, bias_coef;
+    long persistence;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "dddl", names, &dt, &slop, &bias_coef, &persistence)) return -1;
+    if (self->engine) { PyErr_SetString(PyExc_RuntimeError, "Engine initialised twice"); return -1; }
+    self->engine = vt_engine_new(dt, slop, bias_coef, persistence);
+    if (!self->engine) { PyErr_NoMemory(); return -1; }
+    return 0;
+}
+
+static void Engine_dealloc(EngineObject *self)
+{
+    vt_engine_free(self->engine);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyObject *Engine_add(EngineObject *self, PyObject *args)
+{
+    PyObject *spec;
+    int positioned;
+    if (!PyArg_ParseTuple(args, "O!p", &PyTuple_Type, &spec, &positioned)) return NULL;
+    if (ensure_bound()) return NULL;
+    Geom *g = geom_from(spec);
+    if (!g) return NULL;
+    if (vt_engine_add_geom(self->engine, g, positioned)) {
+        PyErr_Format(PyExc_MemoryError, "%s", self->engine->error);
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+static Geom *find_box(Engine *e, long hashid)
+{
+    for (int i = 0; i < e->ngeoms; i++)
+        if (e->geoms[i]->hashid == hashid && e->geoms[i]->kind == VT_BOX) return e->geoms[i];
+    return NULL;
+}
+
+static PyObject *Engine_add_box(EngineObject *self, PyObject *args)
+{
+    long hashid;
+    int is_static;
+    double l, b, r, t;
+    if (!PyArg_ParseTuple(args, "lpdddd", &hashid, &is_static, &l, &b, &r, &t)) return NULL;
+    Geom *g = calloc(1, sizeof(Geom));
+    if (!g) return PyErr_NoMemory();
+    g->kind = VT_BOX;
+    g->hashid = hashid;
+    g->body = is_static ? NULL : (void *)self;  /* any non-NULL marker: boxes are never cached */
+    g->bb_l = l; g->bb_b = b; g->bb_r = r; g->bb_t = t;
+    if (vt_engine_add_geom(self->engine, g, 1)) {
+        PyErr_Format(PyExc_MemoryError, "%s", self->engine->error);
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *Engine_set_box(EngineObject *self, PyObject *args)
+{
+    long hashid;
+    double l, b, r, t;
+    if (!PyArg_ParseTuple(args, "ldddd", &hashid, &l, &b, &r, &t)) return NULL;
+    Geom *g = find_box(self->engine, hashid);
+    if (!g) return PyErr_Format(PyExc_KeyError, "no box %ld", hashid);
+    g->bb_l = l; g->bb_b = b; g->bb_r = r; g->bb_t = t;
+    Py_RETURN_NONE;
+}
+
+static PyObject *raw_pairs(Engine *e)
+{
+    PyObject *out = PyList_New(0);
+    for (int i = 0; out && i + 1 < e->nraw; i += 2) {
+        PyObject *pair = Py_BuildValue("(ll)", e->raw[i], e->raw[i + 1]);
+        if (!pair || PyList_Append(out, pair)) { Py_XDECREF(pair); Py_CLEAR(out); break; }
+        Py_DECREF(pair);
+    }
+    e->nraw = 0;
+    return out;
+}
+
+static PyObject *Engine_tree_query(EngineObject *self, PyObject *unused)
+{
+    (void)unused;
+    Engine *e = self->engine;
+    e->record_raw = 1;
+    e->nraw = 0;
+    int rc = vt_engine_tree_query(e);
+    e->record_raw = 0;
+    if (rc) return PyErr_NoMemory();
+    return raw_pairs(e);
+}
+
+static PyObject *Engine_prepare(EngineObject *self, PyObject *unused)
+{
+    (void)unused;
+    Engine *e = self->engine;
+    if (ensure_bound()) return NULL;
+    e->record_raw = 1;
+    e->nraw = 0;
+    vt_engine_prepare(e);
+    e->record_raw = 0;
+    return raw_pairs(e);
+}
+
+static PyObject *Engine_pre_solve(EngineObject *self, PyObject *arg)
+{
+    void *arb = PyLong_AsVoidPtr(arg);
+    if (!arb) { if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "NULL arbiter"); return NULL; }
+    if (ensure_bound()) return NULL;
+    vt_engine_pre_solve(self->engine, arb);
+    Py_RETURN_NONE;
+}
+
+static PyObject *Engine_rotate_next(EngineObject *self, PyObject *args)
+{
+    PyObject *address;
+    double angle;
+    if (!PyArg_ParseTuple(args, "Od", &address, &angle)) return NULL;
+    void *arb = PyLong_AsVoidPtr(address);
+    if (!arb) { if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "NULL arbiter"); return NULL; }
+    if (vt_engine_rotate_next(self->engine, arb, angle)) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
+static PyObject *Engine_fail(EngineObject *self, PyObject *arg)
+{
+    const char *message = PyUnicode_AsUTF8(arg);
+    if (!message) return NULL;
+    vt_engine_fail(self->engine, message);
+    Py_RETURN_NONE;
+}
+
+static PyObject *Engine_get_address(EngineObject *self, void *closure)
+{
+    (void)closure;
+    return PyLong_FromVoidPtr(self->engine);
+}
+
+static PyObject *Engine_get_error(EngineObject *self, void *closure)
+{
+    (void)closure;
+    return engine_error(self->engine);
+}
+
+static PyObject *Engine_get_step(EngineObject *self, void *closure)
+{
+    (void)closure;
+    return PyLong_FromLong(self->engine->step);
+}
+
+static PyMethodDef Engine_methods[] = {
+    {"add", (PyCFunction)Engine_add, METH_VARARGS,
+     "add(spec, positioned): a shape (kind, hashid, body, shape, sensor, r, c, a, b, n, verts, planes), in the "
+     "original's creation order; positioned: indexed at its body's pose, else at the origin"},
+    {"add_box", (PyCFunction)Engine_add_box, METH_VARARGS, "add_box(hashid, static, l, b, r, t): a bare box (tests)"},
+    {"set_box", (PyCFunction)Engine_set_box, METH_VARARGS, "set_box(hashid, l, b, r, t): move a bare box (tests)"},
+    {"tree_query", (PyCFunction)Engine_tree_query, METH_NOARGS,
+     "re-index the tree and return the pairs it reports, as (hash id, hash id) (tests)"},
+    {"prepare", (PyCFunction)Engine_prepare, METH_NOARGS,
+     "this step's broad phase now (once per step); the raw pairs the tree reported, as hash ids (tests)"},
+    {"pre_solve", (PyCFunction)Engine_pre_solve, METH_O, "pre_solve(arbiter address): the collision pre-solve"},
+    {"rotate_next", (PyCFunction)Engine_rotate_next, METH_VARARGS,
+     "rotate_next(arbiter address, angle): rotate that arbiter's normal this step (collision noise)"},
+    {"fail", (PyCFunction)Engine_fail, METH_O, "fail(message): mark the run as failed (its first error is kept)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyGetSetDef Engine_getset[] = {
+    {"address", (getter)Engine_get_address, NULL, "the engine's address (the space's user data)", NULL},
+    {"error", (getter)Engine_get_error, NULL, "the first error of the run, or None", NULL},
+    {"step", (getter)Engine_get_step, NULL, "steps completed", NULL},
+    {NULL, NULL, NULL, NULL, NULL},
+};
+
+static PyTypeObject EngineType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "game.original_contacts._native.Engine",
+    .tp_basicsize = sizeof(EngineObject),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "The original engine's broad and narrow phase for one run (see engine.c).",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Engine_init,
+    .tp_dealloc = (destructor)Engine_dealloc,
+    .tp_methods = Engine_methods,
+    .tp_getset = Engine_getset,
+};
+
+/* --- module functions --------------------------------------------------------------------- */
+
+static PyObject *bind(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *pos, *angle, *user_data;
+    int first, normal;
+    if (!PyArg_ParseTuple(args, "OOOii", &pos, &angle, &user_data, &first, &normal)) return NULL;
+    void *p = PyLong_AsVoidPtr(pos), *a = PyLong_AsVoidPtr(angle), *u = PyLong_AsVoidPtr(user_data);
+    if (PyErr_Occurred()) return NULL;
+    if (!p || !a || !u) { PyErr_SetString(PyExc_ValueError, "bind() needs three function addresses"); return NULL; }
+    vt_body_position = (cpBodyGetPositionFn)p;
+    vt_body_angle = (cpBodyGetAngleFn)a;
+    vt_space_user_data = (cpSpaceGetUserDataFn)u;
+    vt_state_first_collision = first;
+    vt_state_normal = normal;
+    Py_RETURN_NONE;
+}
+
+#define FIELD(st, f) Py_BuildValue("(sn)", #f, (Py_ssize_t)offsetof(struct st, f))
+
+static PyObject *struct_layout(const char *name, Py_ssize_t size, PyObject **fields, int n)
+{
+    PyObject *d = PyDict_New();
+    for (int i = 0; d && i < n; i++) {
+        if (!fields[i]) { Py_CLEAR(d); break; }
+        PyObject *k = PyTuple_GetItem(fields[i], 0), *v = PyTuple_GetItem(fields[i], 1);
+        if (PyDict_SetItem(d, k, v)) Py_CLEAR(d);
+    }
+    for (int i = 0; i < n; i++) Py_XDECREF(fields[i]);
+    if (!d) return NULL;
+    return Py_BuildValue("(snN)", name, size, d);
+}
+
+static PyObject *layout(PyObject *self, PyObject *unused)
+{
+    (void)self; (void)unused;
+    PyObject *arb[] = {
+        FIELD(cpArbiter, e), FIELD(cpArbiter, u), FIELD(cpArbiter, surface_vr), FIELD(cpArbiter, a),
+        FIELD(cpArbiter, b), FIELD(cpArbiter, body_a), FIELD(cpArbiter, body_b), FIELD(cpArbiter, count),
+        FIELD(cpArbiter, contacts), FIELD(cpArbiter, n), FIELD(cpArbiter, state), FIELD(cpArbiter, processCollision),
+    };
+    PyObject *con[] = {
+        FIELD(cpContact, r1), FIELD(cpContact, r2), FIELD(cpContact, nMass), FIELD(cpContact, tMass),
+        FIELD(cpContact, bounce), FIELD(cpContact, jnAcc), FIELD(cpContact, jtAcc), FIELD(cpContact, jBias),
+        FIELD(cpContact, bias), FIELD(cpContact, hash),
+    };
+    PyObject *a = struct_layout("cpArbiter", sizeof(struct cpArbiter), arb, (int)(sizeof arb / sizeof *arb));
+    PyObject *c = struct_layout("cpContact", sizeof(struct cpContact), con, (int)(sizeof con / sizeof *con));
+    if (!a || !c) { Py_XDECREF(a); Py_XDECREF(c); return NULL; }
+    return Py_BuildValue("[NN]", a, c);
+}
+
+static PyObject *decode_hash(uint64_t h)
+{
+    if (!h) return PyLong_FromLong(0);
+    return Py_BuildValue("(ll)", (long)(h >> 32) - 1, (long)(uint32_t)h);
+}
+
+static PyObject *collide(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *sa, *sb;
+    if (!PyArg_ParseTuple(args, "O!O!", &PyTuple_Type, &sa, &PyTuple_Type, &sb)) return NULL;
+    Geom *a = geom_from(sa);
+    if (!a) return NULL;
+    Geom *b = geom_from(sb);
+    PyObject *out = NULL;
+    Contacts contacts = {NULL, 0, 0};
+    if (b) {
+        if (a->kind > b->kind) PyErr_SetString(PyExc_ValueError, "collide(a, b) needs a's kind <= b's");
+        else if (vt_collide(a, b, &contacts)) PyErr_NoMemory();
+        else out = PyList_New(0);
+        for (int i = 0; out && i < contacts.count; i++) {
+            Contact *c = &contacts.items[i];
+            PyObject *item = Py_BuildValue("(dddddN)", c->x, c->y, c->nx, c->ny, c->dist, decode_hash(c->hash));
+            if (!item || PyList_Append(out, item)) Py_CLEAR(out);
+            Py_XDECREF(item);
+        }
+    }
+    free(contacts.items);
+    Geom *gs[2] = {a, b};
+    for (int i = 0; i < 2; i++)
+        if (gs[i]) { free(gs[i]->verts); free(gs[i]->tverts); free(gs[i]->planes); free(gs[i]->tplanes); free(gs[i]); }
+    return out;
+}
+
+static PyMethodDef module_methods[] = {
+    {"bind", bind, METH_VARARGS,
+     "bind(cpBodyGetPosition, cpBodyGetAngle, cpSpaceGetUserData, FIRST_COLLISION, NORMAL): pymunk's functions"},
+    {"layout", layout, METH_NOARGS, "[(struct, size, {field: offset})] of the Chipmunk structs this module touches"},
+    {"collide", collide, METH_VARARGS, "collide(spec_a, spec_b): chipmunk-js's contacts of two shapes as given"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "game.original_contacts._native",
+    "chipmunk-js 6.1's broad and narrow phase in C, run inside pymunk's Chipmunk 7 step.", -1, module_methods,
+    NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__native(void)
+{
+    if (PyType_Ready(&EngineType) < 0) return NULL;
+    PyObject *m = PyModule_Create(&module);
+    if (!m) return NULL;
+    Py_INCREF(&EngineType);
+    if (PyModule_AddObject(m, "Engine", (PyObject *)&EngineType) < 0
+        || PyModule_AddObject(m, "COLLISION_PRE_SOLVE", PyLong_FromVoidPtr((void *)vt_collision_pre_solve)) < 0
+        || PyModule_AddObject(m, "HOOK_PRE_SOLVE", PyLong_FromVoidPtr((void *)vt_hook_pre_solve)) < 0
+        || PyModule_AddObject(m, "HOOK_POST_SOLVE", PyLong_FromVoidPtr((void *)vt_hook_post_solve)) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}
