@@ -43,7 +43,7 @@ from game import NoiseParams, Placement, simulate  # noqa: E402
 from game.legality import check_placement  # noqa: E402
 from game.level import Level  # noqa: E402
 from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
-from game.simulate import _stepper, no_action_distance  # noqa: E402
+from game.simulate import frame_stepper, no_action_distance  # noqa: E402
 from game.world import build_world  # noqa: E402
 
 MODEL = ModelParams()
@@ -124,14 +124,13 @@ def noisy_rates(level: Level, reps: int) -> dict[str, Any]:
 
 def overhead(level: Level, p: Placement, reps: int) -> tuple[float, float, float]:
     frames = round(ORIGINAL.max_time / ORIGINAL.frame)
-    steps = frames * ORIGINAL.steps_per_frame
     bare, full = [], []
     for _ in range(reps):
         world = build_world(level, ORIGINAL, tool=(p.tool, p.x, p.y))
         t0 = time.process_time()
-        step = _stepper(world.space, ORIGINAL.substep)  # Chipmunk's step, called as simulate calls it
-        for _ in range(steps - 1):
-            step()
+        step_frame = frame_stepper(world.space, ORIGINAL.substep, ORIGINAL.steps_per_frame)  # as simulate steps
+        for _ in range(frames):
+            step_frame()
         bare.append(time.process_time() - t0)
         t0 = time.process_time()
         simulate(level, p, record_every=1)

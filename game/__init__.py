@@ -11,14 +11,17 @@ drawing library. Everything else in vtlab (server, browser client, model, analys
 from game.legality import Legality, check_placement
 from game.level import Level, LevelError, json_schema, load_level, load_levels, parse_level
 from game.noise import MODEL_DEFAULT, NO_NOISE, NoiseParams
-from game.settings import ENGINE_VERSION, ORIGINAL, WorldSettings
+from game.settings import CHIPMUNK7_CONTACTS, DEFAULT, ENGINE_VERSION, ORIGINAL, ORIGINAL_ENGINE, WorldSettings
 from game.simulate import Outcome, Placement, Result, Trajectory, no_action_distance, simulate
 
 __all__ = [
+    "CHIPMUNK7_CONTACTS",
+    "DEFAULT",
     "ENGINE_VERSION",
     "MODEL_DEFAULT",
     "NO_NOISE",
     "ORIGINAL",
+    "ORIGINAL_ENGINE",
     "Legality",
     "Level",
     "LevelError",

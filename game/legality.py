@@ -15,7 +15,7 @@ import pymunk
 
 from game.geometry import capsule_polygon_separation, polygon_separation
 from game.level import Level
-from game.settings import ORIGINAL
+from game.settings import DEFAULT
 from game.world import World, build_world, tool_polygons
 
 _CACHE: OrderedDict[str, World] = OrderedDict()
@@ -34,7 +34,7 @@ def _scene(level: Level) -> World:
     key = level.content_hash
     world = _CACHE.get(key)
     if world is None:
-        world = build_world(level, ORIGINAL)
+        world = build_world(level, DEFAULT)
         _CACHE[key] = world
         if len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)

@@ -1,7 +1,8 @@
-"""Engine settings: the stepping, clocks and solver parameters of a run, as a frozen value.
+"""Engine settings: the stepping, clocks, solver parameters and contact handling of a run, as a frozen value.
 
-The defaults are the semantics of the original browser game (chipmunk-js 6.1), in which the
-published human data were recorded. Every attempt stored by vtlab carries ``as_dict()`` of the
+The defaults are the original browser game and its engine (chipmunk-js 6.1), in which the published
+human data were recorded: ``ORIGINAL_ENGINE``. ``CHIPMUNK7_CONTACTS`` keeps everything but the
+contacts, which it leaves to Chipmunk 7. Every attempt stored by vtlab carries ``as_dict()`` of the
 settings it was simulated with, so any row can be re-simulated later.
 """
 
@@ -33,15 +34,15 @@ class WorldSettings:
     gravity:      overrides the level's gravity when set (units/s^2, pointing down).
     iterations, collision_slop, collision_bias, collision_persistence: Chipmunk's solver defaults.
     sleep_time_threshold: bodies never sleep by default (the browser engine had no sleeping).
-    late_static_contacts: reproduce the original engine's late contacts (game.broadphase): a ball
+    late_static_contacts: reproduce the original engine's late contacts (game.late_contacts): a ball
                   or polygon that starts at rest does not touch some of the static shapes under
                   it until it first moves. False = Chipmunk 7's behaviour (touch from the start).
-    original_narrow_phase: the original engine's broad and narrow phase (game.bbtree,
-                  game.narrow_phase): every solid contact is the one chipmunk-js 6.1 generates
-                  (every penetrating vertex of a polygon pair, at the pair's depth, matched from
-                  step to step by the original's hashes) and the solver visits them in the
-                  original's order. Follows the original step by step (docs/fidelity.md) at about
-                  ten times the cost, so off in ORIGINAL; FAITHFUL turns it on.
+    original_narrow_phase: the original engine's broad and narrow phase (game.original_contacts):
+                  every solid contact is the one chipmunk-js 6.1 generates (every penetrating
+                  vertex of a polygon pair, at the pair's depth, matched from step to step by the
+                  original's hashes) and the solver visits them in the original's order. Follows
+                  the original step by step (docs/fidelity.md). False = Chipmunk 7's own contact
+                  handling (the CHIPMUNK7_CONTACTS preset).
     """
 
     frame: float = 0.1
@@ -56,7 +57,7 @@ class WorldSettings:
     collision_persistence: int = 3
     sleep_time_threshold: float = math.inf
     late_static_contacts: bool = True
-    original_narrow_phase: bool = False
+    original_narrow_phase: bool = True
 
     def __post_init__(self) -> None:
         if not (self.frame > 0 and self.substep > 0 and self.max_time > 0):
@@ -87,14 +88,27 @@ class WorldSettings:
         # an earlier, partial attempt at the original's contacts (replaced by original_narrow_phase);
         # recorded attempts always had it off, and off it changed nothing
         d.pop("original_contact_points", None)
+        # settings recorded before original_narrow_phase existed ran Chipmunk 7's contacts, whatever the
+        # default is now
+        d.setdefault("original_narrow_phase", False)
         if d.get("sleep_time_threshold") is None:
             d["sleep_time_threshold"] = math.inf
         return cls(**d)
 
 
-ORIGINAL = WorldSettings()
-"""The original browser game's semantics (the default everywhere)."""
+ORIGINAL_ENGINE = WorldSettings()
+"""The original browser game, engine included (the default everywhere): its clock, stepping and solver
+settings, and chipmunk-js 6.1's broad and narrow phase (game.original_contacts), which follows the original
+engine step by step and reproduces the published human outcomes (docs/fidelity.md)."""
 
-FAITHFUL = ORIGINAL.with_(original_narrow_phase=True)
-"""ORIGINAL plus the original engine's broad and narrow phase (game.narrow_phase): follows the
-original browser engine step by step, at many times the cost (see docs/fidelity.md)."""
+CHIPMUNK7_CONTACTS = ORIGINAL_ENGINE.with_(original_narrow_phase=False)
+"""The original game's clock, stepping and solver settings on Chipmunk 7's own contact handling: not the
+original engine (it parts from it within seconds in most scenes), kept as an option."""
+
+DEFAULT = ORIGINAL_ENGINE
+"""What every caller gets unless it asks for another preset."""
+
+# The presets' former names, for code and records written against them: ORIGINAL was the original game's
+# semantics on Chipmunk 7's contacts (not the original engine), FAITHFUL the original engine.
+ORIGINAL = CHIPMUNK7_CONTACTS
+FAITHFUL = ORIGINAL_ENGINE

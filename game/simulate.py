@@ -7,20 +7,22 @@ are the same call with ``noise=`` and ``rng=``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk import lib as _cp  # for stepping the space directly (see _stepper)
+from pymunk._chipmunk import ffi as _ffi
 
 from game.contacts import RunState
 from game.goals import distance_functions
 from game.legality import check_placement
 from game.level import Level
 from game.noise import NO_NOISE, NoiseParams, perturb_positions, truncated_normal
-from game.settings import ORIGINAL, WorldSettings
+from game.original_contacts._native import step_space
+from game.settings import DEFAULT, WorldSettings
 from game.world import World, body_pose, build_world
 
 
@@ -95,7 +97,7 @@ class Result:
 _BASELINES: dict[tuple[str, WorldSettings], float] = {}
 
 
-def no_action_distance(level: Level, settings: WorldSettings = ORIGINAL) -> float:
+def no_action_distance(level: Level, settings: WorldSettings = DEFAULT) -> float:
     """Smallest distance of the targets to the goal over a noiseless run without a tool (cached)."""
     key = (level.content_hash, settings)
     if key not in _BASELINES:
@@ -108,7 +110,7 @@ def simulate(
     level: Level,
     placement: Placement | None,
     *,
-    settings: WorldSettings = ORIGINAL,
+    settings: WorldSettings = DEFAULT,
     noise: NoiseParams = NO_NOISE,
     rng: np.random.Generator | None = None,
     record_every: int = 1,
@@ -173,13 +175,23 @@ def _asleep(bodies: list[pymunk.Body]) -> bool:
     return True
 
 
-def _stepper(space: pymunk.Space, dt: float) -> Any:
-    """A no-argument function doing one physics step of ``dt`` on ``space``. (Space.step's Python
-    bookkeeping, deferred adds and removes and post-step callbacks, is unused here: stepping the
-    Chipmunk space directly gives the same results with less overhead.)"""
-    space.step(dt)  # the first step through pymunk: it validates the bodies' mass and moment
-    handle, step = space._space, _cp.cpSpaceStep
-    return lambda: step(handle, dt)
+def frame_stepper(space: pymunk.Space, dt: float, n: int) -> Callable[[], None]:
+    """A no-argument function doing one frame, ``n`` physics steps of ``dt``, on ``space``.
+
+    Space.step's Python bookkeeping (deferred adds and removes, post-step callbacks) is unused here:
+    the steps are Chipmunk's own, called from C in one go, with the same results. The very first
+    step goes through pymunk, which validates the bodies' mass and moment."""
+    address = int(_ffi.cast("uintptr_t", space._space))
+    first = [True]
+
+    def step_frame() -> None:
+        if first[0]:
+            first[0] = False
+            space.step(dt)
+            step_space(address, dt, n - 1)
+        else:
+            step_space(address, dt, n)
+    return step_frame
 
 
 def _build(level: Level, placement: Placement | None, settings: WorldSettings, noise: NoiseParams,
@@ -237,14 +249,10 @@ def _run(
     k = 0
     success_time: float | None = None
     still_since: float | None = None
-    step: Any = None
+    step_frame = frame_stepper(world.space, dt, n_sub)
     while True:
         run.time += frame  # the original advances its clock before the frame's physics
-        for _ in range(n_sub):
-            if step is None:
-                step = _stepper(world.space, dt)
-            else:
-                step()
+        step_frame()
         run.check()
         if run.late:
             run.settle_late_contacts()

@@ -3,7 +3,8 @@
     {"error": {"code": "too_early", "message": "...", "detail": {...}}}
 
 ``ApiError`` is raised by services and routes; Starlette's HTTP errors, request validation errors, oversized
-bodies and any unexpected exception are all turned into the same shape (tests check every one).
+bodies, a simulation that failed inside the engine (``game.errors.SimulationError``: logged, nothing recorded) and
+any unexpected exception are all turned into the same shape (tests check every one).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from game.errors import SimulationError
 
 log = logging.getLogger("vtlab.server")
 
@@ -94,6 +97,12 @@ def install_error_handlers(app: FastAPI) -> None:
             return error_response(400, "invalid_json", "the request body is not valid JSON", {})
         message, items = _validation_message(errors)
         return error_response(422, "validation_error", message, {"errors": items})
+
+    @app.exception_handler(SimulationError)
+    async def _simulation(request: Request, exc: SimulationError) -> JSONResponse:
+        log.error("simulation failed on %s %s: %s", request.method, request.url.path, exc)
+        return error_response(500, "simulation_failed",
+                              "the simulation failed inside the physics engine; nothing was recorded", {})
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -13,7 +13,7 @@
     time_limit_s: 120             # per level, kept by the server's clock
     completion_codes: {completed: C0DE, declined: N0C0NSENT}
     redirect_url: https://app.prolific.com/submissions/complete?cc={code}
-    engine: original              # optional: the physics of the authoritative runs (see ENGINES)
+    engine: original_engine       # optional: the physics of the authoritative runs (see ENGINES)
 
 Levels are loaded by id from the levels folder (``<levels_dir>/<id>.json``).
 """
@@ -30,15 +30,25 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from game.level import LEVEL_ID_PATTERN, Level, LevelError, load_level
-from game.settings import FAITHFUL, ORIGINAL, WorldSettings
+from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings
 
 LevelId = Annotated[str, Field(pattern=LEVEL_ID_PATTERN)]
 
-ENGINES: dict[str, WorldSettings] = {"original": ORIGINAL, "faithful": FAITHFUL}
-"""The ``engine`` choices: ``original`` is the original game's clock, stepping and solver settings on Chipmunk 7's
-own contacts (a few ms of CPU per placement); ``faithful`` adds the original chipmunk-js 6.1 broad and narrow
-phase, which reproduces the recorded human data's outcomes at 30-45 times the CPU (docs/server.md)."""
-EngineName = Literal["original", "faithful"]
+ENGINES: dict[str, WorldSettings] = {"original_engine": ORIGINAL_ENGINE, "chipmunk7_contacts": CHIPMUNK7_CONTACTS}
+"""The ``engine`` choices: ``original_engine`` (the default) is the original browser game with its engine's
+broad and narrow phase (chipmunk-js 6.1), which reproduces the recorded human data's outcomes;
+``chipmunk7_contacts`` keeps the original game's clock, stepping and solver settings but leaves the contacts to
+Chipmunk 7 (docs/server.md, docs/fidelity.md)."""
+EngineName = Literal["original_engine", "chipmunk7_contacts"]
+
+ENGINE_ALIASES: dict[str, EngineName] = {"faithful": "original_engine", "original": "chipmunk7_contacts"}
+"""The engines' former names, which experiment files written before the rename still use."""
+
+DEFAULT_ENGINE: EngineName = "original_engine"
+
+# the hash of an experiment names its engine as the files before the rename did, so that a file keeps its hash
+# whichever name it uses: Chipmunk 7's contacts (the former default) are left out, the original engine is "faithful"
+_HASHED_ENGINE = {"original_engine": "faithful"}
 
 
 class ExperimentError(ValueError):
@@ -68,14 +78,18 @@ class ExperimentDef(BaseModel):
     time_limit_s: Annotated[float, Field(gt=0, le=3600, allow_inf_nan=False)] = 120.0
     completion_codes: CompletionCodes
     redirect_url: str | None = None
-    engine: EngineName = "original"
+    engine: EngineName = DEFAULT_ENGINE
 
     @field_validator("engine", mode="before")
     @classmethod
     def _engine(cls, v: object) -> object:
+        if isinstance(v, str) and v in ENGINE_ALIASES:
+            return ENGINE_ALIASES[v]
         if not isinstance(v, str) or v not in ENGINES:
             choices = " or ".join(repr(k) for k in ENGINES)
-            raise ValueError(f"must be {choices} (the physics engine of the server's runs), got {v!r}")
+            former = " or ".join(f"{old!r} for {new!r}" for old, new in ENGINE_ALIASES.items())
+            raise ValueError(f"must be {choices} (the physics engine of the server's runs; formerly {former}), "
+                             f"got {v!r}")
         return v
 
     @field_validator("redirect_url")
@@ -142,6 +156,17 @@ def parse_definition(data: Any, source: str) -> ExperimentDef:
         raise ExperimentError("\n".join(lines)) from None
 
 
+def _hashed_json(definition: ExperimentDef) -> str:
+    """The definition as its hash reads it. Chipmunk 7's contacts are left out, as when they were the
+    default and the option did not exist yet, and the original engine is named as before the rename: an
+    experiment keeps the hash its sessions were recorded under, whichever name its file uses. (A file that
+    names no engine ran Chipmunk 7's contacts then and runs the original engine now: its hash changes.)"""
+    if definition.engine == "chipmunk7_contacts":
+        return definition.model_dump_json(exclude={"engine"})
+    # model_copy does not validate, so the former name can stand in for the hash
+    return definition.model_copy(update={"engine": _HASHED_ENGINE[definition.engine]}).model_dump_json()
+
+
 def load_experiment(path: str | Path, levels_dir: str | Path) -> Experiment:
     """Read an experiment file (``.yaml``/``.yml``/``.json``) and load its levels from ``levels_dir``."""
     p, ldir = Path(path), Path(levels_dir)
@@ -167,10 +192,7 @@ def load_experiment(path: str | Path, levels_dir: str | Path) -> Experiment:
             problems.append(str(exc))
     if problems:
         raise ExperimentError("\n".join(problems))
-    # the default engine is left out, so an experiment that does not name one keeps the hash it had before the
-    # option existed (sessions already recorded under it stay comparable by hash)
-    exclude = {"engine"} if definition.engine == "original" else None
-    digest = hashlib.sha256(definition.model_dump_json(exclude=exclude).encode())
+    digest = hashlib.sha256(_hashed_json(definition).encode())
     for lid in sorted(levels):
         digest.update(levels[lid].content_hash.encode())
     return Experiment(definition, levels, digest.hexdigest(), str(p))

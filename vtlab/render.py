@@ -14,7 +14,7 @@ import pymunk
 from PIL import Image, ImageColor, ImageDraw, ImageFont
 
 from game.level import Color, Container, Goal, Level
-from game.settings import ORIGINAL
+from game.settings import DEFAULT
 from game.simulate import Placement, Result, simulate
 from game.world import TOOL_NAME, World, add_tool, build_world
 
@@ -135,7 +135,7 @@ def render_level(
     is drawn where it was asked for, without a simulation, and its result says why.
     """
     canvas = _Canvas(level, size)
-    world = build_world(level, ORIGINAL)
+    world = build_world(level, DEFAULT)
     result: Result | None = None
     if placement is None:
         _draw_regions(canvas, level, world)

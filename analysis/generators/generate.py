@@ -28,7 +28,7 @@ from analysis.generators.roles import Scene, analyse
 from analysis.generators.strategy import find_solution
 from analysis.generators.templates import Template, vary
 from game.level import Level, LevelError, parse_level, write_level
-from game.settings import ENGINE_VERSION, ORIGINAL
+from game.settings import DEFAULT, ENGINE_VERSION
 from game.simulate import simulate
 from game.world import build_world
 
@@ -71,7 +71,7 @@ def overlaps(level: Level, tolerance: float = OVERLAP_TOLERANCE) -> set[tuple[st
     A draw is compared with its base level: pairs that overlap in the base (walls meeting at a
     corner, a static structure built from overlapping pieces) are allowed, any new pair is not.
     """
-    world = build_world(level, ORIGINAL)
+    world = build_world(level, DEFAULT)
     found: set[tuple[str, str]] = set()
     for name, shapes in world.shapes.items():
         for s in shapes:

@@ -16,7 +16,7 @@ import pymunk
 
 from analysis.generators.transform import bbox
 from game.level import AnyInGoal, Level, ManyInGoal, SpecificInGoal, SpecificTouch
-from game.settings import ORIGINAL
+from game.settings import DEFAULT
 from game.world import World, build_world
 
 # Two objects closer than this (world units) count as touching: resting contacts in an authored
@@ -136,7 +136,7 @@ def analyse(level: Level) -> Scene:
         if not level.is_dynamic(n) and ((x1 - x0) >= FRAME_SPAN * w or (y1 - y0) >= FRAME_SPAN * h)
     }
     scene = Scene(level, boxes, set(level.dynamic_names()), frame)
-    _find_contacts(scene, build_world(level, ORIGINAL))
+    _find_contacts(scene, build_world(level, DEFAULT))
     return scene
 
 

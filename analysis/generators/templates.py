@@ -29,7 +29,7 @@ from analysis.generators import transform as tf
 from analysis.generators.roles import Scene
 from analysis.generators.strategy import Region, Strategy
 from game.level import Level, LevelError, load_level, parse_level
-from game.settings import ORIGINAL
+from game.settings import DEFAULT
 from game.world import build_world
 
 Range = tuple[float, float]
@@ -160,7 +160,7 @@ def _lift_clear(data: dict[str, Any], scene: Scene) -> None:
         level = parse_level(data, "<draw>")
     except LevelError:
         return
-    world = build_world(level, ORIGINAL)
+    world = build_world(level, DEFAULT)
     for name in scene.targets:
         obj = data["objects"][name]
         if obj["type"] != "Ball" or name not in world.bodies:

@@ -29,7 +29,7 @@ from gymnasium import spaces
 
 from analysis.rl.raster import render_scene, render_tools
 from game.level import Level, load_levels
-from game.settings import ORIGINAL, WorldSettings
+from game.settings import DEFAULT, WorldSettings
 from game.simulate import Outcome, Placement, Result, simulate
 
 ILLEGAL_REWARD = -10.0
@@ -66,7 +66,7 @@ class VirtualToolsEnv(gym.Env[dict[str, np.ndarray], dict[str, Any]]):
         levels: Sequence[Level] | str | Path,
         scene_size: int = 84,
         tool_size: int = 32,
-        settings: WorldSettings = ORIGINAL,
+        settings: WorldSettings = DEFAULT,
         no_effect_tolerance: float = NO_EFFECT_TOLERANCE,
         stop_at_rest: float = 1.0,
         render_mode: str | None = None,

@@ -60,10 +60,10 @@ def check(native_layout: list[tuple[str, int, dict[str, int]]]) -> None:
             "game/original_contacts/src/chipmunk_abi.h and PYMUNK_VERSION and re-run tests/game/test_original_engine.py")
 
 
-def function_addresses() -> tuple[int, int, int, int, int]:
+def function_addresses() -> tuple[int, int, int, int, int, int]:
     """Arguments of ``_native.bind``: pymunk's Chipmunk functions the C code calls, and two enum values."""
     def address(name: str) -> int:
         return int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
 
     return (address("cpBodyGetPosition"), address("cpBodyGetAngle"), address("cpSpaceGetUserData"),
-            int(lib.CP_ARBITER_STATE_FIRST_COLLISION), int(lib.CP_ARBITER_STATE_NORMAL))
+            address("cpSpaceStep"), int(lib.CP_ARBITER_STATE_FIRST_COLLISION), int(lib.CP_ARBITER_STATE_NORMAL))

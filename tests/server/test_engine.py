@@ -4,6 +4,7 @@ re-simulation of a stored attempt with that row's own settings, on SQLite and Po
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 from collections.abc import Iterator
@@ -15,7 +16,7 @@ import yaml
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from game.settings import FAITHFUL, ORIGINAL, WorldSettings
+from game.settings import CHIPMUNK7_CONTACTS, FAITHFUL, ORIGINAL, ORIGINAL_ENGINE, WorldSettings
 from game.simulate import Placement, simulate
 from server.config import Settings
 from server.db import make_engine
@@ -40,29 +41,41 @@ def _with_engine(sample_dir: Path, directory: Path, engine: str | None) -> Path:
     return path
 
 
-def test_engine_defaults_to_original_and_names_the_preset() -> None:
-    assert parse_definition(BASE, "x.yaml").engine == "original"
-    assert parse_definition({**BASE, "engine": "faithful"}, "x.yaml").engine == "faithful"
+def test_engine_defaults_to_the_original_engine_and_reads_the_former_names() -> None:
+    assert parse_definition(BASE, "x.yaml").engine == "original_engine"
+    assert parse_definition({**BASE, "engine": "chipmunk7_contacts"}, "x.yaml").engine == "chipmunk7_contacts"
+    # files written before the rename: "faithful" was the original engine, "original" Chipmunk 7's contacts
+    assert parse_definition({**BASE, "engine": "faithful"}, "x.yaml").engine == "original_engine"
+    assert parse_definition({**BASE, "engine": "original"}, "x.yaml").engine == "chipmunk7_contacts"
+    assert (ORIGINAL, FAITHFUL) == (CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE)  # the former Python names too
 
 
 @pytest.mark.parametrize("bad", ["Faithful", "chipmunk", "", 1, None, ["faithful"]])
 def test_a_bad_engine_is_refused_naming_the_field_and_the_choices(bad: Any) -> None:
     with pytest.raises(ExperimentError) as exc:
         parse_definition({**BASE, "engine": bad}, "x.yaml")
-    assert str(exc.value) == f"x.yaml: engine: must be 'original' or 'faithful' (the physics engine of the " \
-                             f"server's runs), got {bad!r}"
+    assert str(exc.value) == (
+        "x.yaml: engine: must be 'original_engine' or 'chipmunk7_contacts' (the physics engine of the server's runs; "
+        f"formerly 'faithful' for 'original_engine' or 'original' for 'chipmunk7_contacts'), got {bad!r}")
 
 
 def test_loaded_experiment_settings_and_hash(sample_dir: Path, tmp_path: Path) -> None:
-    absent = load_experiment(_with_engine(sample_dir, tmp_path, None), sample_dir)
-    original = load_experiment(_with_engine(sample_dir, tmp_path, "original"), sample_dir)
-    faithful = load_experiment(_with_engine(sample_dir, tmp_path, "faithful"), sample_dir)
-    assert absent.settings == original.settings == ORIGINAL
-    assert faithful.settings == FAITHFUL and faithful.settings.original_narrow_phase
-    # naming the default changes nothing, not even the hash recorded with every session; another engine does
-    assert absent.content_hash == original.content_hash != faithful.content_hash
+    loaded = {name: load_experiment(_with_engine(sample_dir, tmp_path, name), sample_dir)
+              for name in (None, "original_engine", "faithful", "chipmunk7_contacts", "original")}
+    assert loaded[None].settings == loaded["original_engine"].settings == loaded["faithful"].settings == ORIGINAL_ENGINE
+    assert loaded["chipmunk7_contacts"].settings == loaded["original"].settings == CHIPMUNK7_CONTACTS
+    assert ORIGINAL_ENGINE.original_narrow_phase and not CHIPMUNK7_CONTACTS.original_narrow_phase
+    # a file keeps the hash its sessions were recorded under, whichever name of its engine it uses; the engines
+    # hash apart; a file naming no engine ran Chipmunk 7's contacts before and the original engine now
+    hashes = {name: e.content_hash for name, e in loaded.items()}
+    assert hashes[None] == hashes["original_engine"] == hashes["faithful"]
+    assert hashes["chipmunk7_contacts"] == hashes["original"] != hashes["faithful"]
+    digest = hashlib.sha256(loaded["original"].definition.model_dump_json(exclude={"engine"}).encode())
+    for lid in sorted(loaded["original"].levels):
+        digest.update(loaded["original"].levels[lid].content_hash.encode())
+    assert hashes["original"] == digest.hexdigest()  # as an experiment without the option was hashed
     path = _with_engine(sample_dir, tmp_path, "fast")
-    with pytest.raises(ExperimentError, match=r"sample-fast.yaml: engine: must be 'original' or 'faithful'"):
+    with pytest.raises(ExperimentError, match=r"sample-fast.yaml: engine: must be 'original_engine' or 'chipmunk7_"):
         load_experiment(path, sample_dir)
 
 
@@ -88,7 +101,7 @@ def _exported_settings(client: TestClient) -> list[dict[str, Any]]:
 
 def test_the_sample_placements_tell_the_engines_apart(experiment: Experiment) -> None:
     # without this the tests below could not notice the wrong engine: the miss's trajectory differs
-    assert _expected(experiment, MISSING, FAITHFUL) != _expected(experiment, MISSING, ORIGINAL)
+    assert _expected(experiment, MISSING, ORIGINAL_ENGINE) != _expected(experiment, MISSING, CHIPMUNK7_CONTACTS)
 
 
 def test_a_faithful_experiment_simulates_and_records_faithful(faithful_client: TestClient,
@@ -98,29 +111,55 @@ def test_a_faithful_experiment_simulates_and_records_faithful(faithful_client: T
     for xy in (MISSING, SOLVING):
         r = p.place(*xy)
         assert r.status_code == 200, r.text
-        want = _expected(experiment, xy, FAITHFUL)
+        want = _expected(experiment, xy, ORIGINAL_ENGINE)
         body = r.json()
         assert body["result"] == want
         assert (body["attempt"]["outcome"], body["attempt"]["success_time"]) == (want["outcome"], want["success_time"])
     assert body["attempt"]["outcome"] == "solved"
     sid = p.state()["session_id"]
     replay = faithful_client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay", headers=auth()).json()
-    assert replay["settings"] == FAITHFUL.as_dict() and replay["result"] == _expected(experiment, MISSING, FAITHFUL)
+    assert replay["settings"] == ORIGINAL_ENGINE.as_dict() and replay["result"] == _expected(experiment, MISSING, ORIGINAL_ENGINE)
     rows = _exported_settings(faithful_client)
     assert len(rows) == 2
     for stored in rows:
         assert stored["original_narrow_phase"] is True
-        assert WorldSettings.from_dict(stored) == FAITHFUL
+        assert WorldSettings.from_dict(stored) == ORIGINAL_ENGINE
 
 
-def test_the_default_engine_is_original(client: TestClient, experiment: Experiment) -> None:
+@pytest.fixture
+def chipmunk7_client(settings: Settings, simulator: Simulator, clock: FakeClock, sample_dir: Path,
+                     tmp_path: Path) -> Iterator[TestClient]:
+    exp = load_experiment(_with_engine(sample_dir, tmp_path, "original"), sample_dir)  # the former name
+    with TestClient(create_app(settings, experiment=exp, simulator=simulator, clock=clock),
+                    raise_server_exceptions=False) as c:
+        yield c
+
+
+def test_the_default_engine_is_the_original_engine(client: TestClient, experiment: Experiment) -> None:
     p = Participant.start(client)
     p.begin()
     r = p.place(*MISSING)
     assert r.status_code == 200, r.text
-    assert r.json()["result"] == _expected(experiment, MISSING, ORIGINAL)
+    assert r.json()["result"] == _expected(experiment, MISSING, ORIGINAL_ENGINE)
     [stored] = _exported_settings(client)
-    assert stored["original_narrow_phase"] is False and WorldSettings.from_dict(stored) == ORIGINAL
+    assert stored["original_narrow_phase"] is True and WorldSettings.from_dict(stored) == ORIGINAL_ENGINE
+
+
+def test_an_experiment_can_still_ask_for_chipmunk7_contacts(chipmunk7_client: TestClient,
+                                                            experiment: Experiment) -> None:
+    p = Participant.start(chipmunk7_client)
+    p.begin()
+    r = p.place(*MISSING)
+    assert r.status_code == 200, r.text
+    assert r.json()["result"] == _expected(experiment, MISSING, CHIPMUNK7_CONTACTS)
+    [stored] = _exported_settings(chipmunk7_client)
+    assert stored["original_narrow_phase"] is False and WorldSettings.from_dict(stored) == CHIPMUNK7_CONTACTS
+
+
+def test_settings_recorded_before_the_contact_option_existed_replay_chipmunk7() -> None:
+    recorded = CHIPMUNK7_CONTACTS.as_dict()
+    del recorded["original_narrow_phase"]  # as rows stored before the option was added
+    assert WorldSettings.from_dict(recorded) == CHIPMUNK7_CONTACTS
 
 
 def _set_row_settings(db_url: str, settings: dict[str, Any]) -> None:
@@ -141,22 +180,22 @@ def test_replays_use_the_rows_own_settings(client: TestClient, settings: Setting
     sid = p.state()["session_id"]
     url = f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay"
     same = client.get(url, headers=auth()).json()
-    assert same["settings"] == ORIGINAL.as_dict() and same["result"] == first.json()["result"]
-    # the row as a faithful run of this experiment would have stored it: the ORIGINAL server re-runs it faithfully
-    _set_row_settings(settings.database_url, FAITHFUL.as_dict())
-    faithful = _expected(experiment, MISSING, FAITHFUL)
+    assert same["settings"] == ORIGINAL_ENGINE.as_dict() and same["result"] == first.json()["result"]
+    # the row as a run on Chipmunk 7's contacts stored it (the former default): the server re-runs it that way
+    _set_row_settings(settings.database_url, CHIPMUNK7_CONTACTS.as_dict())
+    chipmunk7 = _expected(experiment, MISSING, CHIPMUNK7_CONTACTS)
     r = client.get(url, headers=auth())
     assert r.status_code == 200, r.text
-    assert r.json()["settings"] == FAITHFUL.as_dict() and r.json()["result"] == faithful
+    assert r.json()["settings"] == CHIPMUNK7_CONTACTS.as_dict() and r.json()["result"] == chipmunk7
     retry = p.place(*MISSING, attempt_id="kept-attempt-id")  # a participant's retry is answered from the row too
-    assert retry.status_code == 200 and retry.json()["replayed"] and retry.json()["result"] == faithful
+    assert retry.status_code == 200 and retry.json()["replayed"] and retry.json()["result"] == chipmunk7
 
 
 def test_a_row_with_settings_this_version_cannot_run_is_a_clear_409(client: TestClient, settings: Settings) -> None:
     p = Participant.start(client)
     p.begin()
     assert p.place(*MISSING).status_code == 200
-    _set_row_settings(settings.database_url, {**ORIGINAL.as_dict(), "warp_drive": True})
+    _set_row_settings(settings.database_url, {**ORIGINAL_ENGINE.as_dict(), "warp_drive": True})
     sid = p.state()["session_id"]
     r = client.get(f"/api/admin/sessions/{sid}/trials/0/attempts/0/replay", headers=auth())
     assert r.status_code == 409 and r.json()["error"]["code"] == "settings_unknown"
@@ -168,8 +207,32 @@ def test_workers_compute_the_experiments_baselines_when_they_start(sample_dir: P
     from game.simulate import _BASELINES
 
     exp = load_experiment(_with_engine(sample_dir, tmp_path, "faithful"), sample_dir)
-    keys = {(lv.content_hash, FAITHFUL) for lv in exp.levels.values()}
+    keys = {(lv.content_hash, ORIGINAL_ENGINE) for lv in exp.levels.values()}
     for key in keys:
         _BASELINES.pop(key, None)
     Simulator(exp.levels.values(), workers=0, baseline=exp.settings)  # inline: the worker set-up runs here
     assert keys <= set(_BASELINES)
+
+
+def test_a_simulation_failing_inside_the_engine_is_answered_logged_and_not_recorded(
+        settings: Settings, experiment: Experiment, clock: FakeClock, monkeypatch: pytest.MonkeyPatch,
+        caplog: pytest.LogCaptureFixture) -> None:
+    from game.contacts import RunState
+
+    def broken(self: RunState, arb: Any, space: Any, data: Any) -> None:
+        raise RuntimeError("tracker state lost")
+
+    monkeypatch.setattr(RunState, "_region_begin", broken)
+    monkeypatch.setattr(RunState, "_solid_begin", broken)
+    inline = Simulator(experiment.levels.values(), workers=0)  # in this process, so the patch applies
+    with TestClient(create_app(settings, experiment=experiment, simulator=inline, clock=clock),
+                    raise_server_exceptions=False) as c:
+        p = Participant.start(c)
+        p.begin()
+        r = p.place(*SOLVING)
+        assert r.status_code == 500, r.text
+        assert r.json()["error"]["code"] == "simulation_failed"
+        assert "nothing was recorded" in r.json()["error"]["message"]
+        assert _exported_settings(c) == []
+    assert any("simulation failed" in rec.getMessage() and "tracker state lost" in rec.getMessage()
+               for rec in caplog.records)

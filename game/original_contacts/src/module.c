@@ -7,6 +7,8 @@
 cpBodyGetPositionFn vt_body_position = NULL;
 cpBodyGetAngleFn vt_body_angle = NULL;
 cpSpaceGetUserDataFn vt_space_user_data = NULL;
+typedef void (*cpSpaceStepFn)(void *space, double dt);
+static cpSpaceStepFn vt_space_step = NULL;
 int vt_state_first_collision = -1, vt_state_normal = -1;
 
 typedef struct { PyObject_HEAD Engine *engine; } EngineObject;
@@ -284,12 +286,14 @@ static PyTypeObject EngineType = {
 static PyObject *bind(PyObject *self, PyObject *args)
 {
     (void)self;
-    PyObject *pos, *angle, *user_data;
+    PyObject *pos, *angle, *user_data, *step;
     int first, normal;
-    if (!PyArg_ParseTuple(args, "OOOii", &pos, &angle, &user_data, &first, &normal)) return NULL;
+    if (!PyArg_ParseTuple(args, "OOOOii", &pos, &angle, &user_data, &step, &first, &normal)) return NULL;
     void *p = PyLong_AsVoidPtr(pos), *a = PyLong_AsVoidPtr(angle), *u = PyLong_AsVoidPtr(user_data);
+    void *st = PyLong_AsVoidPtr(step);
     if (PyErr_Occurred()) return NULL;
-    if (!p || !a || !u) { PyErr_SetString(PyExc_ValueError, "bind() needs three function addresses"); return NULL; }
+    if (!p || !a || !u || !st) { PyErr_SetString(PyExc_ValueError, "bind() needs four function addresses"); return NULL; }
+    vt_space_step = (cpSpaceStepFn)st;
     vt_body_position = (cpBodyGetPositionFn)p;
     vt_body_angle = (cpBodyGetAngleFn)a;
     vt_space_user_data = (cpSpaceGetUserDataFn)u;
@@ -366,9 +370,28 @@ static PyObject *collide(PyObject *self, PyObject *args)
     return out;
 }
 
+static PyObject *step_space(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *address;
+    double dt;
+    int n;
+    if (!PyArg_ParseTuple(args, "Odi", &address, &dt, &n)) return NULL;
+    void *space = PyLong_AsVoidPtr(address);
+    if (!space) { if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "NULL space"); return NULL; }
+    if (!vt_space_step) { PyErr_SetString(PyExc_RuntimeError, "bind() was not called"); return NULL; }
+    /* as pymunk's own calls into Chipmunk: without the GIL (its Python callbacks take it back) */
+    Py_BEGIN_ALLOW_THREADS
+    for (int i = 0; i < n; i++) vt_space_step(space, dt);
+    Py_END_ALLOW_THREADS
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef module_methods[] = {
     {"bind", bind, METH_VARARGS,
-     "bind(cpBodyGetPosition, cpBodyGetAngle, cpSpaceGetUserData, FIRST_COLLISION, NORMAL): pymunk's functions"},
+     "bind(cpBodyGetPosition, cpBodyGetAngle, cpSpaceGetUserData, cpSpaceStep, FIRST_COLLISION, NORMAL): pymunk's "
+     "functions and two of its enum values"},
+    {"step_space", step_space, METH_VARARGS, "step_space(space address, dt, n): n Chipmunk steps of dt"},
     {"layout", layout, METH_NOARGS, "[(struct, size, {field: offset})] of the Chipmunk structs this module touches"},
     {"collide", collide, METH_VARARGS, "collide(spec_a, spec_b): chipmunk-js's contacts of two shapes as given"},
     {NULL, NULL, 0, NULL},

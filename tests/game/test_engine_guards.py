@@ -1,0 +1,64 @@
+"""A run that fails inside the engine fails loudly, and the compiled contacts refuse a pymunk they were not
+checked against (game.original_contacts.layout)."""
+
+from __future__ import annotations
+
+import pymunk
+import pytest
+
+import game.original_contacts.run as original_run
+from game import Placement, parse_level, simulate
+from game.errors import SimulationError
+from game.goals import SpecificInGoalTracker
+from game.original_contacts import _native
+from game.original_contacts.layout import PYMUNK_VERSION, ChipmunkLayoutError, check, differences
+from game.settings import FAITHFUL, ORIGINAL, WorldSettings
+from tests.game.helpers import table_level
+
+KNOCK = Placement("obj1", 254, 400)  # the box lands on the ball, which rolls off the table into the cup
+
+
+def test_the_c_structs_match_the_installed_pymunk() -> None:
+    assert pymunk.version == PYMUNK_VERSION
+    assert differences(_native.layout()) == []
+
+
+def test_a_moved_field_or_another_pymunk_is_refused_naming_it() -> None:
+    layout = [(name, size, dict(fields)) for name, size, fields in _native.layout()]
+    name, size, fields = layout[0]
+    fields["contacts"] += 8
+    layout[0] = (name, size + 8, fields)
+    problems = differences(layout, version="7.5.0")
+    assert problems[0] == f"pymunk is 7.5.0, the original contacts were checked against {PYMUNK_VERSION}"
+    assert any("sizeof(struct cpArbiter) is 184 in pymunk, 192 in the C code" in p for p in problems)
+    assert any("struct cpArbiter.contacts is at offset 112 in pymunk, 120 in the C code" in p for p in problems)
+    layout.append(("cpNoSuchStruct", 8, {}))
+    with pytest.raises(ChipmunkLayoutError, match=r"do not match the installed pymunk: .*no complete struct cpNoSuch"):
+        check(layout)
+
+
+@pytest.mark.parametrize("settings", [ORIGINAL, FAITHFUL], ids=["chipmunk7", "original_engine"])
+def test_an_exception_in_a_collision_callback_fails_the_run(settings: WorldSettings,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    level = parse_level(table_level())
+    assert simulate(level, KNOCK, settings=settings).solved
+
+    def broken(self: SpecificInGoalTracker, obj: str, region: str, time: float) -> None:
+        raise KeyError(region)
+
+    monkeypatch.setattr(SpecificInGoalTracker, "entered", broken)
+    with pytest.raises(SimulationError, match=r"a collision callback failed: KeyError\('Cup'\)"):
+        simulate(level, KNOCK, settings=settings)
+
+
+def test_an_error_inside_the_compiled_contacts_fails_the_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    level = parse_level(table_level())
+    built = original_run.OriginalContacts.__init__
+
+    def failing(self: original_run.OriginalContacts, *args: object, **kwargs: object) -> None:
+        built(self, *args, **kwargs)  # type: ignore[arg-type]
+        self.engine.fail("the contact buffer overflowed")  # as the C code does when it cannot go on
+
+    monkeypatch.setattr(original_run.OriginalContacts, "__init__", failing)
+    with pytest.raises(SimulationError, match="the original contacts failed: the contact buffer overflowed"):
+        simulate(level, KNOCK, settings=FAITHFUL)
