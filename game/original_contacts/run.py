@@ -13,7 +13,9 @@ from game.original_contacts import _native
 from game.original_contacts.shapes import shape_specs
 from game.world import World
 
-SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 50.0, 2000  # cell size (world units) and table size
+SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 100.0, 100  # cell size (world units) and table size: a small
+# table is much cheaper to re-hash every step (any size finds the same pairs; Chipmunk's order of them, which
+# the collision noise follows, changes with it)
 DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the engine
 
 
