@@ -16,9 +16,9 @@ import pymunk
 from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _lib
 
-from game.broadphase import missing_static_pairs
 from game.errors import SimulationError
 from game.goals import make_tracker
+from game.late_contacts import missing_static_pairs
 from game.level import Level
 from game.noise import NoiseParams, truncated_normal
 from game.original_contacts import OriginalContacts
@@ -35,7 +35,7 @@ class RunState:
     ``SimulationError``, so a run whose callbacks failed never produces an outcome."""
 
     def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None,
-                 late_contacts: bool = True, original_narrow_phase: bool = False, substep: float = 0.01):
+                 late_contacts: bool = True, original_narrow_phase: bool = True, substep: float = 0.01):
         self.level = level
         self.world = world
         self.time = 0.0
@@ -117,7 +117,7 @@ class RunState:
         if a in self.world.owner and b in self.world.owner:
             self.tracker.left(self.world.owner[a], self.world.owner[b], self.centre_inside)
 
-    # --- the original's late contacts (game.broadphase) ------------------------------------
+    # --- the original's late contacts (game.late_contacts) --------------------------------
     def _unmoved(self, name: str) -> bool:
         body = self.world.bodies[name]
         p0, a0 = self._start[name]

@@ -53,7 +53,7 @@ class World:
     regions: dict[str, pymunk.Shape] = field(default_factory=dict)
     dynamic: list[str] = field(default_factory=list)
     # every shape in the order it entered the space (owner name, shape); the original engine's
-    # spatial index depends on this order (see game.broadphase)
+    # spatial index depends on this order (see game.late_contacts)
     inserted: list[tuple[str, pymunk.Shape]] = field(default_factory=list)
     tool_polys: list[list[tuple[float, float]]] = field(default_factory=list)  # placed, world coordinates
 

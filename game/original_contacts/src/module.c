@@ -198,6 +198,21 @@ static PyObject *Engine_prepare(EngineObject *self, PyObject *unused)
     return raw_pairs(e);
 }
 
+static PyObject *Engine_boxes(EngineObject *self, PyObject *unused)
+{
+    (void)unused;
+    Engine *e = self->engine;
+    PyObject *out = PyList_New(0);
+    for (int i = 0; out && i < e->ngeoms; i++) {
+        Geom *g = e->geoms[i];
+        PyObject *item = Py_BuildValue("(lOdddd)", g->hashid, g->body == NULL ? Py_True : Py_False,
+                                       g->bb_l, g->bb_b, g->bb_r, g->bb_t);
+        if (!item || PyList_Append(out, item)) Py_CLEAR(out);
+        Py_XDECREF(item);
+    }
+    return out;
+}
+
 static PyObject *Engine_pre_solve(EngineObject *self, PyObject *arg)
 {
     void *arb = PyLong_AsVoidPtr(arg);
@@ -254,6 +269,8 @@ static PyMethodDef Engine_methods[] = {
      "re-index the tree and return the pairs it reports, as (hash id, hash id) (tests)"},
     {"prepare", (PyCFunction)Engine_prepare, METH_NOARGS,
      "this step's broad phase now (once per step); the raw pairs the tree reported, as hash ids (tests)"},
+    {"boxes", (PyCFunction)Engine_boxes, METH_NOARGS,
+     "[(hash id, static, l, b, r, t)]: every shape's box as the original last computed it (tests)"},
     {"pre_solve", (PyCFunction)Engine_pre_solve, METH_O, "pre_solve(arbiter address): the collision pre-solve"},
     {"rotate_next", (PyCFunction)Engine_rotate_next, METH_VARARGS,
      "rotate_next(arbiter address, angle): rotate that arbiter's normal this step (collision noise)"},
