@@ -3,7 +3,7 @@
 The input is the published attempt table of the Virtual Tools experiment
 (``ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace``; y-up world
 coordinates, ``Trial`` = level id). Each placement is re-simulated noise-free, by default with
-game.settings.FAITHFUL (the original browser engine step by step), and its outcome compared with
+game.settings.DEFAULT (ORIGINAL_ENGINE: the original browser engine step by step), and its outcome compared with
 ``SuccessPlace``. Bad rows and rows for levels we
 do not have are counted and listed, never fatal.
 """
@@ -22,7 +22,7 @@ from typing import Any
 
 from game.level import Level, LevelError, level_files, load_level
 from game.original import import_file
-from game.settings import FAITHFUL, WorldSettings
+from game.settings import DEFAULT, WorldSettings
 from game.simulate import Outcome, Placement, simulate
 
 REQUIRED_COLUMNS = ("Trial", "Tool", "PosX", "PosY", "SuccessPlace")
@@ -186,7 +186,7 @@ class Report:
 # --- the work done per attempt, in worker processes -------------------------------------------
 
 _LEVELS: dict[str, Level] = {}
-_SETTINGS: WorldSettings = FAITHFUL
+_SETTINGS: WorldSettings = DEFAULT
 
 
 def _init_worker(levels: dict[str, Level], settings: WorldSettings) -> None:
@@ -209,7 +209,7 @@ def _replay_one(a: Attempt) -> tuple[bool, bool]:
 
 
 def replay(attempts: Sequence[Attempt], levels: dict[str, Level], *, workers: int = 1,
-           settings: WorldSettings = FAITHFUL) -> Report:
+           settings: WorldSettings = DEFAULT) -> Report:
     """Re-simulate every attempt whose level is known; count agreement per level and in total."""
     report = Report()
     known = [a for a in attempts if a.level in levels]

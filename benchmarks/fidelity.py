@@ -1,13 +1,14 @@
 """Fidelity to the original game: replay recorded human placements and count agreement per level.
 
     python benchmarks/fidelity.py --attempts FILE.csv --levels DIR [--levels DIR ...]
-        [--workers N] [--variant NAME=JSON ...] [--markdown]
+        [--workers N] [--engine NAME] [--variant NAME=JSON ...] [--markdown]
 
-Each column is one engine configuration: ``fast`` (ORIGINAL: the original game's semantics on
-Chipmunk 7's contacts, what the server runs), ``faithful`` (FAITHFUL: the original engine's broad
-and narrow phase too, what ``vtlab analysis replay`` runs) and every ``--variant``, given as a
-name and a JSON object of changes to ORIGINAL, e.g.
-``--variant 'chipmunk7={"late_static_contacts": false}'``. The attempt file is in the published
+Each column is one engine configuration: ``original_engine`` (ORIGINAL_ENGINE, the default: the
+original game with its engine's broad and narrow phase), ``chipmunk7_contacts`` (CHIPMUNK7_CONTACTS:
+the original game's semantics on Chipmunk 7's contacts) and every ``--variant``, given as a name and
+a JSON object of changes to CHIPMUNK7_CONTACTS, e.g.
+``--variant 'chipmunk7_early={"late_static_contacts": false}'``. ``--engine NAME`` runs only that
+preset (and the variants). The attempt file is in the published
 layout (see analysis.replay); the human data are third-party and are not part of vtlab, so this
 script is run by whoever has them.
 """
@@ -24,14 +25,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from analysis.replay import Report, default_workers, load_level_dirs, read_attempts, replay  # noqa: E402
-from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
+from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings  # noqa: E402
 
 
 def parse_variant(text: str) -> tuple[str, WorldSettings]:
     name, _, spec = text.partition("=")
     try:
         changes = json.loads(spec) if spec else {}
-        return name, ORIGINAL.with_(**changes)
+        return name, CHIPMUNK7_CONTACTS.with_(**changes)
     except (json.JSONDecodeError, TypeError, ValueError) as exc:
         raise SystemExit(f"--variant {text!r}: expected NAME={{json of WorldSettings changes}} ({exc})") from None
 
@@ -70,20 +71,22 @@ def main() -> None:
     ap.add_argument("--levels", type=Path, action="append", required=True)
     ap.add_argument("--workers", type=int, default=default_workers())
     ap.add_argument("--variant", action="append", default=[])
+    ap.add_argument("--engine", choices=["original_engine", "chipmunk7_contacts"], default=None)
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
     attempts, malformed = read_attempts(args.attempts)
     levels, problems = load_level_dirs(args.levels)
     for p in problems:
         print(f"skipped level: {p}", file=sys.stderr)
-    configs = [("fast", ORIGINAL), ("faithful", FAITHFUL)] + [parse_variant(v) for v in args.variant]
+    presets = [("original_engine", ORIGINAL_ENGINE), ("chipmunk7_contacts", CHIPMUNK7_CONTACTS)]
+    configs = [p for p in presets if args.engine in (None, p[0])] + [parse_variant(v) for v in args.variant]
     reports: dict[str, Report] = {}
     for name, settings in configs:
         t0 = time.perf_counter()
         reports[name] = replay(attempts, levels, workers=args.workers, settings=settings)
         print(f"{name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     print(table(reports, args.markdown))
-    first = reports["fast"]
+    first = reports[next(iter(reports))]
     if first.unknown_levels:
         print(f"\nrows for levels not given (skipped): {sum(first.unknown_levels.values())} "
               f"({', '.join(sorted(first.unknown_levels))})")

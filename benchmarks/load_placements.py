@@ -3,7 +3,7 @@
     python benchmarks/load_placements.py                       # SQLite and PostgreSQL, 50 participants, 60 s
     python benchmarks/load_placements.py --database sqlite     # one backend
     python benchmarks/load_placements.py --participants 100 --interval 2 --duration 30
-    python benchmarks/load_placements.py --engine faithful     # the experiment's engine set to faithful
+    python benchmarks/load_placements.py --engine chipmunk7_contacts   # the experiment's engine set
 
 Each participant starts a session, consents, reads the instructions, then places a tool every ``interval``
 seconds (first placement at a random offset, so arrivals are spread) for ``duration`` seconds. Reported:
@@ -12,7 +12,8 @@ and every non-200 answer. The target on a 2-core machine: 50 participants every 
 
 By default the levels are vtlab's synthetic sample levels (``server.samples``), so the figure measures the
 server rather than a particular level; ``--experiment`` runs any experiment file instead. ``--engine`` runs a
-copy of the experiment file with its ``engine`` set (``faithful`` costs 30-45 times the simulation CPU).
+copy of the experiment file with its ``engine`` set (``original_engine``, the default, or ``chipmunk7_contacts``;
+the former names ``faithful`` and ``original`` are accepted too).
 """
 
 from __future__ import annotations
@@ -220,8 +221,9 @@ def main() -> int:
     ap.add_argument("--workers", type=int, help="simulation workers of the server (default: one per CPU)")
     ap.add_argument("--experiment", type=Path, help="experiment file (default: synthetic sample levels)")
     ap.add_argument("--levels", type=Path, default=REPO / "levels")
-    ap.add_argument("--engine", choices=["original", "faithful"],
-                    help="set the experiment's engine (default: the file's own, original for the sample levels)")
+    ap.add_argument("--engine", choices=["original_engine", "chipmunk7_contacts", "faithful", "original"],
+                    help="set the experiment's engine (default: the file's own, the default engine for the sample "
+                         "levels)")
     args = ap.parse_args()
     from server.samples import write_sample_experiment
 

@@ -3,8 +3,8 @@
     python benchmarks/reference/compare.py LEVEL.json TOOL X Y [--settings JSON] [--steps N] [--json]
 
 LEVEL.json is a level in the original game's format (``vtlab levels export`` writes one);
-``--settings`` is a JSON object of changes to game.settings.ORIGINAL, e.g.
-'{"original_narrow_phase": true}' for FAITHFUL. Prints the first sub-step at which any body's
+``--settings`` is a JSON object of changes to game.settings.DEFAULT (ORIGINAL_ENGINE), e.g.
+'{"original_narrow_phase": false}' for CHIPMUNK7_CONTACTS. Prints the first sub-step at which any body's
 position differs by more than 1e-12, 1e-9, 1e-6 and 1e-3, the largest differences at a few
 sub-steps, and both success times. Needs node and ``npm ci`` in this folder.
 """
@@ -25,8 +25,8 @@ sys.path.insert(0, str(HERE.parents[1]))
 from game.contacts import RunState  # noqa: E402
 from game.noise import NO_NOISE  # noqa: E402
 from game.original import import_file  # noqa: E402
-from game.settings import ORIGINAL  # noqa: E402
-from game.simulate import _stepper  # noqa: E402
+from game.settings import DEFAULT  # noqa: E402
+from game.simulate import frame_stepper  # noqa: E402
 from game.world import body_pose, build_world  # noqa: E402
 
 REF = HERE / "original_engine.js"
@@ -44,14 +44,14 @@ def run_vtlab(path: str, tool: str, x: float, y: float, settings_changes: dict[s
     """The same loop as game.simulate._run (clock before the frame, late contacts settled after it),
     with the poses recorded after every sub-step and no stop on success."""
     level = import_file(path)
-    settings = ORIGINAL.with_(**settings_changes)
+    settings = DEFAULT.with_(**settings_changes)
     world = build_world(level, settings, 1.0, tool=(tool, x, y))
     run = RunState(level, world, NO_NOISE, None, late_contacts=settings.late_static_contacts,
                    original_narrow_phase=settings.original_narrow_phase, substep=settings.substep)
     names = list(world.dynamic)
     bodies = [world.bodies[n] for n in names]
     poses = {n: [body_pose(b)] for n, b in zip(names, bodies, strict=True)}
-    step = None
+    step = frame_stepper(world.space, settings.substep, 1)  # one sub-step per call
     k = frames = 0
     t = 0.0
     success = None
@@ -60,13 +60,11 @@ def run_vtlab(path: str, tool: str, x: float, y: float, settings_changes: dict[s
         for _ in range(settings.steps_per_frame):
             if k >= steps:
                 break
-            if step is None:
-                step = _stepper(world.space, settings.substep)
-            else:
-                step()
+            step()
             k += 1
             for n, b in zip(names, bodies, strict=True):
                 poses[n].append(body_pose(b))
+        run.check()
         if run.late:
             run.settle_late_contacts()
         t += settings.frame

@@ -6,7 +6,7 @@
 Each of vtlab's levels is exported to the original game's format and run by original_engine.js
 for its reference solutions and two legal placements of a coarse grid; the JSON keeps, per run,
 the level's content hash, the success time and every dynamic body's pose at a few frames.
-tests/game/test_original_engine.py checks that game.settings.FAITHFUL reproduces them. Re-run
+tests/game/test_original_engine.py checks that game.settings.ORIGINAL_ENGINE reproduces them. Re-run
 this after changing a level (the test names the level whose hash no longer matches).
 """
 

@@ -12,7 +12,7 @@ from game.errors import SimulationError
 from game.goals import SpecificInGoalTracker
 from game.original_contacts import _native
 from game.original_contacts.layout import PYMUNK_VERSION, ChipmunkLayoutError, check, differences
-from game.settings import FAITHFUL, ORIGINAL, WorldSettings
+from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings
 from tests.game.helpers import table_level
 
 KNOCK = Placement("obj1", 254, 400)  # the box lands on the ball, which rolls off the table into the cup
@@ -37,7 +37,7 @@ def test_a_moved_field_or_another_pymunk_is_refused_naming_it() -> None:
         check(layout)
 
 
-@pytest.mark.parametrize("settings", [ORIGINAL, FAITHFUL], ids=["chipmunk7", "original_engine"])
+@pytest.mark.parametrize("settings", [CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE], ids=["chipmunk7_contacts", "original_engine"])
 def test_an_exception_in_a_collision_callback_fails_the_run(settings: WorldSettings,
                                                             monkeypatch: pytest.MonkeyPatch) -> None:
     level = parse_level(table_level())
@@ -61,4 +61,4 @@ def test_an_error_inside_the_compiled_contacts_fails_the_run(monkeypatch: pytest
 
     monkeypatch.setattr(original_run.OriginalContacts, "__init__", failing)
     with pytest.raises(SimulationError, match="the original contacts failed: the contact buffer overflowed"):
-        simulate(level, KNOCK, settings=FAITHFUL)
+        simulate(level, KNOCK, settings=ORIGINAL_ENGINE)

@@ -1,8 +1,8 @@
-"""FAITHFUL against the original engine: runs of vtlab's own levels recorded in chipmunk-js 6.1.2.
+"""ORIGINAL_ENGINE against the original engine: runs of vtlab's own levels recorded in chipmunk-js 6.1.2.
 
 The runs were made by benchmarks/reference/make_reference_runs.py (node and the npm package
-chipmunk 6.1.2); the test needs neither. ORIGINAL, the fast engine, is checked to differ, so
-the comparison can tell the engines apart.
+chipmunk 6.1.2); the test needs neither. CHIPMUNK7_CONTACTS is checked to differ, so the comparison
+can tell the engines apart.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from typing import Any
 import pytest
 
 from game import Placement, load_level, simulate
-from game.settings import FAITHFUL, ORIGINAL, WorldSettings
+from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNS: list[dict[str, Any]] = json.loads((Path(__file__).parent / "data" / "original_engine_runs.json").read_text())["runs"]
-FULL_RUN = FAITHFUL.with_(stop_on_success=False)
+FULL_RUN = ORIGINAL_ENGINE.with_(stop_on_success=False)
 TOLERANCE = 1e-6  # world units / radians; the engines agree to about 1e-9 over a whole run
 
 
@@ -39,19 +39,19 @@ def differences(run: dict[str, Any], settings: WorldSettings) -> tuple[dict[int,
     return worst, result.success_time
 
 
-_FAITHFUL_RUNS: dict[int, tuple[dict[int, float], float | None]] = {}
+_RUNS_DONE: dict[int, tuple[dict[int, float], float | None]] = {}
 
 
 def faithful(index: int) -> tuple[dict[int, float], float | None]:
-    """FAITHFUL's differences on run ``index``, computed once for both tests."""
-    if index not in _FAITHFUL_RUNS:
-        _FAITHFUL_RUNS[index] = differences(RUNS[index], FULL_RUN)
-    return _FAITHFUL_RUNS[index]
+    """ORIGINAL_ENGINE's differences on run ``index``, computed once for both tests."""
+    if index not in _RUNS_DONE:
+        _RUNS_DONE[index] = differences(RUNS[index], FULL_RUN)
+    return _RUNS_DONE[index]
 
 
 @pytest.mark.parametrize("index", range(len(RUNS)),
                          ids=[f"{r['level']}-{r['tool']}-{r['x']:g}-{r['y']:g}" for r in RUNS])
-def test_faithful_reaches_the_original_outcome_and_follows_it_for_three_seconds(index: int) -> None:
+def test_the_original_engine_reaches_the_original_outcome_and_follows_it_for_three_seconds(index: int) -> None:
     run = RUNS[index]
     worst, success_time = faithful(index)
     assert max(d for frame, d in worst.items() if frame <= 30) < TOLERANCE
@@ -61,7 +61,7 @@ def test_faithful_reaches_the_original_outcome_and_follows_it_for_three_seconds(
         assert success_time == pytest.approx(run["success_time"], abs=1e-9)
 
 
-def test_faithful_follows_the_original_for_the_whole_run_almost_always() -> None:
+def test_the_original_engine_follows_the_original_for_the_whole_run_almost_always() -> None:
     """The engines agree to about 1e-12 (JavaScript's and C's rounding differ in the last bits), so
     over 20 s a run can part where the original's tree re-indexes a nearly still body on a
     last-bit difference; most runs never do."""
@@ -70,7 +70,7 @@ def test_faithful_follows_the_original_for_the_whole_run_almost_always() -> None
 
 
 def test_the_fast_engine_is_told_apart() -> None:
-    """ORIGINAL (Chipmunk 7's own contacts) leaves the original's trajectories in most runs."""
-    differs = sum(max(differences(run, ORIGINAL.with_(stop_on_success=False))[0].values()) > TOLERANCE
+    """CHIPMUNK7_CONTACTS (Chipmunk 7's own contacts) leaves the original's trajectories in most runs."""
+    differs = sum(max(differences(run, CHIPMUNK7_CONTACTS.with_(stop_on_success=False))[0].values()) > TOLERANCE
                   for run in RUNS[::4])
     assert differs >= len(RUNS[::4]) // 2

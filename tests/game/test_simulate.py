@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from game import MODEL_DEFAULT, ORIGINAL, Outcome, Placement, WorldSettings, parse_level, simulate
+from game import CHIPMUNK7_CONTACTS, DEFAULT, MODEL_DEFAULT, Outcome, Placement, WorldSettings, parse_level, simulate
 from game.simulate import no_action_distance
 from game.world import build_world
 from tests.game.helpers import WALLS, table_level
@@ -57,7 +57,7 @@ def test_noisy_run_needs_a_generator() -> None:
 def test_free_fall_runs_eleven_substeps_per_frame(frames: int) -> None:
     """Chipmunk integrates position before velocity: after n steps a body has fallen g dt^2 n(n-1)/2."""
     level = parse_level(free_fall_level())
-    r = simulate(level, None, settings=ORIGINAL.with_(max_time=frames * 0.1 + 1e-9))
+    r = simulate(level, None, settings=DEFAULT.with_(max_time=frames * 0.1 + 1e-9))
     assert r.trajectory is not None
     y0, y = r.trajectory.poses["Ball"][0][1], r.trajectory.poses["Ball"][frames][1]
     n = 11 * frames
@@ -66,7 +66,7 @@ def test_free_fall_runs_eleven_substeps_per_frame(frames: int) -> None:
 
 def test_bug_free_stepping_is_a_setting() -> None:
     level = parse_level(free_fall_level())
-    settings = ORIGINAL.with_(substeps_per_frame=None, max_time=1.0 + 1e-9)
+    settings = DEFAULT.with_(substeps_per_frame=None, max_time=1.0 + 1e-9)
     r = simulate(level, None, settings=settings)
     assert r.trajectory is not None
     n = 10 * 10  # ten frames of ten steps
@@ -85,8 +85,8 @@ def test_success_stops_the_run_at_a_frame() -> None:
     assert r.solved and r.success_time is not None
     assert r.reward == 1.0
     assert r.trajectory is not None and r.trajectory.times[-1] == r.success_time
-    assert r.end_time == r.success_time < ORIGINAL.max_time
-    frames = r.success_time / ORIGINAL.frame
+    assert r.end_time == r.success_time < DEFAULT.max_time
+    frames = r.success_time / DEFAULT.frame
     assert abs(frames - round(frames)) < 1e-6  # on the 0.1 s frame clock
 
 
@@ -116,17 +116,21 @@ def test_illegal_placement_is_an_outcome_not_an_error() -> None:
 
 def test_tool_is_added_before_forbidden_regions() -> None:
     level = parse_level(table_level(forbidden={"Zone": {"vertices": [[300, 400], [300, 500], [400, 500], [400, 400]]}}))
-    world = build_world(level, ORIGINAL, tool=("obj1", 100, 400))
+    world = build_world(level, DEFAULT, tool=("obj1", 100, 400))
     order = [name for name, _ in world.inserted]
     assert order.index("PLACED") < order.index("Zone")
 
 
 def test_resting_ball_falls_one_substep_before_the_table_holds_it() -> None:
-    """The original engine does not pair a resting ball with the static table until it moves."""
+    """The original engine does not pair a resting ball with the static table until it moves: on Chipmunk 7's
+    contacts, late_static_contacts reproduces that (the original engine's own tree does it by itself)."""
     level = parse_level(table_level(objects={**table_level()["objects"], "Ball": {
         "type": "Ball", "density": 1, "position": [400, 215], "radius": 15}}))
-    late = simulate(level, None, settings=ORIGINAL.with_(max_time=0.1 + 1e-9))
-    eager = simulate(level, None, settings=ORIGINAL.with_(max_time=0.1 + 1e-9, late_static_contacts=False))
+    late = simulate(level, None, settings=CHIPMUNK7_CONTACTS.with_(max_time=0.1 + 1e-9))
+    eager = simulate(level, None, settings=CHIPMUNK7_CONTACTS.with_(max_time=0.1 + 1e-9, late_static_contacts=False))
+    tree = simulate(level, None, settings=DEFAULT.with_(max_time=0.1 + 1e-9))
+    assert tree.trajectory is not None and late.trajectory is not None
+    assert tree.trajectory.poses["Ball"][1] == late.trajectory.poses["Ball"][1]
     assert late.trajectory is not None and eager.trajectory is not None
     assert eager.trajectory.poses["Ball"][1][1] == 215.0  # held from the start
     assert late.trajectory.poses["Ball"][1][1] < 215.0  # one free step, then caught
@@ -136,14 +140,14 @@ def test_resting_ball_falls_one_substep_before_the_table_holds_it() -> None:
 def test_settings_round_trip() -> None:
     s = WorldSettings(max_time=5.0, late_static_contacts=False)
     assert WorldSettings.from_dict(s.as_dict()) == s
-    assert math.isinf(WorldSettings.from_dict(ORIGINAL.as_dict()).sleep_time_threshold)
+    assert math.isinf(WorldSettings.from_dict(DEFAULT.as_dict()).sleep_time_threshold)
     with pytest.raises(ValueError):
         WorldSettings(frame=0)
 
 
 # --- sleeping (the model's imagined rollouts; authoritative runs never sleep) ---------------------
 
-SLEEPY = ORIGINAL.with_(sleep_time_threshold=0.5)
+SLEEPY = DEFAULT.with_(sleep_time_threshold=0.5)
 
 
 def drop_level(goal: dict[str, Any]) -> dict[str, Any]:
@@ -208,12 +212,12 @@ def test_a_scene_that_falls_asleep_ends_at_once() -> None:
     asleep = simulate(level, BESIDE, settings=SLEEPY, record_every=0, stop_at_rest=100.0)
     awake = simulate(level, BESIDE, record_every=0, stop_at_rest=100.0)
     resting = simulate(level, BESIDE, record_every=0, stop_at_rest=1.0)
-    assert awake.end_time == pytest.approx(ORIGINAL.max_time)
-    assert asleep.end_time < resting.end_time < ORIGINAL.max_time
+    assert awake.end_time == pytest.approx(DEFAULT.max_time)
+    assert asleep.end_time < resting.end_time < DEFAULT.max_time
     assert not asleep.solved and not awake.solved
     assert asleep.reward == pytest.approx(awake.reward, abs=1e-6)
     full = simulate(level, BESIDE, settings=SLEEPY, record_every=0)  # stop_at_rest=0: sleeping alone never ends a run
-    assert full.end_time == pytest.approx(ORIGINAL.max_time) and full.reward == asleep.reward
+    assert full.end_time == pytest.approx(DEFAULT.max_time) and full.reward == asleep.reward
 
 
 def test_sleeping_bodies_count_as_still() -> None:

@@ -2,9 +2,9 @@
 [--set NAME=VALUE ...]``.
 
 Re-simulates recorded placements and prints how often the outcome agrees with the recording.
-The engine is game.settings.FAITHFUL, which follows the original browser engine step by step.
-``--set`` changes engine settings (game.settings.WorldSettings fields; values are JSON), e.g.
-``--set original_narrow_phase=false`` for the fast engine the server uses (ORIGINAL).
+The engine is the default, game.settings.ORIGINAL_ENGINE, which follows the original browser engine step by
+step. ``--set`` changes engine settings (game.settings.WorldSettings fields; values are JSON), e.g.
+``--set original_narrow_phase=false`` for Chipmunk 7's own contacts (CHIPMUNK7_CONTACTS).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 
 from analysis.replay import default_workers, format_table, load_level_dirs, read_attempts, replay
-from game.settings import FAITHFUL, WorldSettings
+from game.settings import DEFAULT, WorldSettings
 from vtlab.cli import CommandError
 
 
@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def settings_from(changes: list[str]) -> WorldSettings:
-    """FAITHFUL with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
+    """The default settings with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
     updates: dict[str, object] = {}
     for change in changes:
         name, sep, raw = change.partition("=")
@@ -64,7 +64,7 @@ def settings_from(changes: list[str]) -> WorldSettings:
         except json.JSONDecodeError:
             updates[name.strip()] = raw
     try:
-        return FAITHFUL.with_(**updates)
+        return DEFAULT.with_(**updates)
     except (TypeError, ValueError) as exc:
-        fields = ", ".join(FAITHFUL.as_dict())
+        fields = ", ".join(DEFAULT.as_dict())
         raise CommandError(f"--set: {exc} (settings are: {fields})") from None
