@@ -6,6 +6,12 @@ coordinates, ``Trial`` = level id). Each placement is re-simulated noise-free, b
 game.settings.DEFAULT (ORIGINAL_ENGINE: the original browser engine step by step), and its outcome compared with
 ``SuccessPlace``. Bad rows and rows for levels we
 do not have are counted and listed, never fatal.
+
+A recorded placement that vtlab's legality check refuses counts as refused, a failure, as the
+original game counted it: every such row of the published data is a recorded failure (14 of the
+6,103 placements; none of the 1,183 recorded successes is one), although 1 of the 14 (and 4 of the
+held-out validation data's) would succeed if simulated, in vtlab and in chipmunk-js alike.
+``simulate_illegal=True`` simulates them anyway (docs/fidelity.md).
 """
 
 from __future__ import annotations
@@ -142,7 +148,7 @@ class Tally:
     success_reproduced: int = 0  # recorded success, re-simulated success
     recorded_success: int = 0
     false_success: int = 0  # recorded failure, re-simulated success
-    illegal: int = 0  # re-simulated as an illegal placement (simulated anyway)
+    illegal: int = 0  # an illegal placement (refused, so a failure; simulated anyway with simulate_illegal)
 
     @property
     def rate(self) -> float | None:
@@ -187,20 +193,21 @@ class Report:
 
 _LEVELS: dict[str, Level] = {}
 _SETTINGS: WorldSettings = DEFAULT
+_SIMULATE_ILLEGAL = False
 
 
-def _init_worker(levels: dict[str, Level], settings: WorldSettings) -> None:
-    global _LEVELS, _SETTINGS
-    _LEVELS, _SETTINGS = levels, settings
+def _init_worker(levels: dict[str, Level], settings: WorldSettings, simulate_illegal: bool = False) -> None:
+    global _LEVELS, _SETTINGS, _SIMULATE_ILLEGAL
+    _LEVELS, _SETTINGS, _SIMULATE_ILLEGAL = levels, settings, simulate_illegal
 
 
 def _replay_one(a: Attempt) -> tuple[bool, bool]:
-    """(re-simulated success, legal). The recorded placement ran in the browser, so an
-    illegal verdict (a tie at exact touching) is noted and the placement simulated anyway."""
+    """(re-simulated success, legal). An illegal placement is refused (not solved), as the original game
+    refused it; with simulate_illegal it is simulated anyway."""
     level = _LEVELS[a.level]
     res = simulate(level, Placement(a.tool, a.x, a.y), settings=_SETTINGS, record_every=0)
     if res.outcome is Outcome.ILLEGAL:
-        if a.tool not in level.tools:
+        if a.tool not in level.tools or not _SIMULATE_ILLEGAL:
             return False, False
         res = simulate(level, Placement(a.tool, a.x, a.y), settings=_SETTINGS, record_every=0,
                        check_legality=False)
@@ -209,7 +216,7 @@ def _replay_one(a: Attempt) -> tuple[bool, bool]:
 
 
 def replay(attempts: Sequence[Attempt], levels: dict[str, Level], *, workers: int = 1,
-           settings: WorldSettings = DEFAULT) -> Report:
+           settings: WorldSettings = DEFAULT, simulate_illegal: bool = False) -> Report:
     """Re-simulate every attempt whose level is known; count agreement per level and in total."""
     report = Report()
     known = [a for a in attempts if a.level in levels]
@@ -217,11 +224,12 @@ def replay(attempts: Sequence[Attempt], levels: dict[str, Level], *, workers: in
         if a.level not in levels:
             report.unknown_levels[a.level] = report.unknown_levels.get(a.level, 0) + 1
     if workers <= 1 or len(known) < 8:
-        _init_worker(levels, settings)
+        _init_worker(levels, settings, simulate_illegal)
         outcomes = [_replay_one(a) for a in known]
     else:
         used = {a.level: levels[a.level] for a in known}
-        with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(used, settings)) as pool:
+        with ProcessPoolExecutor(workers, initializer=_init_worker,
+                                 initargs=(used, settings, simulate_illegal)) as pool:
             outcomes = list(pool.map(_replay_one, known, chunksize=max(1, len(known) // (workers * 8))))
     for a, (solved, legal) in zip(known, outcomes, strict=True):
         tally = report.levels.setdefault(a.level, Tally())

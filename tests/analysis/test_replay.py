@@ -139,3 +139,22 @@ def test_engine_settings_can_be_changed(data: dict[str, Any], capsys: pytest.Cap
     assert main(args + ["--set", "no_such_setting=1"]) == 2
     assert "settings are" in capsys.readouterr().err
     assert main(args + ["--set", "frame"]) == 2
+
+
+def test_a_refused_placement_counts_as_the_failure_the_original_game_recorded(tmp_path: Path) -> None:
+    """A placement vtlab's legality check refuses counts as refused (a failure), as the original game counted
+    the published ones; --simulate-illegal simulates it anyway (here it would solve)."""
+    level = make_level("LevelA")
+    place = Placement("obj1", 220, 205)  # overlaps the table; simulated anyway it knocks the ball into the cup
+    assert simulate(level, place).outcome.value == "illegal"
+    assert simulate(level, place, check_legality=False).solved
+    path = tmp_path / "attempts.csv"
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(HEADER)
+        w.writerow(["S1", "LevelA", 0, "obj1", 220, 205, 0, False, 0, False])
+    attempts, _ = read_attempts(path)
+    refused = replay(attempts, {"LevelA": level})
+    assert (refused.total.agree, refused.total.illegal, refused.total.false_success) == (1, 1, 0)
+    simulated = replay(attempts, {"LevelA": level}, simulate_illegal=True)
+    assert (simulated.total.agree, simulated.total.illegal, simulated.total.false_success) == (0, 1, 1)

@@ -25,6 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="folder of level files, vtlab or original format (may be given several times)")
     p.add_argument("--workers", type=int, default=None, help="processes to use (default: all cores)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--simulate-illegal", action="store_true",
+                   help="simulate placements vtlab's legality check refuses (default: counted as refused, a failure)")
     p.add_argument("--set", dest="changes", action="append", default=[], metavar="NAME=VALUE",
                    help="change an engine setting (WorldSettings field, JSON value); may be repeated")
     p.set_defaults(func=run)
@@ -42,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         raise CommandError("--workers must be at least 1")
-    report = replay(attempts, levels, workers=workers, settings=settings_from(args.changes))
+    report = replay(attempts, levels, workers=workers, settings=settings_from(args.changes),
+                    simulate_illegal=args.simulate_illegal)
     report.malformed = malformed
     report.level_problems = problems
     if args.json:
