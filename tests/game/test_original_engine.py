@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from game import Placement, load_level, simulate
+from game import Level, Placement, load_level, simulate
 from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -22,13 +22,17 @@ FULL_RUN = ORIGINAL_ENGINE.with_(stop_on_success=False)
 TOLERANCE = 1e-6  # world units / radians; the engines agree to about 1e-9 over a whole run
 
 
-def differences(run: dict[str, Any], settings: WorldSettings) -> tuple[dict[int, float], float | None]:
-    """Largest pose difference per recorded frame, and vtlab's success time."""
-    level = load_level(ROOT / "levels" / f"{run['level']}.json")
-    assert level.content_hash == run["content_hash"], (
-        f"levels/{run['level']}.json changed since its original-engine runs were recorded: "
-        "re-run benchmarks/reference/make_reference_runs.py")
-    result = simulate(level, Placement(run["tool"], run["x"], run["y"]), settings=settings, record_every=1)
+def differences(run: dict[str, Any], settings: WorldSettings,
+                level: Level | None = None) -> tuple[dict[int, float], float | None]:
+    """Largest pose difference per recorded frame, and vtlab's success time (on vtlab's level of the run's
+    name unless ``level`` is given)."""
+    if level is None:
+        level = load_level(ROOT / "levels" / f"{run['level']}.json")
+        assert level.content_hash == run["content_hash"], (
+            f"levels/{run['level']}.json changed since its original-engine runs were recorded: "
+            "re-run benchmarks/reference/make_reference_runs.py")
+    result = simulate(level, Placement(run["tool"], run["x"], run["y"]), settings=settings, record_every=1,
+                      check_legality=False)  # as the original engine runs whatever it is given
     assert result.trajectory is not None
     worst: dict[int, float] = {}
     for name, ref in run["poses"].items():
