@@ -4,7 +4,10 @@ FROM python:3.11-slim
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1
 WORKDIR /app
 
-COPY pyproject.toml README.md alembic.ini ./
+# a C compiler: pip install builds the original engine's contacts (game/original_contacts/src)
+RUN apt-get update && apt-get install -y --no-install-recommends gcc libc6-dev && rm -rf /var/lib/apt/lists/*
+
+COPY pyproject.toml setup.py README.md alembic.ini ./
 COPY game/ game/
 COPY server/ server/
 COPY analysis/ analysis/

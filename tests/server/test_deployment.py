@@ -31,5 +31,7 @@ def test_dockerfile_serves_with_migrations_and_copies_what_the_server_needs() ->
     for path in copied:
         assert (ROOT / path).is_dir(), f"the Dockerfile copies {path}/, which does not exist"
     assert (ROOT / "alembic.ini").exists()
+    # pip install builds the compiled original contacts: their setup.py and a C compiler are in the image
+    assert re.search(r"^COPY .*\bsetup.py\b", text, flags=re.M) and "gcc" in text
     assert 'CMD ["vtlab", "serve", "--host", "0.0.0.0"' in text  # serve applies the migrations first
     assert "USER vtlab" in text
