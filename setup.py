@@ -14,7 +14,7 @@ setup(
             "game.original_contacts._native",
             sources=[f"game/original_contacts/src/{name}" for name in SOURCES],
             depends=[f"game/original_contacts/src/{name}" for name in ("chipmunk_abi.h", "original.h", "engine.h")],
-            extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math"],
+            extra_compile_args=["-std=c11", "-O3", "-ffp-contract=off", "-fno-fast-math"],
         )
     ]
 )

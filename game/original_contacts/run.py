@@ -13,7 +13,7 @@ from game.original_contacts import _native
 from game.original_contacts.shapes import shape_specs
 from game.world import World
 
-SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 100.0, 100  # cell size (world units) and table size: a small
+SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 150.0, 31  # cell size (world units) and table size: a small
 # table is much cheaper to re-hash every step (any size finds the same pairs; Chipmunk's order of them, which
 # the collision noise follows, changes with it)
 DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the engine
@@ -40,9 +40,10 @@ class OriginalContacts:
         space.use_spatial_hash(SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS)
         # and pairs exactly touching in the original can be a rounding error apart in vtlab's
         # geometry: a hair of radius on every solid polygon makes Chipmunk 7 look at them too
-        for shape in space.shapes:
-            if isinstance(shape, pymunk.Poly) and not shape.sensor:
-                shape.unsafe_set_radius(DETECTION_MARGIN)
+        for shapes in world.shapes.values():
+            for shape in shapes:
+                if isinstance(shape, pymunk.Poly) and not shape.sensor:
+                    lib.cpPolyShapeSetRadius(shape._shape, DETECTION_MARGIN)  # (what unsafe_set_radius calls)
         # the C callbacks find the engine through the space; the space keeps the engine alive
         lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.engine.address))
         space._vtlab_original_contacts = self  # type: ignore[attr-defined]

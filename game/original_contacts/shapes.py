@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 import pymunk
+from pymunk._chipmunk import ffi
 
 from game import geometry
 from game.level import Ball, Compound, Container, Level, Poly
@@ -24,8 +25,6 @@ Spec = tuple[int, int, int | None, int, bool, float, Vec, Vec, Vec, Vec, list[Ve
 
 
 def _address(cdata: Any) -> int:
-    from pymunk._chipmunk import ffi
-
     return int(ffi.cast("uintptr_t", cdata))
 
 
@@ -116,6 +115,30 @@ def segment_normal(a: Vec, b: Vec) -> Vec:
     return (-(dy * inv), dx * inv)  # vperp(vnormalize(b - a))
 
 
+# (level content hash, object, shape index) -> (body position, vertices, planes) of the last run built; a
+# level's objects come out of build_world the same every run (only the tool and position noise differ)
+_POLYGONS: dict[tuple[str, str, int], tuple[Vec, list[Vec], list[tuple[float, float, float]]]] = {}
+_MAX_POLYGONS = 20_000
+
+
+def _polygon(level: Level | None, name: str, index: int, shape: pymunk.Poly,
+             world_poly: list[Vec] | None) -> tuple[list[Vec], list[tuple[float, float, float]]]:
+    """The original's clockwise vertices and planes of a polygon shape, from a cache for the level's objects."""
+    body = shape.body
+    at = (0.0, 0.0) if body is None or body.body_type == pymunk.Body.STATIC else (body.position.x, body.position.y)
+    key = None if level is None or name == TOOL_NAME else (level.content_hash, name, index)
+    if key is not None:
+        hit = _POLYGONS.get(key)
+        if hit is not None and hit[0] == at:  # (a body moved by position noise is matched afresh)
+            return hit[1], hit[2]
+    verts, planes = clockwise_polygon(_ordered_local(shape, world_poly))
+    if key is not None:
+        if len(_POLYGONS) >= _MAX_POLYGONS:
+            _POLYGONS.clear()
+        _POLYGONS[key] = (at, verts, planes)
+    return verts, planes
+
+
 def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
     """(spec, positioned) per shape (sensors too) in the original's creation order, which is its hash id.
 
@@ -129,7 +152,7 @@ def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
     for name, shapes in world.shapes.items():
         polys = _original_polygons(level, world, name)
         poly_index = 0
-        for s in shapes:
+        for index, s in enumerate(shapes):
             hashid += 1  # chipmunk-js numbers every shape it creates from 0 (sensors too)
             body = None if s.body is None or s.body is static else s.body
             body_address = None if body is None else _address(body._body)
@@ -146,7 +169,7 @@ def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
                 if not s.sensor:
                     wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
                     poly_index += 1
-                verts, planes = clockwise_polygon(_ordered_local(s, wp))
+                verts, planes = _polygon(level, name, index, s, wp)
                 spec = (POLY, hashid, body_address, _address(s._shape), s.sensor, 0.0, zero, zero, zero, zero,
                         verts, planes)
             else:  # pragma: no cover - build_world makes only these three

@@ -161,15 +161,19 @@ static void clear_pairs(Tree *t, TNode *leaf)
 
 /* --- queries ------------------------------------------------------------------------------ */
 
-static int push(Tree *t, int *top, TNode *n)
+static int grow_stack(Tree *t)
 {
-    if (*top == t->cap_stack) {
-        int cap = t->cap_stack ? 2 * t->cap_stack : 64;
-        TNode **s = realloc(t->stack, (size_t)cap * sizeof(TNode *));
-        if (!s) { t->failed = 1; return -1; }
-        t->stack = s;
-        t->cap_stack = cap;
-    }
+    int cap = t->cap_stack ? 2 * t->cap_stack : 64;
+    TNode **s = realloc(t->stack, (size_t)cap * sizeof(TNode *));
+    if (!s) { t->failed = 1; return -1; }
+    t->stack = s;
+    t->cap_stack = cap;
+    return 0;
+}
+
+static inline int push(Tree *t, int *top, TNode *n)
+{
+    if (*top == t->cap_stack && grow_stack(t)) return -1;
     t->stack[(*top)++] = n;
     return 0;
 }

@@ -31,7 +31,11 @@ uint64_t vt_hash_pair(long a, long b)
 
 void vt_geom_cache(Geom *g, double px, double py, double angle)
 {
-    double rx = cos(angle), ry = sin(angle);
+    vt_geom_cache_turned(g, px, py, cos(angle), sin(angle));
+}
+
+void vt_geom_cache_turned(Geom *g, double px, double py, double rx, double ry)
+{
     if (g->kind == VT_POLY) {
         for (int i = 0; i < g->nverts; i++) {
             double nx0 = g->planes[i].nx, ny0 = g->planes[i].ny, d0 = g->planes[i].d;
@@ -73,17 +77,29 @@ void vt_geom_cache(Geom *g, double px, double py, double angle)
     }
 }
 
-void vt_geom_update(Geom *g, long stamp)
+void vt_geom_update(Geom *g, long stamp, Pose *last)
 {
-    /* chipmunk-js's cacheData for this step's body pose (a static shape: once) */
+    /* chipmunk-js's cacheData for this step's body pose (a static shape: once); last holds the pose of the
+     * body of the previous call, as a body's shapes come one after the other */
     if (g->stamp == stamp || (g->body == NULL && g->stamp >= 0)) return;
     g->stamp = stamp;
     if (g->body == NULL) {
         vt_geom_cache(g, 0.0, 0.0, 0.0);
-    } else {
-        cpVect p = vt_body_position(g->body);
-        vt_geom_cache(g, p.x, p.y, vt_body_angle(g->body));
+        return;
     }
+    if (!last || last->body != g->body || last->stamp != stamp) {
+        Pose here;
+        cpVect p = vt_body_position(g->body);
+        double angle = vt_body_angle(g->body);
+        here.body = g->body; here.stamp = stamp; here.px = p.x; here.py = p.y; here.rx = cos(angle);
+        here.ry = sin(angle);
+        if (!last) {
+            vt_geom_cache_turned(g, here.px, here.py, here.rx, here.ry);
+            return;
+        }
+        *last = here;
+    }
+    vt_geom_cache_turned(g, last->px, last->py, last->rx, last->ry);
 }
 
 /* --- the collision functions -------------------------------------------------------------- */

@@ -124,7 +124,7 @@ int vt_engine_add_geom(Engine *e, Geom *g, int positioned)
     e->geoms[e->ngeoms++] = g;
     g->stamp = -1;
     if (g->kind != VT_BOX) {
-        if (positioned) vt_geom_update(g, 0);
+        if (positioned) vt_geom_update(g, 0, NULL);
         else vt_geom_cache(g, 0.0, 0.0, 0.0);  /* indexed at the origin; the first step re-caches it */
         if (!g->sensor && map_put(e, &e->shapes, (uint64_t)(uintptr_t)g->shape, e->ngeoms - 1)) return -1;
     }
@@ -168,9 +168,10 @@ void vt_engine_prepare(Engine *e)
     /* the original's broad phase, once per step */
     if (e->prepared == e->step) return;
     e->prepared = e->step;
+    Pose last = {NULL, -1, 0.0, 0.0, 0.0, 0.0};
     for (int i = 0; i < e->ngeoms; i++) {
         Geom *g = e->geoms[i];
-        if (g->body != NULL && g->kind != VT_BOX) vt_geom_update(g, e->step);
+        if (g->body != NULL && g->kind != VT_BOX) vt_geom_update(g, e->step, &last);
     }
     e->nframe = 0;
     e->pool.count = 0;

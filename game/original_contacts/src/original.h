@@ -42,10 +42,13 @@ typedef struct { Contact *items; int count, cap; } Contacts;
 
 int vt_contacts_push(Contacts *out, double x, double y, double nx, double ny, double dist, uint64_t hash);
 
+/* a body's pose and rotation at one step */
+typedef struct { void *body; long stamp; double px, py, rx, ry; } Pose;
+
 /* geometry (collide.c) */
-int vt_geom_set_polygon(Geom *g, const Vec *verts, int n);
 void vt_geom_cache(Geom *g, double px, double py, double angle);
-void vt_geom_update(Geom *g, long stamp);
+void vt_geom_cache_turned(Geom *g, double px, double py, double rx, double ry);
+void vt_geom_update(Geom *g, long stamp, Pose *last);
 uint64_t vt_hash_pair(long a, long b);
 int vt_collide(const Geom *a, const Geom *b, Contacts *out);  /* appends; returns -1 on allocation failure */
 
