@@ -2,9 +2,9 @@
 [--set NAME=VALUE ...]``.
 
 Re-simulates recorded placements and prints how often the outcome agrees with the recording.
-The engine is game.settings.FAITHFUL, which follows the original browser engine step by step.
-``--set`` changes engine settings (game.settings.WorldSettings fields; values are JSON), e.g.
-``--set original_narrow_phase=false`` for the fast engine the server uses (ORIGINAL).
+The engine is the default, game.settings.ORIGINAL_ENGINE, which follows the original browser engine step by
+step. ``--set`` changes engine settings (game.settings.WorldSettings fields; values are JSON), e.g.
+``--set original_narrow_phase=false`` for Chipmunk 7's own contacts (CHIPMUNK7_CONTACTS).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 
 from analysis.replay import default_workers, format_table, load_level_dirs, read_attempts, replay
-from game.settings import FAITHFUL, WorldSettings
+from game.settings import DEFAULT, WorldSettings
 from vtlab.cli import CommandError
 
 
@@ -25,6 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="folder of level files, vtlab or original format (may be given several times)")
     p.add_argument("--workers", type=int, default=None, help="processes to use (default: all cores)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--simulate-illegal", action="store_true",
+                   help="simulate placements vtlab's legality check refuses (default: counted as refused, a failure)")
     p.add_argument("--set", dest="changes", action="append", default=[], metavar="NAME=VALUE",
                    help="change an engine setting (WorldSettings field, JSON value); may be repeated")
     p.set_defaults(func=run)
@@ -42,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         raise CommandError("--workers must be at least 1")
-    report = replay(attempts, levels, workers=workers, settings=settings_from(args.changes))
+    report = replay(attempts, levels, workers=workers, settings=settings_from(args.changes),
+                    simulate_illegal=args.simulate_illegal)
     report.malformed = malformed
     report.level_problems = problems
     if args.json:
@@ -53,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def settings_from(changes: list[str]) -> WorldSettings:
-    """FAITHFUL with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
+    """The default settings with ``NAME=VALUE`` changes; a bad name or value is a one-line CommandError."""
     updates: dict[str, object] = {}
     for change in changes:
         name, sep, raw = change.partition("=")
@@ -64,7 +67,7 @@ def settings_from(changes: list[str]) -> WorldSettings:
         except json.JSONDecodeError:
             updates[name.strip()] = raw
     try:
-        return FAITHFUL.with_(**updates)
+        return DEFAULT.with_(**updates)
     except (TypeError, ValueError) as exc:
-        fields = ", ".join(FAITHFUL.as_dict())
+        fields = ", ".join(DEFAULT.as_dict())
         raise CommandError(f"--set: {exc} (settings are: {fields})") from None
