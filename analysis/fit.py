@@ -1,58 +1,97 @@
-"""Fit the full model's tuned parameters to people's first placements (``vtlab model fit``).
+"""Fit the full model's tuned parameters to the published human data (``vtlab model fit``).
 
-The parameters are epsilon (``act_threshold``), the prior spreads ``sigma_x`` and ``sigma_y`` and
-the two collision-noise sigmas. The objective is the log-likelihood of every participant's *first*
-placement on every level under the full model with an empty memory (the published fitting target):
-per level, ``n_samples`` model first placements give a density (``analysis.sessions.density``),
-evaluated at each person's first placement. Every parameter set sees the same random numbers on a
-level (common random numbers), so differences between sets are not sampling noise of the seeds.
+Two stages, each a maximum-likelihood fit to what people did on the levels:
 
-Search: coordinate search over a grid per parameter (each round sweeps every parameter in turn,
-the others held at the best values so far), or the full grid. Evaluations run over a process pool
-and are cached, so a point met twice costs nothing. Output: the fitted values, the likelihood
-surface (every evaluated point) as CSV, and a picture of the sweeps.
+1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``): the log-likelihood of every
+   participant's first placement under the object prior, in closed form on a legality grid
+   (``analysis.model.likelihood``): a grid over ranges wide enough to hold the optimum (spreads
+   from 5 to 1,600 units, uniform shares from 0 to 0.6), then L-BFGS-B from the best grid point.
+   Seconds, no simulation.
+2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
+   ``collision_elasticity``), with the prior fixed: per level, ``runs`` full-model runs and
+   ``samples`` more draws of its first placement, with the same random numbers for every
+   parameter set (common random numbers, so differences between sets are not seed noise). The
+   objective is the log-likelihood of the people's data under the model:
+
+   - *first placements* (the paper's target): each person's first placement under a density
+     estimated from the model's first placements (``analysis.sessions.density``);
+   - *attempts* (``objective="both"``, the default): each person's number of placements to solve
+     the level (1-10, or "not within 10") under the model runs' distribution of it (add-0.5
+     smoothing). First placements alone hardly identify the act threshold -- it mostly decides how
+     many attempts a run takes -- so the default adds this term; ``objective="first"`` is the
+     paper's fit.
+
+   Search: coordinate search over a grid per parameter (each round sweeps every parameter in turn,
+   the others at the best values so far), or the full grid. Evaluations are cached and run over a
+   process pool with a progress bar.
+
+Output: the fitted values, the likelihood surface (every evaluated point) as CSV, a picture of the
+sweeps, the prior's per-level table, and with ``ship=True`` ``analysis/model/fitted_params.json``:
+the model's defaults from then on, with their provenance (data file hash, command, seed, objective).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import itertools
+import json
+import math
+import sys
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize
 
+from analysis.compare.outcomes import human_outcomes
 from analysis.compare.tables import HumanAttempt
-from analysis.model.agent import ModelState
-from analysis.model.params import DEFAULT_PARAMS, ModelParams
+from analysis.model.agent import ModelState, run_model
+from analysis.model.likelihood import LegalGrid, Placement, legal_grid, score_prior, total
+from analysis.model.params import DEFAULT_PARAMS, FITTED_FILE, FITTED_NAMES, ModelParams
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from analysis.sessions.pool import run_tasks
 from game.level import Level
 
-FIT_PARAMS = ("act_threshold", "sigma_x", "sigma_y", "collision_direction", "collision_elasticity")
-DEFAULT_GRID: dict[str, tuple[float, ...]] = {
-    "act_threshold": (0.3, 0.5, 0.7, 0.9),
-    "sigma_x": (10.0, 20.0, 40.0, 80.0),
-    "sigma_y": (10.0, 20.0, 40.0, 80.0),
-    "collision_direction": (0.05, 0.1, 0.2, 0.4),
-    "collision_elasticity": (0.05, 0.1, 0.2, 0.4),
+PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform")
+FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity")  # stage 2
+PRIOR_GRID: dict[str, tuple[float, ...]] = {
+    "sigma_x": (5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0),
+    "sigma_y": (10.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0),
+    "prior_uniform": (0.001, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6),
 }
+DEFAULT_GRID: dict[str, tuple[float, ...]] = {
+    "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
+    "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
+    "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
+}
+OBJECTIVES = ("both", "first")
+UNSOLVED = 11  # the attempts category of "not solved within 10"
 Point = tuple[float, ...]  # values of FIT_PARAMS, in that order
 
 
-def first_placements(rows: Sequence[HumanAttempt]) -> dict[str, list[tuple[str, float, float]]]:
+def first_placements(rows: Sequence[HumanAttempt]) -> dict[str, list[Placement]]:
     """Per level: each participant's first placement (tool, x, y), participants in name order."""
     first: dict[tuple[str, str], HumanAttempt] = {}
     for r in rows:
         key = (r.Trial, r.ID)
         if key not in first or r.AttemptNum < first[key].AttemptNum:
             first[key] = r
-    out: dict[str, list[tuple[str, float, float]]] = {}
+    out: dict[str, list[Placement]] = {}
     for (level, _), r in sorted(first.items()):
         out.setdefault(level, []).append((r.Tool, r.PosX, r.PosY))
+    return out
+
+
+def attempt_categories(rows: Sequence[HumanAttempt], max_attempts: int = 10) -> dict[str, tuple[int, ...]]:
+    """Per level: each participant's placements to the first success, ``UNSOLVED`` if not within 10."""
+    out: dict[str, tuple[int, ...]] = {}
+    for level, o in human_outcomes(rows).items():
+        out[level] = tuple(int(k) if k <= max_attempts else UNSOLVED for k in o.solved_at)
     return out
 
 
@@ -60,10 +99,25 @@ def first_placements(rows: Sequence[HumanAttempt]) -> dict[str, list[tuple[str, 
 class EvalTask:
     level: Level
     params: ModelParams
-    placements: tuple[tuple[str, float, float], ...]
-    n_samples: int
+    placements: tuple[Placement, ...]
+    categories: tuple[int, ...]
+    runs: int
+    samples: int
     seed: int
     density: DensitySettings
+
+
+@dataclass(frozen=True)
+class LevelFit:
+    """What one parameter set gives on one level: the two log-likelihoods and the run statistics."""
+
+    first: float  # sum of log-densities of people's first placements
+    attempts: float  # sum of log-probabilities of people's attempt categories
+    mean_attempts: float
+    accuracy: float
+
+    def objective(self, objective: str) -> float:
+        return self.first + (self.attempts if objective == "both" else 0.0)
 
 
 def level_seed(seed: int, level_id: str) -> np.random.SeedSequence:
@@ -71,27 +125,90 @@ def level_seed(seed: int, level_id: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([seed, zlib.crc32(level_id.encode())])
 
 
-def evaluate_level(task: EvalTask) -> float:
-    """Sum of log-densities of the people's first placements under the full model's first move."""
-    state = ModelState(task.level, "full", task.params)
-    samples = state.sample_next(task.n_samples, np.random.default_rng(level_seed(task.seed, task.level.id)))
+def evaluate_level(task: EvalTask) -> LevelFit:
+    """The full model's runs and first placements on one level, scored against the people's."""
+    rng = np.random.default_rng(level_seed(task.seed, task.level.id))
+    p = task.params
+    firsts, cats = [], []
+    state = ModelState(task.level, "full", p)
+    for _ in range(task.runs):
+        attempts = run_model(task.level, "full", p, rng)
+        firsts.append((state.tool_index(attempts[0].tool), attempts[0].x, attempts[0].y))
+        cats.append(len(attempts) if attempts[-1].success else UNSOLVED)
+    samples = np.array(firsts, dtype=float).reshape(-1, 3)
+    if task.samples:
+        samples = np.vstack([samples, state.sample_next(task.samples, rng)])
     world = (task.level.world.width, task.level.world.height)
     density = PlacementDensity(samples, len(state.tools), world, task.density)
-    return float(sum(density.log_density(state.tool_index(t), x, y) for t, x, y in task.placements))
+    first = float(sum(density.log_density(state.tool_index(t), x, y) for t, x, y in task.placements))
+    counts = np.bincount(np.asarray(cats, dtype=int), minlength=UNSOLVED + 1)[1:] + 0.5
+    log_p = np.log(counts / counts.sum())
+    attempts = float(sum(log_p[c - 1] for c in task.categories))
+    used = [c if c != UNSOLVED else p.max_attempts for c in cats]
+    return LevelFit(first, attempts, float(np.mean(used)) if used else math.nan, float(np.mean(np.array(cats) != UNSOLVED)))
+
+
+# -- stage 1: the prior -------------------------------------------------------------------------
+
+
+@dataclass
+class PriorFit:
+    best: dict[str, float]
+    log_lik: float  # mean per first placement
+    uniform_log_lik: float
+    surface: list[dict[str, float]] = field(default_factory=list)
+
+
+def fit_prior(
+    grids: Mapping[str, LegalGrid],
+    firsts: Mapping[str, Sequence[Placement]],
+    grid: Mapping[str, Sequence[float]] = PRIOR_GRID,
+) -> PriorFit:
+    """The prior's spreads and uniform share of highest first-placement likelihood (grid, then L-BFGS-B)."""
+
+    def mean_ll(sx: float, sy: float, w: float) -> float:
+        value = total(score_prior(grids, firsts, sx, sy, w))
+        return value if np.isfinite(value) else -1e9  # a spread too narrow to reach some placement
+
+    surface = []
+    for sx, sy, w in itertools.product(*(grid[n] for n in PRIOR_PARAMS)):
+        surface.append({"sigma_x": sx, "sigma_y": sy, "prior_uniform": w, "mean_log_lik": mean_ll(sx, sy, w)})
+    start = max(surface, key=lambda r: r["mean_log_lik"])
+    lo = [min(grid[n]) for n in PRIOR_PARAMS]
+    hi = [max(grid[n]) for n in PRIOR_PARAMS]
+    lo[0], lo[1] = max(lo[0], 1.0), max(lo[1], 1.0)
+    res = minimize(  # numerical gradients; the objective is smooth in the spreads and the share
+        lambda v: -mean_ll(float(v[0]), float(v[1]), float(v[2])),
+        [start[n] for n in PRIOR_PARAMS],
+        method="L-BFGS-B",
+        bounds=list(zip(lo, hi, strict=True)),
+        options={"eps": 1e-3, "maxiter": 60},
+    )
+    best = dict(zip(PRIOR_PARAMS, (float(v) for v in res.x), strict=True))
+    if not np.all(np.isfinite(res.x)) or -float(res.fun) < start["mean_log_lik"]:  # keep the grid's best
+        best = {n: start[n] for n in PRIOR_PARAMS}
+    ll = mean_ll(best["sigma_x"], best["sigma_y"], best["prior_uniform"])
+    uniform = total(score_prior(grids, firsts, 1.0, 1.0, 0.0), "uniform")
+    return PriorFit({n: round(v, 3) for n, v in best.items()}, ll, uniform, surface)
+
+
+# -- stage 2: simulation and act rule ---------------------------------------------------------
 
 
 @dataclass
 class FitResult:
-    """The best point, every evaluated point with its per-level log-likelihoods, and the sweeps."""
+    """The best point, every evaluated point with its per-level results, and the sweeps."""
 
     best: dict[str, float]
     best_log_lik: float
     n_placements: int
-    surface: dict[Point, dict[str, float]] = field(default_factory=dict)
+    objective: str = "both"
+    surface: dict[Point, dict[str, LevelFit]] = field(default_factory=dict)
     sweeps: list[tuple[int, str, list[float], list[float]]] = field(default_factory=list)  # round, name, xs, lls
+    prior: PriorFit | None = None
 
     def total(self, point: Point) -> float:
-        return float(sum(self.surface[point].values()))
+        return float(sum(f.objective(self.objective) for f in self.surface[point].values()))
 
 
 class Fitter:
@@ -100,15 +217,22 @@ class Fitter:
     def __init__(
         self,
         levels: Mapping[str, Level],
-        firsts: Mapping[str, list[tuple[str, float, float]]],
+        firsts: Mapping[str, list[Placement]],
+        categories: Mapping[str, tuple[int, ...]] | None = None,
         *,
         base: ModelParams = DEFAULT_PARAMS,
-        n_samples: int = 100,
+        runs: int = 20,
+        n_samples: int = 40,
         seed: int = 0,
         workers: int = 1,
+        objective: str = "both",
         density: DensitySettings = DEFAULT_DENSITY,
         progress: bool = False,
     ):
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+        if runs < 1 or runs + n_samples < 2:
+            raise ValueError("need runs >= 1 and runs + samples >= 2 model first placements per level")
         self.levels = {lv: levels[lv] for lv in sorted(firsts) if lv in levels}
         if not self.levels:
             raise ValueError("no level with both a level file and people's first placements")
@@ -118,31 +242,47 @@ class Fitter:
             if bad:
                 raise ValueError(f"level {lv}: people used tool(s) {', '.join(bad)} that the level file does not have")
         self.firsts = {lv: tuple(firsts[lv]) for lv in self.levels}
-        self.base, self.n_samples, self.seed = base, n_samples, seed
-        self.workers, self.density, self.progress = workers, density, progress
-        self.surface: dict[Point, dict[str, float]] = {}
+        self.categories = {lv: tuple((categories or {}).get(lv, ())) for lv in self.levels}
+        if objective == "both" and not any(self.categories.values()):
+            raise ValueError("objective 'both' needs people's attempt counts (categories)")
+        self.base, self.runs, self.n_samples, self.seed = base, runs, n_samples, seed
+        self.workers, self.objective, self.density, self.progress = workers, objective, density, progress
+        self.surface: dict[Point, dict[str, LevelFit]] = {}
 
     def params(self, point: Point) -> ModelParams:
         return self.base.with_(**dict(zip(FIT_PARAMS, point, strict=True)))
 
     def evaluate(self, points: Sequence[Point]) -> list[float]:
-        """Total log-likelihood of each point (new points are computed, in parallel)."""
+        """Total objective of each point (new points are computed, in parallel)."""
         todo = [p for p in dict.fromkeys(points) if p not in self.surface]
         tasks = [
-            EvalTask(self.levels[lv], self.params(p), self.firsts[lv], self.n_samples, self.seed, self.density)
+            EvalTask(
+                self.levels[lv],
+                self.params(p),
+                self.firsts[lv],
+                self.categories[lv],
+                self.runs,
+                self.n_samples,
+                self.seed,
+                self.density,
+            )
             for p in todo
             for lv in self.levels
         ]
         values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=self.progress, desc="fit"))
         for p in todo:
             self.surface[p] = {lv: next(values) for lv in self.levels}
-        return [float(sum(self.surface[p].values())) for p in points]
+        return [self._total(p) for p in points]
+
+    def _total(self, point: Point) -> float:
+        return float(sum(f.objective(self.objective) for f in self.surface[point].values()))
 
     def _result(self, best: Point, sweeps: list[tuple[int, str, list[float], list[float]]]) -> FitResult:
         return FitResult(
             dict(zip(FIT_PARAMS, best, strict=True)),
-            float(sum(self.surface[best].values())),
+            self._total(best),
             sum(len(f) for f in self.firsts.values()),
+            self.objective,
             dict(self.surface),
             sweeps,
         )
@@ -174,6 +314,16 @@ class Fitter:
         return self._result(points[int(np.argmax(lls))], [])
 
 
+def at_edge(result: FitResult, grid: Mapping[str, Sequence[float]]) -> list[str]:
+    """Fitted parameters that sit at the end of their grid (the optimum may lie beyond it)."""
+    out = []
+    for name, value in result.best.items():
+        values = sorted(grid.get(name, ()))
+        if len(values) > 1 and value in (values[0], values[-1]):
+            out.append(f"{name} = {value:g} is at the edge of its grid {values[0]:g}..{values[-1]:g}")
+    return out
+
+
 def parse_grid(
     specs: Sequence[str], base: Mapping[str, Sequence[float]] = DEFAULT_GRID
 ) -> dict[str, tuple[float, ...]]:
@@ -194,29 +344,30 @@ def parse_grid(
 
 
 def surface_rows(result: FitResult) -> list[dict[str, Any]]:
-    """One row per evaluated point: the parameters, the total and per-level log-likelihoods."""
+    """One row per evaluated point: the parameters, the objective, and per-level terms."""
     rows = []
-    for point, per_level in sorted(result.surface.items(), key=lambda kv: -sum(kv[1].values())):
-        total = float(sum(per_level.values()))
+    for point, per_level in sorted(result.surface.items(), key=lambda kv: -result.total(kv[0])):
         rows.append(
             {
                 **dict(zip(FIT_PARAMS, point, strict=True)),
-                "log_lik": total,
-                "mean_log_lik": total / max(1, result.n_placements),
-                **{f"log_lik_{lv}": v for lv, v in per_level.items()},
+                "objective": result.total(point),
+                "log_lik_first": float(sum(f.first for f in per_level.values())),
+                "log_lik_attempts": float(sum(f.attempts for f in per_level.values())),
+                **{f"attempts_{lv}": f.mean_attempts for lv, f in per_level.items()},
+                **{f"accuracy_{lv}": f.accuracy for lv, f in per_level.items()},
             }
         )
     return rows
 
 
 def plot_sweeps(result: FitResult, path: Path) -> Path:
-    """One panel per parameter: log-likelihood along each sweep of it, the fitted value marked."""
+    """One panel per parameter: the objective along each sweep of it, the fitted value marked."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(3.2 * len(FIT_PARAMS), 3.4), dpi=100)
+    fig = Figure(figsize=(3.4 * len(FIT_PARAMS), 3.4), dpi=100)
     FigureCanvasAgg(fig)
-    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.17, top=0.85, wspace=0.35)
+    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.17, top=0.85, wspace=0.35)
     for ax, name in zip(fig.subplots(1, len(FIT_PARAMS)), FIT_PARAMS, strict=True):
         for rnd, swept, xs, lls in result.sweeps:
             if swept == name:
@@ -226,26 +377,47 @@ def plot_sweeps(result: FitResult, path: Path) -> Path:
         ax.set_title(f"fit {result.best[name]:g}", fontsize=9)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
-    fig.axes[0].set_ylabel("log-likelihood of first placements")
-    fig.suptitle(f"full model, {result.n_placements} first placements: best log-likelihood {result.best_log_lik:.1f}")
+    fig.axes[0].set_ylabel(f"log-likelihood ({result.objective})")
+    fig.suptitle(f"full model, {result.n_placements} participants' levels: best objective {result.best_log_lik:.1f}")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, format="png")
     return path
 
 
 def write_fit(result: FitResult, out: Path) -> list[Path]:
-    """fitted.csv (the best values), surface.csv (every point) and surface.png (the sweeps) in ``out``."""
+    """fitted.csv (the best values), surface.csv (every point), surface.png (the sweeps), prior.csv."""
     from analysis.sessions.summary import write_csv
 
-    fitted = [{"parameter": n, "value": v} for n, v in result.best.items()]
+    best = {**(result.prior.best if result.prior else {}), **result.best}
+    fitted: list[dict[str, Any]] = [{"parameter": n, "value": v} for n, v in best.items()]
     fitted += [
-        {"parameter": "log_lik", "value": result.best_log_lik},
+        {"parameter": "objective", "value": result.best_log_lik},
         {"parameter": "first_placements", "value": result.n_placements},
     ]
     paths = [write_csv(out / "fitted.csv", fitted), write_csv(out / "surface.csv", surface_rows(result))]
     if result.sweeps:
         paths.append(plot_sweeps(result, out / "surface.png"))
+    if result.prior is not None:
+        paths.append(write_csv(out / "prior.csv", result.prior.surface))
     return paths
+
+
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def ship(result: FitResult, base: ModelParams, provenance: dict[str, Any], path: Path) -> Path:
+    """Write the fitted values as the model's defaults (``fitted_params.json``) with their provenance."""
+    values = {n: float(getattr(base, n)) for n in FITTED_NAMES}
+    values.update(result.prior.best if result.prior else {})
+    values.update(result.best)
+    data = {"params": {n: values[n] for n in FITTED_NAMES}, "provenance": provenance}
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    return path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -268,7 +440,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help=f"values to try for a parameter (defaults: {'; '.join(f'{k}={v}' for k, v in DEFAULT_GRID.items())})",
     )
     p.add_argument("--rounds", type=int, default=2, help="coordinate-search rounds (default 2)")
-    p.add_argument("--samples", type=int, default=100, help="model first placements per level and point")
+    p.add_argument("--runs", type=int, default=20, help="model runs per level and point (default 20)")
+    p.add_argument("--samples", type=int, default=40, help="more model first placements per level and point")
+    p.add_argument("--objective", choices=OBJECTIVES, default="both", help="both (default) or first placements only")
+    p.add_argument("--keep-prior", action="store_true", help="do not fit the prior; keep its current values")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument(
@@ -279,6 +454,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="fixed model parameter (the starting point for the fitted ones)",
     )
     p.add_argument("--out", type=Path, default=Path("model-fit"), help="folder for the results (default model-fit)")
+    p.add_argument("--ship", action="store_true", help=f"write the result as the model's defaults ({FITTED_FILE.name})")
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -292,8 +468,8 @@ def main(args: argparse.Namespace) -> int:
 
     base = parse_params(args.param)
     workers = default_workers() if args.workers is None else args.workers
-    if workers < 1 or args.samples < 2 or args.rounds < 1:
-        raise CommandError("--workers and --rounds must be >= 1, --samples >= 2")
+    if workers < 1 or args.runs < 1 or args.samples < 0 or args.rounds < 1:
+        raise CommandError("--workers, --runs and --rounds must be >= 1, --samples >= 0")
     try:
         grid = parse_grid(args.grid)
         table_notes: list[str] = []
@@ -307,25 +483,57 @@ def main(args: argparse.Namespace) -> int:
     skipped = sorted(set(firsts) - set(levels))
     for note in table_notes + problems + ([f"no level file for {', '.join(skipped)}: left out"] if skipped else []):
         print(f"note: {note}")
+    firsts = {lv: f for lv, f in firsts.items() if lv in levels}
+    prior_fit = None
+    if not args.keep_prior:
+        grids = {lv: legal_grid(levels[lv]) for lv in firsts}
+        prior_fit = fit_prior(grids, firsts)
+        print(
+            f"prior: {', '.join(f'{n} = {v:g}' for n, v in prior_fit.best.items())}: "
+            f"{prior_fit.log_lik:.3f} nats per first placement (uniform over legal placements {prior_fit.uniform_log_lik:.3f})"
+        )
+        base = base.with_(**prior_fit.best)
     try:
         fitter = Fitter(
             levels,
             firsts,
+            attempt_categories(rows),
             base=base,
+            runs=args.runs,
             n_samples=args.samples,
             seed=args.seed,
             workers=workers,
+            objective=args.objective,
             progress=not args.no_progress,
         )
     except ValueError as exc:
         raise CommandError(str(exc)) from None
     result = fitter.coordinate(grid, args.rounds) if args.method == "coordinate" else fitter.full_grid(grid)
+    result.prior = prior_fit
     print(
         f"fitted on {result.n_placements} first placements, {len(fitter.levels)} level(s), "
-        f"{len(result.surface)} points: log-likelihood {result.best_log_lik:.2f}"
+        f"{len(result.surface)} points: objective ({args.objective}) {result.best_log_lik:.2f}"
     )
     for name, value in result.best.items():
         print(f"  {name} = {value:g}")
+    for warning in at_edge(result, grid):
+        print(f"warning: {warning}; widen it with --grid")
     for path in write_fit(result, args.out):
         print(f"wrote {path}")
+    if args.ship:
+        provenance = {
+            "data": args.human.name,
+            "data_sha256": file_sha256(args.human),
+            "levels": sorted(fitter.levels),
+            "command": " ".join(["vtlab", *sys.argv[1:]]),
+            "seed": args.seed,
+            "objective": args.objective,
+            "objective_value": round(result.best_log_lik, 3),
+            "prior_mean_log_lik": None if prior_fit is None else round(prior_fit.log_lik, 4),
+            "uniform_mean_log_lik": None if prior_fit is None else round(prior_fit.uniform_log_lik, 4),
+            "runs": args.runs,
+            "samples": args.samples,
+            "fitted_at": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        }
+        print(f"wrote {ship(result, base, provenance, FITTED_FILE)} (the model's defaults from now on)")
     return 0

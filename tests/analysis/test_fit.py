@@ -1,4 +1,5 @@
-"""Fitting the full model to first placements: recovers a known prior spread, reproducible, outputs."""
+"""Fitting the model to people: recovers a planted uniform share and spreads from the full model's first
+placements, is reproducible, writes its outputs, and ships its result with provenance."""
 
 from __future__ import annotations
 
@@ -12,24 +13,34 @@ import pytest
 from analysis.compare.tables import HumanAttempt
 from analysis.fit import (
     FIT_PARAMS,
+    UNSOLVED,
     EvalTask,
     Fitter,
+    attempt_categories,
     evaluate_level,
     first_placements,
+    fit_prior,
     parse_grid,
     write_fit,
 )
-from analysis.model.agent import ModelState
-from analysis.model.params import ModelParams
+from analysis.model.agent import ModelState, run_model
+from analysis.model.likelihood import legal_grid, score_prior
+from analysis.model.params import FITTED_NAMES, ModelParams, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
 from vtlab.cli import main as vtlab_main
 
-# act_threshold below any reward: the model acts on its first proposal after one rollout, so its first
-# placement is a prior sample and the prior spread is what the data identify. The search starts far
-# from the truth (sigma 80), and must find sigma 10.
-BASE = ModelParams().with_(n_rollouts=1, n_proposals=1, n_candidates=20, act_threshold=-1.0, sigma_x=80.0, sigma_y=80.0)
-GRID = {"sigma_x": (10.0, 80.0), "sigma_y": (10.0, 80.0)}
+# small and quick: two rollouts per proposal, three proposals, runs of at most 6 s of game time
+BASE = ModelParams().with_(
+    n_rollouts=2,
+    n_proposals=3,
+    n_candidates=60,
+    n_local_candidates=20,
+    sigma_x=30.0,
+    sigma_y=60.0,
+    prior_uniform=0.1,
+    settings=ModelParams().settings.with_(max_time=3.0),
+)
 
 
 @pytest.fixture(scope="module")
@@ -37,124 +48,139 @@ def level() -> Level:
     return parse_level(data.ball_level("Shelf"))
 
 
-@pytest.fixture(scope="module")
-def people(level: Level) -> list[HumanAttempt]:
-    """30 "participants" whose first placements come from the model with sigma 10 (and a later one each)."""
-    truth = BASE.with_(sigma_x=10.0, sigma_y=10.0)
-    samples = ModelState(level, "full", truth).sample_next(30, np.random.default_rng(99))
+def _rows(runs: list[list[tuple[str, float, float, bool]]]) -> list[HumanAttempt]:
     rows = []
-    for i, (t, x, y) in enumerate(samples):
-        tool = list(level.tools)[int(t)]
-        for k, (px, py) in enumerate([(x, y), (50.0, 500.0)]):
+    for i, run in enumerate(runs):
+        for k, (tool, x, y, success) in enumerate(run):
             rows.append(
                 HumanAttempt(
                     ID=f"p{i}",
                     Trial="Shelf",
                     AttemptNum=k,
                     Tool=tool,
-                    PosX=px,
-                    PosY=py,
+                    PosX=x,
+                    PosY=y,
                     Time=0.0,
-                    SuccessTrial=False,
+                    SuccessTrial=run[-1][3],
                     TrialOrder=0,
-                    SuccessPlace=False,
+                    SuccessPlace=success,
                 )
             )
     return rows
 
 
-def test_first_placements_are_the_lowest_attempt_numbers(people: list[HumanAttempt]) -> None:
+@pytest.fixture(scope="module")
+def people(level: Level) -> list[HumanAttempt]:
+    """15 "participants" played by the full model."""
+    runs = []
+    for seed in range(15):
+        attempts = run_model(level, "full", BASE, np.random.default_rng(1000 + seed))
+        runs.append([(a.tool, a.x, a.y, a.success) for a in attempts])
+    return _rows(runs)
+
+
+def test_first_placements_and_attempt_categories(people: list[HumanAttempt]) -> None:
     firsts = first_placements(list(reversed(people)))
-    assert list(firsts) == ["Shelf"] and len(firsts["Shelf"]) == 30
-    assert all((x, y) != (50.0, 500.0) for _, x, y in firsts["Shelf"])
+    assert list(firsts) == ["Shelf"] and len(firsts["Shelf"]) == 15
+    by_id: dict[str, list[HumanAttempt]] = {}
+    for r in people:
+        by_id.setdefault(r.ID, []).append(r)
+    assert firsts["Shelf"][0] == next((r.Tool, r.PosX, r.PosY) for r in by_id["p0"] if r.AttemptNum == 0)
+    cats = attempt_categories(people)["Shelf"]
+    assert len(cats) == 15 and all(1 <= c <= UNSOLVED for c in cats)
+    solved = [next((r.AttemptNum + 1 for r in v if r.SuccessPlace), UNSOLVED) for _, v in sorted(by_id.items())]
+    assert sorted(cats) == sorted(solved)
 
 
-def test_fit_recovers_the_prior_spread(level: Level, people: list[HumanAttempt]) -> None:
-    fitter = Fitter({"Shelf": level}, first_placements(people), base=BASE, n_samples=60, seed=1)
-    result = fitter.coordinate(GRID, rounds=1)
-    assert result.best["sigma_x"] == 10.0 and result.best["sigma_y"] == 10.0
-    assert result.n_placements == 30
-    # the best point is the best of the surface, and each total is the sum over its levels
-    assert result.best_log_lik == max(result.total(p) for p in result.surface)
-    assert np.isfinite(result.best_log_lik)
-    # the sweeps of sigma_x evaluated both grid values
-    (sweep,) = [s for s in result.sweeps if s[1] == "sigma_x"]
-    assert sweep[2] == [10.0, 80.0] and sweep[3][0] > sweep[3][1]
+def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_first_placements(level: Level) -> None:
+    # the full model with an act threshold below any reward acts on its first proposal, so its first
+    # placements follow the prior exactly: the data identify the prior's uniform share (planted 0.25)
+    # as well as its spreads
+    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.25, act_threshold=-1.0, n_rollouts=1)
+    state = ModelState(level, "full", truth)
+    pts = state.sample_next(400, np.random.default_rng(5))
+    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    fit = fit_prior(grids, firsts)
+    assert fit.best["sigma_x"] == pytest.approx(12.0, rel=0.35)
+    assert fit.best["sigma_y"] == pytest.approx(90.0, rel=0.25)
+    assert fit.best["prior_uniform"] == pytest.approx(0.25, abs=0.08)
+    assert fit.log_lik > fit.uniform_log_lik + 0.3  # the planted prior is far from uniform
+    # the fitted point beats the planted one only by what sampling allows, and both beat a far-off one
+    (planted_score,) = score_prior(grids, firsts, 12.0, 90.0, 0.25)
+    (far,) = score_prior(grids, firsts, 150.0, 10.0, 0.0)
+    assert planted_score.prior <= fit.log_lik + 1e-9 and far.prior < planted_score.prior - 0.2
 
 
 def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:
     placements = tuple(first_placements(people)["Shelf"])
-    task = EvalTask(level, BASE, placements, 20, 5, DensitySettings())
+    cats = attempt_categories(people)["Shelf"]
+    task = EvalTask(level, BASE, placements, cats, 3, 5, 5, DensitySettings())
     assert evaluate_level(task) == evaluate_level(task)
     # a different seed gives different samples, so (almost surely) a different value
-    assert evaluate_level(task) != evaluate_level(EvalTask(level, BASE, placements, 20, 6, DensitySettings()))
-    fitter = Fitter({"Shelf": level}, {"Shelf": list(placements)}, base=BASE, n_samples=20, seed=5)
-    first = fitter.full_grid({"sigma_x": (10.0, 40.0)})
+    assert evaluate_level(task) != evaluate_level(EvalTask(level, BASE, placements, cats, 3, 5, 6, DensitySettings()))
+    fitter = Fitter({"Shelf": level}, {"Shelf": list(placements)}, {"Shelf": cats}, base=BASE, runs=3, n_samples=5)
+    first = fitter.full_grid({"act_threshold": (0.3, 0.9)})
     assert len(first.surface) == 2
     calls = []
     fitter.params = lambda point: calls.append(point) or Fitter.params(fitter, point)  # type: ignore[method-assign]
-    again = fitter.full_grid({"sigma_x": (10.0, 40.0, 80.0)})
+    again = fitter.full_grid({"act_threshold": (0.3, 0.9, 1.0)})
     assert len(calls) == 1 and len(again.surface) == 3  # only the new point was computed
     assert {p: again.surface[p] for p in first.surface} == first.surface
 
 
-def test_outputs_and_cli(
-    tmp_path: Path, level: Level, people: list[HumanAttempt], capsys: pytest.CaptureFixture[str]
+def test_outputs_cli_and_shipping(
+    tmp_path: Path, people: list[HumanAttempt], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     levels = tmp_path / "levels"
     levels.mkdir()
     (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
-    human = data.write_csv(tmp_path / "h.csv", [r.model_dump() for r in people[:20]], data.HUMAN_HEADER)
+    human = data.write_csv(tmp_path / "h.csv", [r.model_dump() for r in people], data.HUMAN_HEADER)
     out = tmp_path / "fit"
-    argv = [
-        "model",
-        "fit",
-        "--human",
-        str(human),
-        "--levels",
-        str(levels),
-        "--samples",
-        "10",
-        "--rounds",
-        "1",
-        "--workers",
-        "1",
-        "--no-progress",
-        "--out",
-        str(out),
-        "--grid",
-        "sigma_x=10,40",
-        "--grid",
-        "sigma_y=20",
-        "--grid",
-        "act_threshold=-1",
-        "--grid",
-        "collision_direction=0.2",
-        "--grid",
-        "collision_elasticity=0.2",
-        "--param",
-        "n_rollouts=1",
-        "--param",
-        "n_proposals=1",
-    ]
+    shipped = tmp_path / "fitted_params.json"
+    monkeypatch.setattr("analysis.fit.FITTED_FILE", shipped)
+    argv = ["model", "fit", "--human", str(human), "--levels", str(levels), "--runs", "2", "--samples", "4"]
+    argv += ["--rounds", "1", "--workers", "1", "--no-progress", "--out", str(out), "--seed", "3", "--ship"]
+    argv += ["--grid", "act_threshold=0.5,0.9", "--grid", "collision_direction=0.2"]
+    argv += ["--grid", "collision_elasticity=0.2", "--param", "n_rollouts=1", "--param", "n_proposals=1"]
+    argv += ["--param", "max_time=4", "--param", "act_threshold=0.5"]  # the sweep is then exactly 0.5, 0.9
     assert vtlab_main(argv) == 0  # through the real command line: vtlab model fit
     printed = capsys.readouterr().out
-    assert "sigma_x =" in printed
-    assert {p.name for p in out.iterdir()} == {"fitted.csv", "surface.csv", "surface.png"}
+    assert "act_threshold =" in printed and "prior: sigma_x" in printed
+    assert "at the edge of its grid" in printed  # two values only: the fitted one is at an edge
+    assert {p.name for p in out.iterdir()} == {"fitted.csv", "surface.csv", "surface.png", "prior.csv"}
     header = (out / "surface.csv").read_text().splitlines()[0].split(",")
-    assert header[: len(FIT_PARAMS)] == list(FIT_PARAMS) and "log_lik_Shelf" in header
+    assert header[: len(FIT_PARAMS)] == list(FIT_PARAMS) and "attempts_Shelf" in header
+    saved = json.loads(shipped.read_text())
+    assert set(saved["params"]) == set(FITTED_NAMES)
+    prov = saved["provenance"]
+    assert prov["seed"] == 3 and prov["objective"] == "both" and prov["levels"] == ["Shelf"]
+    assert len(prov["data_sha256"]) == 64 and prov["command"].startswith("vtlab model fit --human")
 
 
-def test_grid_options_are_checked() -> None:
-    assert parse_grid(["sigma_x=5,15"])["sigma_x"] == (5.0, 15.0)
-    for bad in ("sigma=5", "sigma_x", "sigma_x=a,b", "sigma_x="):
+def test_the_shipped_fit_is_the_models_default() -> None:
+    shipped = fitted_file()
+    assert set(shipped["params"]) == set(FITTED_NAMES)
+    for name, value in shipped["params"].items():
+        assert getattr(ModelParams(), name) == value
+    for key in ("data_sha256", "command", "seed", "objective_value"):
+        assert key in shipped["provenance"], key
+
+
+def test_grid_options_are_checked(level: Level) -> None:
+    assert parse_grid(["act_threshold=0.5,0.7"])["act_threshold"] == (0.5, 0.7)
+    for bad in ("sigma=5", "act_threshold", "act_threshold=a,b", "act_threshold=", "sigma_x=5"):
         with pytest.raises(ValueError, match="--grid"):
             parse_grid([bad])
     with pytest.raises(ValueError, match="tool"):
-        Fitter({"L": parse_level(data.ball_level("L"))}, {"L": [("hammer", 1.0, 2.0)]})
+        Fitter({"L": parse_level(data.ball_level("L"))}, {"L": [("hammer", 1.0, 2.0)]}, {"L": (1,)})
+    with pytest.raises(ValueError, match="attempt counts"):
+        Fitter({"Shelf": level}, {"Shelf": [("obj1", 1.0, 2.0)]})
 
 
 def test_write_fit_without_sweeps(tmp_path: Path, level: Level, people: list[HumanAttempt]) -> None:
-    fitter = Fitter({"Shelf": level}, first_placements(people[:6]), base=BASE, n_samples=5, seed=0)
+    fitter = Fitter({"Shelf": level}, first_placements(people[:6]), objective="first", base=BASE, runs=2, n_samples=3)
     paths = write_fit(fitter.full_grid({}), tmp_path)
     assert [p.name for p in paths] == ["fitted.csv", "surface.csv"]
+    fitted = (tmp_path / "fitted.csv").read_text()
+    assert "act_threshold" in fitted and "objective" in fitted

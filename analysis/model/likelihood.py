@@ -1,0 +1,116 @@
+"""How well the object prior explains people's first placements, against the uniform density.
+
+The prior draws a tool uniformly and then redraws a click while it is illegal, so its density of a
+legal placement (tool, x, y) is ``1/3 * q(x, y) / Z_tool``: ``q`` the prior's click density
+(``ObjectPrior.density``) and ``Z_tool`` its mass over the tool's legal clicks. The uniform density
+over legal placements is ``1/3 * 1 / A_tool``, ``A_tool`` the legal area. Both masses are sums over
+a grid of cell centres (``cell`` world units; 5 by default, 14,400 cells per tool on a 600 x 600
+scene), each cell judged by the prior's own legality test, so the two densities share one grid.
+
+These are closed-form and need no simulation, so the prior's spreads can be fitted to tens of
+thousands of points per second (``analysis.fit.fit_prior``) and the table of docs/model.md is
+exact up to the grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.model.prior import Prior, object_boxes, object_density
+from game.level import Level
+
+Placement = tuple[str, float, float]  # tool name, x, y
+
+
+@dataclass(frozen=True)
+class LegalGrid:
+    """Which cell centres of a level are legal clicks, per tool."""
+
+    level_id: str
+    tools: tuple[str, ...]
+    cell: float
+    centres: np.ndarray  # (n, 2) cell centres
+    legal: np.ndarray  # (n_tools, n) bool
+    boxes: np.ndarray  # the movable objects' boxes (analysis.model.prior.object_boxes)
+    scene: tuple[float, float]  # width, height
+
+    def area(self, tool: int) -> float:
+        return float(self.legal[tool].sum()) * self.cell**2
+
+
+def legal_grid(level: Level, cell: float = 5.0) -> LegalGrid:
+    """The legality of every cell centre of the scene for every tool (about 1 s a level)."""
+    prior = Prior(level)
+    xs = np.arange(cell / 2, prior.width, cell)
+    ys = np.arange(cell / 2, prior.height, cell)
+    centres = np.array([(x, y) for x in xs for y in ys], dtype=float)
+    legal = np.array([[prior.is_legal(t, x, y) for x, y in centres] for t in range(len(prior.tools))], dtype=bool)
+    if not legal.any(axis=1).all():
+        raise ValueError(f"level {level.id}: a tool has no legal click on the {cell:g}-unit grid")
+    return LegalGrid(
+        level.id, tuple(prior.tools), float(cell), centres, legal, object_boxes(level), (prior.width, prior.height)
+    )
+
+
+@dataclass(frozen=True)
+class PriorScore:
+    """Mean log-likelihood per first placement on one level: the prior's and the uniform density's."""
+
+    level: str
+    n: int
+    prior: float
+    uniform: float
+
+    @property
+    def gain(self) -> float:
+        """Nats per placement by which the prior beats uniform (negative: worse than uniform)."""
+        return self.prior - self.uniform
+
+
+def prior_log_likelihoods(
+    grid: LegalGrid, placements: Sequence[Placement], sigma_x: float, sigma_y: float, uniform: float
+) -> np.ndarray:
+    """log p(tool, x, y) of each placement under the object prior truncated to legal clicks."""
+    sigma = np.array([sigma_x, sigma_y], dtype=float)
+    q_cells = object_density(grid.centres, grid.boxes, sigma, uniform, grid.scene)
+    mass = (grid.legal * q_cells[None, :]).sum(axis=1) * grid.cell**2  # Z per tool
+    tools = [grid.tools.index(t) for t, _, _ in placements]
+    xy = np.array([(x, y) for _, x, y in placements], dtype=float).reshape(-1, 2)
+    q = object_density(xy, grid.boxes, sigma, uniform, grid.scene)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
+        out = np.log(q) - np.log(mass[tools]) - math.log(len(grid.tools))
+    return np.asarray(np.where(np.isnan(out), -np.inf, out))
+
+
+def uniform_log_likelihoods(grid: LegalGrid, placements: Sequence[Placement]) -> np.ndarray:
+    """log p(tool, x, y) of each placement under the uniform density over legal placements."""
+    areas = np.array([grid.area(t) for t in range(len(grid.tools))])
+    tools = [grid.tools.index(t) for t, _, _ in placements]
+    return np.asarray(-np.log(areas[tools]) - math.log(len(grid.tools)))
+
+
+def score_prior(
+    grids: Mapping[str, LegalGrid],
+    firsts: Mapping[str, Sequence[Placement]],
+    sigma_x: float,
+    sigma_y: float,
+    uniform: float,
+) -> list[PriorScore]:
+    """Per level (in name order), the prior's and the uniform density's mean log-likelihood."""
+    out = []
+    for lv in sorted(set(firsts) & set(grids)):
+        pts = firsts[lv]
+        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform)
+        u = uniform_log_likelihoods(grids[lv], pts)
+        out.append(PriorScore(lv, len(pts), float(p.mean()), float(u.mean())))
+    return out
+
+
+def total(scores: Sequence[PriorScore], which: str = "prior") -> float:
+    """Mean log-likelihood per placement over all levels (``which``: "prior" or "uniform")."""
+    n = sum(s.n for s in scores)
+    return float(sum(getattr(s, which) * s.n for s in scores) / max(1, n))
