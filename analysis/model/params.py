@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from game.noise import NoiseParams
-from game.settings import ORIGINAL, WorldSettings
+from game.settings import ORIGINAL_ENGINE, WorldSettings
 
 FITTED_FILE = Path(__file__).with_name("fitted_params.json")
 FITTED_NAMES = ("act_threshold", "sigma_x", "sigma_y", "prior_uniform", "collision_direction", "collision_elasticity")
@@ -74,8 +74,12 @@ class ModelParams:
                       fall asleep (s; Chipmunk's sleeping), and end once every body sleeps with no
                       goal timer running; ``math.inf`` = never, the authoritative semantics. Several
                       times faster on busy levels (benchmarks/physics.py); real attempts never sleep.
-    settings:         engine settings of the real attempts; the imagined rollouts run
-                      ``imagined_settings`` (these with ``sleep_time``).
+    settings:         engine settings of the real attempts: the original engine, as the server runs a
+                      participant's placement; the imagined rollouts run ``imagined_settings``.
+    imagine_original_contacts: whether imagined rollouts also use the original engine's contacts.
+                      Off by default: imagination is noisy by design, Chipmunk 7's own contacts give a
+                      rollout at 1.8 times the speed (280 against 155 per second per core on
+                      benchmarks/levels/TenBodies.json), and the shipped parameters were fitted so.
     ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
                       imagined prior samples per tool to initialise it, probability of a prior
                       proposal, learning rate, weight of a real outcome, initial spread (units).
@@ -110,7 +114,8 @@ class ModelParams:
     ssup_lr: float = 0.5
     ssup_real_weight: float = 2.0
     ssup_sigma_init: float = 50.0
-    settings: WorldSettings = field(default=ORIGINAL)
+    settings: WorldSettings = field(default=ORIGINAL_ENGINE)
+    imagine_original_contacts: bool = False
 
     @property
     def noise(self) -> NoiseParams:
@@ -119,9 +124,11 @@ class ModelParams:
 
     @cached_property
     def imagined_settings(self) -> WorldSettings:
-        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``."""
+        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``, and
+        Chipmunk 7's own contacts unless ``imagine_original_contacts``."""
         # cached_property writes the instance __dict__ directly, which a frozen dataclass allows
-        return self.settings.with_(sleep_time_threshold=self.sleep_time)
+        contacts = self.settings.original_narrow_phase and self.imagine_original_contacts
+        return self.settings.with_(sleep_time_threshold=self.sleep_time, original_narrow_phase=contacts)
 
     def validate(self) -> ModelParams:
         """Return self, or raise ValueError naming the first bad parameter and its allowed range."""
@@ -202,6 +209,10 @@ class ModelParams:
                 if len(parts) != 2:
                     raise ValueError(f"model parameter {name} needs two numbers 'low,high', got {text!r}")
                 changes[name] = (_number(name, parts[0]), _number(name, parts[1]))
+            elif isinstance(current, bool):
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(f"model parameter {name} needs true or false, got {text!r}")
+                changes[name] = text.lower() in ("true", "1")
             elif isinstance(current, int):
                 try:
                     changes[name] = int(text)

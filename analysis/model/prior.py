@@ -25,7 +25,7 @@ from scipy.special import ndtr
 
 from game.legality import check_placement
 from game.level import Level
-from game.settings import ORIGINAL
+from game.settings import CHIPMUNK7_CONTACTS  # geometry only: legality and boxes need no contacts
 from game.world import build_world
 
 _BATCH = 16  # prior positions drawn at once while redrawing
@@ -47,7 +47,7 @@ class Prior:
         self.width = float(level.world.width)
         self.height = float(level.world.height)
         self.max_redraws = max_redraws
-        self._scene = build_world(level, ORIGINAL)
+        self._scene = build_world(level, CHIPMUNK7_CONTACTS)
         self._filter = pymunk.ShapeFilter()
         # one probe per tool, moved to each candidate: building pymunk shapes per check was a third
         # of the legality cost
@@ -198,7 +198,7 @@ def _smeared_box(v: np.ndarray, lo: float, hi: float, sigma: float) -> np.ndarra
 
 def object_boxes(level: Level) -> np.ndarray:
     """The initial bounding box (left, right, bottom, top) of each movable object, in file order."""
-    world = build_world(level, ORIGINAL)
+    world = build_world(level, CHIPMUNK7_CONTACTS)
     boxes = []
     for name in level.dynamic_names():
         bb = world.shapes[name][0].cache_bb()
