@@ -30,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     inner.required = True
     _register_run(inner)
     _register_fit(inner)
+    _register_report(inner)
 
 
 def _register_fit(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -39,6 +40,62 @@ def _register_fit(inner: argparse._SubParsersAction) -> None:  # type: ignore[ty
     f = inner.add_parser("fit", help="fit epsilon, sigma_x/y and collision noise to people's first placements")
     add_arguments(f)
     f.set_defaults(func=fit_main)
+
+
+def _register_report(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    r = inner.add_parser("report", help="docs/model.md: every variant and the published runs against people")
+    r.add_argument("--human", type=Path, required=True, help="human attempts CSV (published layout or export)")
+    r.add_argument("--levels", type=Path, action="append", required=True, help="folder of level files (repeatable)")
+    r.add_argument("--published", type=Path, default=None, help="folder of the published model runs (optional)")
+    r.add_argument("--runs", type=int, default=250, help="runs per level and variant (default 250)")
+    r.add_argument("--seed", type=int, default=1)
+    r.add_argument("--workers", type=int, default=1, help="local worker processes (default: 1)")
+    r.add_argument("--reps", type=int, default=1000, help="bootstrap repetitions (default 1000)")
+    r.add_argument("--variant", action="append", default=None, choices=list(VARIANTS), help="only these variants")
+    r.add_argument("--sessions", type=Path, default=None, help="a markdown table of participants to include")
+    r.add_argument("--out", type=Path, default=Path("docs/model.md"), help="markdown to write (default docs/model.md)")
+    r.add_argument("--work", type=Path, default=Path("var/model-report"), help="folder for the runs' CSVs")
+    r.add_argument("--reuse", action="store_true", help="take the runs an earlier report left in --work")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=report)
+
+
+def report(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from analysis.compare.model_doc import VARIANT_ORDER, build_model_doc
+    from analysis.replay import load_level_dirs
+
+    if args.runs < 1 or args.workers < 1:
+        raise CommandError("--runs and --workers must be at least 1")
+    levels, problems = load_level_dirs(args.levels)
+    for problem in problems:
+        print(f"note: {problem}")
+    if not levels:
+        raise CommandError(f"--levels: no level files in {', '.join(map(str, args.levels))}")
+    variants = args.variant or list(VARIANT_ORDER)
+    bar = tqdm(total=len(levels) * args.runs * len(variants), unit="run", disable=args.no_progress, file=sys.stderr)
+    try:
+        doc = build_model_doc(
+            args.human,
+            levels,
+            args.out,
+            published_dir=args.published,
+            work=args.work,
+            runs=args.runs,
+            seed=args.seed,
+            workers=args.workers,
+            reps=args.reps,
+            variants=variants,
+            command=" ".join(["vtlab", *sys.argv[1:]]),
+            progress=bar.update,
+            sessions_markdown=args.sessions.read_text(encoding="utf-8") if args.sessions else None,
+            reuse=args.reuse,
+        )
+    finally:
+        bar.close()
+    print(f"wrote {doc.path} and {len(doc.pictures)} pictures in {doc.path.parent / doc.path.stem}")
+    return 0
 
 
 def _register_run(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -1,0 +1,64 @@
+"""docs/model.md's generator: the tables come from the runs it made, the pictures exist, repeats count right."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import compare_data as data
+import numpy as np
+import pytest
+
+from analysis.compare.repeats import repeat_counts, repeat_rate
+from analysis.compare.tables import read_model
+from vtlab.cli import main as vtlab_main
+
+
+def test_repeat_counts_follow_the_definition() -> None:
+    runs = [
+        [("obj1", 100.0, 100.0, False), ("obj1", 105.0, 104.0, False), ("obj2", 100.0, 100.0, False)],
+        # within 10 units but the earlier one solved: not a repeat of a failure (and the run ends there anyway)
+        [("obj1", 0.0, 0.0, False), ("obj1", 300.0, 300.0, False), ("obj1", 9.0, 0.0, True)],
+    ]
+    # run 1: the second placement repeats the first (same tool, 6.4 units); the third has another tool
+    # run 2: the third is 9 units from the first failure
+    assert repeat_counts(runs) == (2, 4)
+    assert repeat_rate(runs, radius=5.0) == 0.0
+    assert np.isnan(repeat_rate([[("obj1", 1.0, 1.0, True)]]))
+
+
+@pytest.mark.slow
+def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> None:
+    levels = tmp_path / "levels"
+    levels.mkdir()
+    (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
+    placements = [  # p1 solves on the second try; p2 repeats a failure
+        ("p1", 0, "obj1", 300.0, 500.0, True, False),
+        ("p1", 1, "obj1", 290.0, 480.0, True, True),
+        ("p2", 0, "obj2", 200.0, 300.0, False, False),
+        ("p2", 1, "obj2", 202.0, 301.0, False, False),
+    ]
+    rows: list[dict[str, object]] = [
+        dict(ID=i, Trial="Shelf", AttemptNum=k, Tool=t, PosX=x, PosY=y, Time=0, SuccessTrial=st, TrialOrder=0, SuccessPlace=sp)
+        for i, k, t, x, y, st, sp in placements
+    ]
+    human = data.write_csv(tmp_path / "people.csv", rows, data.HUMAN_HEADER)
+    out = tmp_path / "docs" / "model.md"
+    argv = ["model", "report", "--human", str(human), "--levels", str(levels), "--runs", "3", "--reps", "20"]
+    argv += ["--variant", "guess", "--variant", "prior", "--out", str(out), "--work", str(tmp_path / "work")]
+    argv += ["--no-progress"]
+    assert vtlab_main(argv) == 0
+    text = out.read_text()
+    for heading in ("## Parameters", "## Ablations", "## First placements under the prior", "## Repeats"):
+        assert heading in text
+    # the runs it made are what the table reports
+    guess = read_model(tmp_path / "work" / "guess.csv")
+    mean = np.mean([min(r.TotalAttempts, 10) for r in guess if r.AttemptNum == 0])
+    ablations = text.split("## Ablations")[1].split("\n## ")[0]
+    (row,) = [line for line in ablations.splitlines() if line.startswith("| Guess |")]
+    assert row.split("|")[3].strip().startswith(f"{mean:.2f}")
+    assert "| people | 50.0 % | 1 / 2 |" in text
+    pictures = sorted(p.name for p in (tmp_path / "docs" / "model").iterdir())
+    assert "cumulative.png" in pictures
+    for name in pictures:
+        assert f"(model/{name})" in text
