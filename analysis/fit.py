@@ -37,7 +37,6 @@ import hashlib
 import itertools
 import json
 import math
-import sys
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -525,7 +524,7 @@ def main(args: argparse.Namespace) -> int:
             "data": args.human.name,
             "data_sha256": file_sha256(args.human),
             "levels": sorted(fitter.levels),
-            "command": " ".join(["vtlab", *sys.argv[1:]]),
+            "command": getattr(args, "command_line", "vtlab model fit"),
             "seed": args.seed,
             "objective": args.objective,
             "objective_value": round(result.best_log_lik, 3),

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
-from analysis.compare.tables import UNSOLVED_TOTAL, HumanAttempt, ModelAttempt
+from analysis.compare.tables import MAX_ATTEMPTS, UNSOLVED_TOTAL, HumanAttempt, ModelAttempt
 
 Step = tuple[str, float, float, bool]  # tool, x, y, solved
 
@@ -54,7 +54,8 @@ def model_runs(rows: Iterable[ModelAttempt]) -> list[list[Step]]:
     """Each model run's attempts, in order; the last one of a solved run is its success."""
     by: dict[tuple[str, int], list[ModelAttempt]] = {}
     for r in rows:
-        by.setdefault((r.Trial, r.Idx), []).append(r)
+        if r.AttemptNum < MAX_ATTEMPTS:  # an unsolved published run's 11th placement is not counted
+            by.setdefault((r.Trial, r.Idx), []).append(r)
     out = []
     for _, attempts in sorted(by.items()):
         attempts.sort(key=lambda r: r.AttemptNum)

@@ -263,7 +263,8 @@ def read_model(path: str | Path) -> list[ModelAttempt]:
             )
         counts[key] = counts.get(key, 0) + 1
     for key, n in counts.items():
-        expected = min(totals[key], MAX_ATTEMPTS)
+        # an unsolved run may list an 11th placement (the published SSUP runs do); it is never counted
+        expected = UNSOLVED_TOTAL if totals[key] == UNSOLVED_TOTAL else totals[key]
         if n > expected:
             raise TableError(
                 f"{path}: run {key[2]} on {key[1]!r} has {n} rows but TotalAttempts {totals[key]} "

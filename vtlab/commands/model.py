@@ -87,7 +87,7 @@ def report(args: argparse.Namespace) -> int:
             workers=args.workers,
             reps=args.reps,
             variants=variants,
-            command=" ".join(["vtlab", *sys.argv[1:]]),
+            command=args.command_line,
             progress=bar.update,
             sessions_markdown=args.sessions.read_text(encoding="utf-8") if args.sessions else None,
             reuse=args.reuse,
