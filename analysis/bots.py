@@ -202,7 +202,7 @@ def run_bots(
     """``n`` bots at once (one thread each: they wait on the network and on each level's clock)."""
     if n < 1:
         raise ValueError(f"n must be at least 1, got {n}")
-    from analysis.model.runner import single_thread
+    from analysis.parallel import single_thread
 
     single_thread()  # n bots' GP fits in one process: one BLAS thread each is faster than oversubscription
     with ThreadPoolExecutor(max_workers=n) as pool:

@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from analysis.compare.tables import HumanAttempt
+from analysis.attempts import HumanAttempt
 from analysis.model.agent import ModelState
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
+from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
-from analysis.sessions.pool import run_tasks
 from game.level import Level
 
 FIT_PARAMS = ("act_threshold", "sigma_x", "sigma_y", "collision_direction", "collision_elasticity")
@@ -133,7 +133,8 @@ class Fitter:
             for p in todo
             for lv in self.levels
         ]
-        values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=self.progress, desc="fit"))
+        with progress_bar(len(tasks), "fit", enabled=self.progress) as update:
+            values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=update))
         for p in todo:
             self.surface[p] = {lv: next(values) for lv in self.levels}
         return [float(sum(self.surface[p].values())) for p in points]
@@ -284,41 +285,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """``vtlab model fit``: run the fit from parsed arguments and print the fitted values."""
-    from analysis.compare.tables import TableError, read_human
-    from analysis.replay import load_level_dirs
-    from analysis.sessions.pool import default_workers
-    from vtlab.cli import CommandError
-    from vtlab.commands.analysis_cmds.sessions import parse_params
+    from analysis.attempts import read_human
+    from analysis.parallel import default_workers
+    from game.level import load_levels
 
-    base = parse_params(args.param)
+    base = ModelParams.from_strings(args.param or [])
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1 or args.samples < 2 or args.rounds < 1:
-        raise CommandError("--workers and --rounds must be >= 1, --samples >= 2")
-    try:
-        grid = parse_grid(args.grid)
-        table_notes: list[str] = []
-        rows = read_human(args.human, notes=table_notes)
-    except (TableError, ValueError) as exc:
-        raise CommandError(str(exc)) from None
-    levels, problems = load_level_dirs(args.levels)
+        raise ValueError("--workers and --rounds must be >= 1, --samples >= 2")
+    grid = parse_grid(args.grid)
+    table_notes: list[str] = []
+    rows = read_human(args.human, notes=table_notes)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     firsts = first_placements(rows)
     if args.level:
         firsts = {lv: f for lv, f in firsts.items() if lv in args.level}
     skipped = sorted(set(firsts) - set(levels))
     for note in table_notes + problems + ([f"no level file for {', '.join(skipped)}: left out"] if skipped else []):
         print(f"note: {note}")
-    try:
-        fitter = Fitter(
-            levels,
-            firsts,
-            base=base,
-            n_samples=args.samples,
-            seed=args.seed,
-            workers=workers,
-            progress=not args.no_progress,
-        )
-    except ValueError as exc:
-        raise CommandError(str(exc)) from None
+    fitter = Fitter(
+        levels,
+        firsts,
+        base=base,
+        n_samples=args.samples,
+        seed=args.seed,
+        workers=workers,
+        progress=not args.no_progress,
+    )
     result = fitter.coordinate(grid, args.rounds) if args.method == "coordinate" else fitter.full_grid(grid)
     print(
         f"fitted on {result.n_placements} first placements, {len(fitter.levels)} level(s), "

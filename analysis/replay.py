@@ -1,138 +1,35 @@
 """Replay recorded attempts through vtlab's engine and count agreement with the recorded outcome.
 
-The input is the published attempt table of the Virtual Tools experiment
-(``ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace``; y-up world
-coordinates, ``Trial`` = level id). Each placement is re-simulated noise-free, by default with
-game.settings.FAITHFUL (the original browser engine step by step), and its outcome compared with
-``SuccessPlace``. Bad rows and rows for levels we
-do not have are counted and listed, never fatal.
+The input is a human attempt table (the published layout ``ID,Trial,AttemptNum,Tool,PosX,PosY,Time,
+SuccessTrial,TrialOrder,SuccessPlace`` or vtlab's export; y-up world coordinates, ``Trial`` = level
+id), read by ``analysis.attempts.read_human`` keeping every recorded row. Each placement is
+re-simulated noise-free, by default with game.settings.FAITHFUL (the original browser engine step
+by step), and its outcome compared with ``SuccessPlace``. Bad rows and rows for levels we do not
+have are counted and listed, never fatal.
 """
 
 from __future__ import annotations
 
-import csv
-import json
-import math
-import os
-from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from game.level import Level, LevelError, level_files, load_level
-from game.original import import_file
+from analysis.attempts import HumanAttempt, Malformed, read_human
+from analysis.parallel import run_tasks
+from game.level import Level
 from game.settings import FAITHFUL, WorldSettings
 from game.simulate import Outcome, Placement, simulate
 
-REQUIRED_COLUMNS = ("Trial", "Tool", "PosX", "PosY", "SuccessPlace")
-_TRUE = {"true", "1", "1.0", "yes", "t"}
-_FALSE = {"false", "0", "0.0", "no", "f"}
+BATCH = 64  # placements per task: one level's worth of pickling for many placements
 
 
-@dataclass(frozen=True)
-class Attempt:
-    """One recorded placement: ``line`` is its line number in the CSV file (header = 1)."""
-
-    line: int
-    level: str
-    tool: str
-    x: float
-    y: float
-    success: bool
-    id: str = ""
-
-
-@dataclass(frozen=True)
-class Malformed:
-    line: int
-    problem: str
-
-
-def _parse_bool(text: str) -> bool | None:
-    t = text.strip().lower()
-    if t in _TRUE:
-        return True
-    if t in _FALSE:
-        return False
-    return None
-
-
-def parse_row(line: int, row: dict[str, str | None]) -> Attempt | Malformed:
-    """One CSV row as an Attempt, or a Malformed naming the column that is wrong."""
-    missing = [c for c in REQUIRED_COLUMNS if not (row.get(c) or "").strip()]
-    if missing:
-        return Malformed(line, f"empty or missing {', '.join(missing)}")
-    try:
-        x, y = float(row["PosX"] or ""), float(row["PosY"] or "")
-    except ValueError:
-        return Malformed(line, f"PosX/PosY must be numbers, got {row['PosX']!r}, {row['PosY']!r}")
-    if not (math.isfinite(x) and math.isfinite(y)):
-        return Malformed(line, f"PosX/PosY must be finite, got {x}, {y}")
-    success = _parse_bool(row["SuccessPlace"] or "")
-    if success is None:
-        return Malformed(line, f"SuccessPlace must be True/False or 1/0, got {row['SuccessPlace']!r}")
-    return Attempt(line, (row["Trial"] or "").strip(), (row["Tool"] or "").strip(), x, y, success,
-                   (row.get("ID") or "").strip())
-
-
-def read_attempts(path: str | Path) -> tuple[list[Attempt], list[Malformed]]:
-    """All rows of an attempt CSV; raises ValueError only when the file or its header is unusable."""
-    p = Path(path)
-    try:
-        handle = p.open(newline="", encoding="utf-8-sig")
-    except OSError as exc:
-        raise ValueError(f"{p}: cannot read: {exc.strerror}") from None
-    attempts: list[Attempt] = []
-    bad: list[Malformed] = []
-    with handle:
-        reader = csv.DictReader(handle)
-        header = reader.fieldnames or []
-        absent = [c for c in REQUIRED_COLUMNS if c not in header]
-        if absent:
-            raise ValueError(f"{p}: the header lacks column(s) {', '.join(absent)}; expected the published layout "
-                             "ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace")
-        try:
-            for row in reader:
-                parsed = parse_row(reader.line_num, row)
-                (attempts if isinstance(parsed, Attempt) else bad).append(parsed)  # type: ignore[arg-type]
-        except (csv.Error, UnicodeDecodeError) as exc:
-            bad.append(Malformed(reader.line_num, f"unreadable CSV: {exc}"))
-    return attempts, bad
-
-
-def is_original_format(data: Any) -> bool:
-    """The original game's files have a top-level ``world`` holding ``objects`` and ``gcond``."""
-    return (isinstance(data, dict) and isinstance(data.get("world"), dict)
-            and "objects" in data["world"] and "gcond" in data["world"])
-
-
-def load_level_any(path: Path) -> Level:
-    """A level file in vtlab's format or in the original game's (detected by content)."""
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise LevelError(f"{path}: cannot read as JSON: {exc}") from None
-    return import_file(path) if is_original_format(data) else load_level(path)
-
-
-def load_level_dirs(dirs: Iterable[str | Path]) -> tuple[dict[str, Level], list[str]]:
-    """Levels of several folders by id (later folders win) and the problems met while loading."""
-    levels: dict[str, Level] = {}
-    problems: list[str] = []
-    for d in dirs:
-        folder = Path(d)
-        if not folder.is_dir():
-            problems.append(f"{folder}: not a folder")
-            continue
-        for path in level_files(folder):
-            try:
-                level = load_level_any(path)
-            except LevelError as exc:
-                problems.append(str(exc))
-                continue
-            levels[level.id] = level
-    return levels, problems
+def read_attempts(path: str | Path) -> tuple[list[HumanAttempt], list[Malformed]]:
+    """Every recorded placement of an attempt table (practice and repeated rows included) and the rows
+    that could not be read; raises TableError (a ValueError) only when the file or its header is unusable."""
+    malformed: list[Malformed] = []
+    rows = read_human(path, include_practice=True, dedupe=False, malformed=malformed)
+    return rows, malformed
 
 
 @dataclass
@@ -183,58 +80,60 @@ class Report:
         }
 
 
-# --- the work done per attempt, in worker processes -------------------------------------------
+@dataclass(frozen=True)
+class ReplayBatch:
+    """Placements of one level to re-simulate in one worker (a task of ``run_tasks``)."""
 
-_LEVELS: dict[str, Level] = {}
-_SETTINGS: WorldSettings = FAITHFUL
-
-
-def _init_worker(levels: dict[str, Level], settings: WorldSettings) -> None:
-    global _LEVELS, _SETTINGS
-    _LEVELS, _SETTINGS = levels, settings
+    level: Level
+    settings: WorldSettings
+    placements: tuple[tuple[str, float, float], ...]
 
 
-def _replay_one(a: Attempt) -> tuple[bool, bool]:
-    """(re-simulated success, legal). The recorded placement ran in the browser, so an
+def replay_batch(batch: ReplayBatch) -> list[tuple[bool, bool]]:
+    """(re-simulated success, legal) per placement. The recorded placement ran in the browser, so an
     illegal verdict (a tie at exact touching) is noted and the placement simulated anyway."""
-    level = _LEVELS[a.level]
-    res = simulate(level, Placement(a.tool, a.x, a.y), settings=_SETTINGS, record_every=0)
-    if res.outcome is Outcome.ILLEGAL:
-        if a.tool not in level.tools:
-            return False, False
-        res = simulate(level, Placement(a.tool, a.x, a.y), settings=_SETTINGS, record_every=0,
-                       check_legality=False)
-        return res.solved, False
-    return res.solved, True
+    out: list[tuple[bool, bool]] = []
+    level = batch.level
+    for tool, x, y in batch.placements:
+        res = simulate(level, Placement(tool, x, y), settings=batch.settings, record_every=0)
+        if res.outcome is not Outcome.ILLEGAL:
+            out.append((res.solved, True))
+        elif tool not in level.tools:
+            out.append((False, False))
+        else:
+            res = simulate(level, Placement(tool, x, y), settings=batch.settings, record_every=0, check_legality=False)
+            out.append((res.solved, False))
+    return out
 
 
-def replay(attempts: Sequence[Attempt], levels: dict[str, Level], *, workers: int = 1,
-           settings: WorldSettings = FAITHFUL) -> Report:
+def replay(
+    attempts: Sequence[HumanAttempt], levels: dict[str, Level], *, workers: int = 1, settings: WorldSettings = FAITHFUL
+) -> Report:
     """Re-simulate every attempt whose level is known; count agreement per level and in total."""
     report = Report()
-    known = [a for a in attempts if a.level in levels]
-    for a in attempts:
-        if a.level not in levels:
-            report.unknown_levels[a.level] = report.unknown_levels.get(a.level, 0) + 1
-    if workers <= 1 or len(known) < 8:
-        _init_worker(levels, settings)
-        outcomes = [_replay_one(a) for a in known]
-    else:
-        used = {a.level: levels[a.level] for a in known}
-        with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(used, settings)) as pool:
-            outcomes = list(pool.map(_replay_one, known, chunksize=max(1, len(known) // (workers * 8))))
-    for a, (solved, legal) in zip(known, outcomes, strict=True):
-        tally = report.levels.setdefault(a.level, Tally())
-        tally.add(a.success, solved, not legal)
-        report.total.add(a.success, solved, not legal)
-        if solved != a.success or not legal:
-            report.disagreements.append({"line": a.line, "level": a.level, "tool": a.tool, "x": a.x, "y": a.y,
-                                         "recorded": a.success, "simulated": solved, "legal": legal})
+    by_level: dict[str, list[int]] = {}  # level -> indices into attempts, in input order
+    for i, a in enumerate(attempts):
+        if a.Trial in levels:
+            by_level.setdefault(a.Trial, []).append(i)
+        else:
+            report.unknown_levels[a.Trial] = report.unknown_levels.get(a.Trial, 0) + 1
+    chunks = [(lv, idx[k : k + BATCH]) for lv, idx in by_level.items() for k in range(0, len(idx), BATCH)]
+    batches = [
+        ReplayBatch(levels[lv], settings, tuple((attempts[i].Tool, attempts[i].PosX, attempts[i].PosY) for i in idx))
+        for lv, idx in chunks
+    ]
+    outcomes: dict[int, tuple[bool, bool]] = {}
+    for (_, idx), results in zip(chunks, run_tasks(replay_batch, batches, workers=workers), strict=True):
+        outcomes.update(zip(idx, results, strict=True))
+    for i in sorted(outcomes):
+        a, (solved, legal) = attempts[i], outcomes[i]
+        tally = report.levels.setdefault(a.Trial, Tally())
+        tally.add(a.SuccessPlace, solved, not legal)
+        report.total.add(a.SuccessPlace, solved, not legal)
+        if solved != a.SuccessPlace or not legal:
+            report.disagreements.append({"line": a.line, "level": a.Trial, "tool": a.Tool, "x": a.PosX, "y": a.PosY,
+                                         "recorded": a.SuccessPlace, "simulated": solved, "legal": legal})
     return report
-
-
-def default_workers() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 
 
 def format_table(report: Report) -> str:

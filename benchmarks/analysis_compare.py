@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.attempts import read_human
 from analysis.compare.report import build_report
-from analysis.compare.tables import read_human
 from analysis.fit import EvalTask, evaluate_level, first_placements
 from analysis.model.params import DEFAULT_PARAMS
 from analysis.model.records import write_records

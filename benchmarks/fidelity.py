@@ -23,7 +23,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from analysis.replay import Report, default_workers, load_level_dirs, read_attempts, replay  # noqa: E402
+from analysis.parallel import default_workers  # noqa: E402
+from analysis.replay import Report, read_attempts, replay  # noqa: E402
+from game.level import load_levels  # noqa: E402
 from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
 
 
@@ -73,7 +75,8 @@ def main() -> None:
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
     attempts, malformed = read_attempts(args.attempts)
-    levels, problems = load_level_dirs(args.levels)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     for p in problems:
         print(f"skipped level: {p}", file=sys.stderr)
     configs = [("fast", ORIGINAL), ("faithful", FAITHFUL)] + [parse_variant(v) for v in args.variant]

@@ -36,9 +36,8 @@ sys.path.insert(0, str(ROOT))
 
 from analysis.model.params import ModelParams  # noqa: E402
 from analysis.model.prior import make_prior  # noqa: E402
-from analysis.replay import load_level_any  # noqa: E402
 from game import Placement, simulate  # noqa: E402
-from game.level import Level  # noqa: E402
+from game.level import Level, load_level  # noqa: E402
 from game.settings import WorldSettings  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "vt-levels"
@@ -52,7 +51,7 @@ def find_level(name: str) -> Level:
     for base in (SHARED / folder, ROOT / folder):
         path = base / f"{lid}.json"
         if path.is_file():
-            return load_level_any(path)
+            return load_level(path)
     raise SystemExit(f"--level {name}: no {lid}.json in {SHARED / folder} or {ROOT / folder}")
 
 

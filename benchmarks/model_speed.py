@@ -21,7 +21,8 @@ import numpy as np
 
 from analysis.model.agent import run_model
 from analysis.model.params import ModelParams
-from analysis.model.runner import run_seed, single_thread
+from analysis.model.runner import run_seed
+from analysis.parallel import single_thread
 from game.level import Level, load_levels
 
 ORIGINAL_LEVELS = Path("/work/shared/vt-levels/Original")
@@ -31,9 +32,7 @@ def _levels(folder: Path | None) -> list[Level]:
     if folder is not None:
         return list(load_levels(folder).values())
     if ORIGINAL_LEVELS.is_dir():  # third-party files: read in place for measuring, never copied
-        from game.original import import_file
-
-        return [import_file(p) for p in sorted(ORIGINAL_LEVELS.glob("*.json"))]
+        return list(load_levels(ORIGINAL_LEVELS).values())
     return list(load_levels("levels").values())
 
 

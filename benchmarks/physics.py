@@ -38,10 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from analysis.model.params import ModelParams  # noqa: E402
-from analysis.replay import load_level_dirs  # noqa: E402
 from game import NoiseParams, Placement, simulate  # noqa: E402
 from game.legality import check_placement  # noqa: E402
-from game.level import Level  # noqa: E402
+from game.level import Level, load_levels  # noqa: E402
 from game.settings import FAITHFUL, ORIGINAL, WorldSettings  # noqa: E402
 from game.simulate import _stepper, no_action_distance  # noqa: E402
 from game.world import build_world  # noqa: E402
@@ -151,7 +150,8 @@ def main() -> None:
                            if d.is_dir()]
     levels: dict[str, Level] = {}
     for d in dirs:  # one folder at a time, so a vtlab level named like an original one is kept too
-        found, problems = load_level_dirs([d])
+        problems: list[str] = []
+        found = load_levels(d, problems=problems)
         for p in problems:
             print(f"skipped: {p}", file=sys.stderr)
         for lid, lv in found.items():

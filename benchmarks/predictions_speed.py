@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from analysis.model.predict import predict_placements
-from analysis.model.runner import single_thread
+from analysis.parallel import single_thread
 from game.level import load_level
 
 REPO = Path(__file__).resolve().parent.parent

@@ -368,7 +368,11 @@ def parse_level(data: Any, source: str = "<level>") -> Level:
 
 
 def load_level(path: str | Path) -> Level:
-    """Read and validate one level file."""
+    """Read and validate one level file, in vtlab's format or the original game's (told apart by content:
+    the original files have a top-level ``world`` holding ``objects`` and ``gcond``; see ``game.original``).
+    A vtlab level's id must match the file name; an original level takes its id from the file name."""
+    from game import original  # the original format's converter stands on this module's models
+
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -378,6 +382,8 @@ def load_level(path: str | Path) -> Level:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise LevelError(f"{p}: not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
+    if original.is_original_format(data):
+        return original.from_original(data, p.stem, str(p))
     level = parse_level(data, str(p))
     if level.id != p.stem:
         raise LevelError(f"{p}: id: {level.id!r} does not match the file name {p.stem!r}")
@@ -393,18 +399,31 @@ def level_files(directory: str | Path) -> list[Path]:
     ]
 
 
-def load_levels(directory: str | Path) -> dict[str, Level]:
-    """All levels of a folder by id (see ``level_files``); every problem is reported at once."""
+def load_levels(*directories: str | Path, problems: list[str] | None = None) -> dict[str, Level]:
+    """All levels of one or more folders by id, in either file format (see ``load_level``); a level of a
+    later folder replaces one of the same id in an earlier folder.
+
+    Without ``problems`` every unreadable file or missing folder is reported at once in one LevelError.
+    With a list, each problem is appended to it and the usable levels are returned (callers that
+    can work with what loads, e.g. a replay of recorded attempts, list the problems as notes).
+    """
     levels: dict[str, Level] = {}
     errors: list[str] = []
-    for path in level_files(directory):
-        try:
-            level = load_level(path)
-        except LevelError as exc:
-            errors.append(str(exc))
+    for directory in directories:
+        folder = Path(directory)
+        if not folder.is_dir():
+            errors.append(f"{folder}: not a folder of level files")
             continue
-        levels[level.id] = level
-    if errors:
+        for path in level_files(folder):
+            try:
+                level = load_level(path)
+            except LevelError as exc:
+                errors.append(str(exc))
+                continue
+            levels[level.id] = level
+    if problems is not None:
+        problems.extend(errors)
+    elif errors:
         raise LevelError("\n".join(errors))
     return levels
 

@@ -50,6 +50,16 @@ def _goal_from_original(g: dict[str, Any]) -> dict[str, Any]:
     raise LevelError(f"gcond.type: {kind!r} is not supported (SpecificInGoal, ManyInGoal, AnyInGoal, SpecificTouch)")
 
 
+def is_original_format(data: Any) -> bool:
+    """The original game's files have a top-level ``world`` holding ``objects`` and ``gcond``."""
+    return (
+        isinstance(data, dict)
+        and isinstance(data.get("world"), dict)
+        and "objects" in data["world"]
+        and "gcond" in data["world"]
+    )
+
+
 def from_original(data: dict[str, Any], level_id: str, source: str = "<original>") -> Level:
     """Convert a decoded original level file into a vtlab Level."""
     try:

@@ -24,7 +24,7 @@ VARIANT_NAMES: tuple[str, ...] = get_args(VariantName)
 
 
 def _init_worker() -> None:
-    from analysis.model.runner import single_thread
+    from analysis.parallel import single_thread
 
     single_thread()
 

@@ -8,14 +8,12 @@ Grid cells are independent simulations, so they are spread over a process pool.
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from analysis.parallel import default_workers, run_tasks
 from game.level import Level, LevelError, load_level, parse_level
 from game.simulate import Placement, simulate
 
@@ -75,8 +73,13 @@ def grid_points(level: Level, n: int) -> list[tuple[float, float]]:
 _WORKER_LEVELS: dict[str, Level] = {}
 
 
-def _run_cells(data: dict[str, Any], key: str, tool: str, points: list[tuple[float, float]]) -> tuple[int, int]:
-    """(legal, solved) over ``points`` for one tool; runs in a worker, which caches parsed levels by hash."""
+ChanceJob = tuple[dict[str, Any], str, str, list[tuple[float, float]]]
+"""(level as JSON data, its content hash, tool, grid points): one task of the chance-rate pool."""
+
+
+def _run_cells(job: ChanceJob) -> tuple[int, int]:
+    """(legal, solved) over the job's points for one tool; runs in a worker, which caches parsed levels by hash."""
+    data, key, tool, points = job
     level = _WORKER_LEVELS.get(key)
     if level is None:
         level = _WORKER_LEVELS[key] = parse_level(data, data["id"])
@@ -89,7 +92,7 @@ def _run_cells(data: dict[str, Any], key: str, tool: str, points: list[tuple[flo
     return legal, solved
 
 
-def _chance_jobs(level: Level, grid: int) -> list[tuple[dict[str, Any], str, str, list[tuple[float, float]]]]:
+def _chance_jobs(level: Level, grid: int) -> list[ChanceJob]:
     # one job per grid row and tool: small enough to balance the pool, large enough to amortise pickling
     data = level.model_dump(mode="json")
     points = grid_points(level, grid)
@@ -138,14 +141,8 @@ def check_levels(
         report.valid, report.id, report.content_hash = True, level.id, level.content_hash
         levels.append((report, level))
     jobs = [(i, job) for i, (_, level) in enumerate(levels) for job in _chance_jobs(level, grid)]
-    n_workers = max(1, workers if workers is not None else (os.cpu_count() or 1))
-    if n_workers == 1 or len(jobs) < 2:
-        outcomes = [_run_cells(*job) for _, job in jobs]
-    else:
-        # spawn, not fork: forking a process that may hold threads (pytest, a server) can deadlock
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(_run_cells, *job) for _, job in jobs]
-            outcomes = [f.result() for f in futures]
+    n_workers = max(1, workers if workers is not None else default_workers())
+    outcomes = run_tasks(_run_cells, [job for _, job in jobs], workers=n_workers)
     tallies: dict[tuple[int, str], list[int]] = {}
     for (i, (_, _, tool, _)), (legal, solved) in zip(jobs, outcomes, strict=True):
         t = tallies.setdefault((i, tool), [0, 0])

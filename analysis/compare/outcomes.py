@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.compare.tables import MAX_ATTEMPTS, HumanAttempt, ModelAttempt
+from analysis.attempts import MAX_ATTEMPTS, HumanAttempt, ModelAttempt
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from analysis.attempts import MAX_ATTEMPTS, HumanAttempt, ModelAttempt
 from analysis.compare.outcomes import Outcomes
 from analysis.compare.scene import draw_scene
 from analysis.compare.stats import Comparison, mean_curve
-from analysis.compare.tables import MAX_ATTEMPTS, HumanAttempt, ModelAttempt
 from game.level import Level
 
 TOOL_MARKERS = ("o", "s", "^", "D", "v")

@@ -16,6 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.attempts import (
+    MAX_ATTEMPTS,
+    HumanAttempt,
+    ModelAttempt,
+    TableError,
+    read_human,
+    read_model,
+    split_variants,
+)
 from analysis.compare import plots
 from analysis.compare.outcomes import (
     Outcomes,
@@ -34,18 +43,8 @@ from analysis.compare.stats import (
     compare,
     mean_curve,
 )
-from analysis.compare.tables import (
-    MAX_ATTEMPTS,
-    HumanAttempt,
-    ModelAttempt,
-    TableError,
-    read_human,
-    read_model,
-    split_variants,
-)
 from analysis.model.variants import VARIANTS
-from analysis.replay import load_level_dirs
-from game.level import Level
+from game.level import Level, load_levels
 
 DEFAULT_HEATMAPS = 4
 # quoted from the model reference (ssr-model.md §1), to read the table above against
@@ -232,7 +231,8 @@ def _heatmaps(
 ) -> list[Path]:
     scenes: dict[str, Level] = {}
     if levels_dirs:
-        scenes, problems = load_level_dirs(levels_dirs)
+        problems: list[str] = []
+        scenes = load_levels(*levels_dirs, problems=problems)
         report.notes.extend(f"level files: {p}" for p in problems)
     if chosen is None:
         wanted = all_levels[:DEFAULT_HEATMAPS]

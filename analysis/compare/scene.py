@@ -1,43 +1,26 @@
-"""A level's initial scene as an RGB array in world coordinates, to draw under heat maps.
+"""A level's initial scene drawn with matplotlib in world coordinates, to draw under heat maps.
 
-Uses ``vtlab.render`` (the project's Pillow renderer) when it can be imported; otherwise a plain
-matplotlib drawing of the level's polygons, so the analysis never depends on the renderer.
+The analysis draws the level's polygons itself: the Pillow renderer belongs to the command line
+(``vtlab.render``), which analysis never imports.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon
 
 from game.level import Ball, Compound, Container, Goal, Level, Poly, Segment
 
 
-def draw_scene(ax: Axes, level: Level, *, size: int = 300) -> None:
+def draw_scene(ax: Axes, level: Level) -> None:
     """Draw ``level`` into ``ax`` with world coordinates (y up) and fix the axes to the world."""
     w, h = level.world.width, level.world.height
-    image = _rendered(level, size)
-    if image is not None:
-        ax.imshow(image, extent=(0, w, 0, h), origin="upper", alpha=0.55, zorder=0)
-    else:
-        _draw_polygons(ax, level)
+    _draw_polygons(ax, level)
     ax.set_xlim(0, w)
     ax.set_ylim(0, h)
     ax.set_aspect("equal")
-
-
-def _rendered(level: Level, size: int) -> np.ndarray | None:
-    try:
-        from vtlab.render import render_level
-    except ImportError:
-        return None
-    try:
-        image, _ = render_level(level, size=size)
-    except Exception:  # a picture problem must not stop the analysis: fall back to polygons
-        return None
-    return np.asarray(image)
 
 
 def _colour(color: object, fallback: str) -> object:

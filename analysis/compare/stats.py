@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from analysis.attempts import MAX_ATTEMPTS
 from analysis.compare.outcomes import Outcomes
-from analysis.compare.tables import MAX_ATTEMPTS
 
 MEASURES = ("attempts", "accuracy", "accuracy10")
 AUCCESS_K = 100

@@ -5,7 +5,7 @@ guess, and ssup), ``prior`` (object-based and uniform priors), ``memory`` (Gauss
 with Expected Improvement), ``policy`` (SSUP's policy-gradient memory), ``agent`` (the SSR loop),
 ``runner`` (many runs; process pool or Dask), ``records`` (the model CSV layout).
 
-Speed: call ``analysis.model.runner.single_thread()`` once in any process that runs the model
+Speed: call ``analysis.parallel.single_thread()`` once in any process that runs the model
 (the runner's workers do): with several BLAS threads on a busy machine the GP's small linear
 algebra becomes many times slower.
 

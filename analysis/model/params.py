@@ -13,6 +13,7 @@ Randomness never lives here: runs take a ``numpy.random.Generator``.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from functools import cached_property
 from typing import Any
@@ -144,8 +145,20 @@ class ModelParams:
         return d
 
     @classmethod
-    def from_strings(cls, pairs: dict[str, str], base: ModelParams | None = None) -> ModelParams:
-        """Parameters from ``name -> text`` (command-line ``--param name=value``), on top of ``base``."""
+    def from_strings(cls, pairs: Mapping[str, str] | Iterable[str], base: ModelParams | None = None) -> ModelParams:
+        """Parameters from text on top of ``base``: the one parser of every command's ``--param NAME=VALUE``.
+
+        ``pairs`` is either ``name -> text`` or the options themselves (``["act_threshold=0.7", ...]``;
+        a later option of the same name wins). ValueError says which option is wrong and why.
+        """
+        if not isinstance(pairs, Mapping):
+            items: dict[str, str] = {}
+            for option in pairs:
+                name, sep, value = option.partition("=")
+                if not sep or not name.strip():
+                    raise ValueError(f"--param {option!r}: write NAME=VALUE, e.g. --param act_threshold=0.7")
+                items[name.strip()] = value.strip()
+            pairs = items
         base = base or cls()
         known = {f.name: f for f in fields(cls) if f.name != "settings"}
         changes: dict[str, Any] = {}

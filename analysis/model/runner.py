@@ -3,17 +3,14 @@
 Each run is a pure function of (level, variant, parameters, run seed), and the run seed is derived
 from (base seed, level id, run index) with ``numpy.random.SeedSequence``; results are put back in
 (level, run) order. So the same arguments give the same rows whichever way the runs are executed,
-and in whatever order they finish. Every worker uses one BLAS/OpenMP thread: the machine's cores
-are already busy with one run each, and a fixed thread count keeps floating point reproducible.
+and in whatever order they finish. The pool (and its one BLAS/OpenMP thread per worker) is
+``analysis.parallel.run_tasks``.
 """
 
 from __future__ import annotations
 
 import hashlib
-import multiprocessing
-import os
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,28 +19,8 @@ from analysis.model.agent import run_model
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.records import ModelRecord, records_for_run
 from analysis.model.variants import get_variant
+from analysis.parallel import Progress, run_tasks
 from game.level import Level
-
-Progress = Callable[[int], None]
-"""Called with the number of runs just finished."""
-
-_SINGLE_THREAD = False
-CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
-
-
-def single_thread() -> None:
-    """Limit BLAS/OpenMP to one thread in this process (once; cheap to call again)."""
-    global _SINGLE_THREAD
-    if not _SINGLE_THREAD:
-        from threadpoolctl import threadpool_limits
-
-        # env vars for libraries loaded later; threadpoolctl for those already loaded (numpy's and
-        # scipy's OpenBLAS are separate libraries). Oversubscribed BLAS threads made a 20 x 500
-        # triangular solve 25x slower on a busy 2-core machine.
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ[var] = "1"
-        threadpool_limits(limits=1)
-        _SINGLE_THREAD = True
 
 
 def level_key(level_id: str) -> int:
@@ -70,7 +47,6 @@ class RunTask:
 
 def run_task(task: RunTask) -> list[ModelRecord]:
     """Do one run and return its rows (the function sent to workers)."""
-    single_thread()
     attempts = run_model(task.level, task.variant, task.params, np.random.default_rng(task.seed))
     return records_for_run(task.level.id, task.run_index, attempts, task.variant, task.seed, task.params.max_attempts)
 
@@ -103,53 +79,5 @@ def run_many(
     distributed scheduler (``tcp://HOST:PORT``); when given, the runs go there instead.
     """
     tasks = make_tasks(levels, variant, params, runs, seed)
-    if scheduler is not None:
-        results = _run_dask(tasks, scheduler, progress)
-    elif workers <= 1:
-        results = []
-        for t in tasks:
-            results.append(run_task(t))
-            if progress:
-                progress(1)
-    else:
-        results = _run_pool(tasks, workers, progress)
+    results = run_tasks(run_task, tasks, workers=workers, scheduler=scheduler, progress=progress)
     return [r for rows in results for r in rows]
-
-
-def _run_pool(tasks: list[RunTask], workers: int, progress: Progress | None) -> list[list[ModelRecord]]:
-    out: list[list[ModelRecord] | None] = [None] * len(tasks)
-    # spawn, not fork: the parent may hold threads (progress bar, BLAS pools) that fork would copy mid-state
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=single_thread) as pool:
-        futures = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
-        for fut in as_completed(futures):
-            out[futures[fut]] = fut.result()
-            if progress:
-                progress(1)
-    return [rows for rows in out if rows is not None]
-
-
-def _run_dask(tasks: list[RunTask], scheduler: str, progress: Progress | None) -> list[list[ModelRecord]]:
-    try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
-    except ImportError:
-        raise RuntimeError(
-            "running on a Dask scheduler needs the dask extra: pip install 'vtlab[dask]' "
-            "(or pip install 'dask[distributed]')"
-        ) from None
-    try:
-        client = Client(scheduler, timeout=CONNECT_TIMEOUT)  # type: ignore[no-untyped-call]
-    except OSError as exc:
-        raise RuntimeError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-    try:
-        futures = client.map(run_task, tasks, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        out: list[list[ModelRecord] | None] = [None] * len(tasks)
-        for fut in dask_completed(futures):  # type: ignore[no-untyped-call]
-            out[index[fut.key]] = fut.result()
-            if progress:
-                progress(1)
-    finally:
-        client.close()  # type: ignore[no-untyped-call]
-    return [rows for rows in out if rows is not None]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analysis.compare.tables import HumanAttempt
+from analysis.attempts import HumanAttempt
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.variants import get_variant
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings

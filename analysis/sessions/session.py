@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from analysis.compare.tables import HumanAttempt
+from analysis.attempts import HumanAttempt
 from analysis.model.agent import ModelState
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity

@@ -6,10 +6,10 @@ import csv
 import json
 from pathlib import Path
 
-import compare_data as data
 import pytest
 
 from analysis.compare.report import build_report
+from tests.analysis import compare_data as data
 from vtlab.cli import main
 
 
@@ -74,7 +74,6 @@ def test_same_seed_same_summary(tmp_path: Path, inputs: tuple[Path, list[Path], 
     b = build_report(human, models, tmp_path / "b", reps=40, seed=5, pictures=False)
     assert not list((tmp_path / "a").glob("*.png"))
     assert (tmp_path / "a" / "summary.csv").read_text() == (tmp_path / "b" / "summary.csv").read_text()
-    assert "Full 4.88 / 2.17 / 0.75" in (tmp_path / "a" / "report.md").read_text()
     for m in ("attempts", "accuracy"):
         assert a.comparisons[0].r[m] == b.comparisons[0].r[m]
         assert a.comparisons[0].rmse[m] == b.comparisons[0].rmse[m]

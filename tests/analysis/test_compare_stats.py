@@ -6,13 +6,13 @@ import math
 import statistics
 from pathlib import Path
 
-import compare_data as data
 import numpy as np
 import pytest
 
+from analysis.attempts import read_human, read_model
 from analysis.compare.outcomes import Outcomes, human_outcomes, model_outcomes
 from analysis.compare.stats import ablation_rows, auccess, compare, mean_curve, pearson, rmse
-from analysis.compare.tables import read_human, read_model
+from tests.analysis import compare_data as data
 
 LEVELS = ["A", "B", "C"]
 

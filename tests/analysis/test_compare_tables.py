@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from compare_data import HUMAN_HEADER, MODEL_HEADER, human_rows, write_human, write_model
 
+from analysis.attempts import TableError, read_human, read_model, split_variants
 from analysis.compare.outcomes import model_outcomes
-from analysis.compare.tables import TableError, read_human, read_model, split_variants
+from tests.analysis.compare_data import HUMAN_HEADER, MODEL_HEADER, human_rows, write_human, write_model
 
 
 def _write(path: Path, text: str) -> Path:

@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import compare_data as data
 import numpy as np
 import pytest
 
-from analysis.compare.tables import HumanAttempt
+from analysis.attempts import HumanAttempt
 from analysis.fit import (
     FIT_PARAMS,
     EvalTask,
@@ -23,6 +22,7 @@ from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
+from tests.analysis import compare_data as data
 from vtlab.cli import main as vtlab_main
 
 # act_threshold below any reward: the model acts on its first proposal after one rollout, so its first

@@ -8,7 +8,6 @@ import json
 from pathlib import Path
 
 import pytest
-from gen_fixtures import LEVELS_DIR, push_level, real_level
 
 from analysis.generators import TEMPLATES, generate, get_template
 from analysis.generators import transform as tf
@@ -19,6 +18,7 @@ from analysis.generators.strategy import Region, Strategy
 from analysis.generators.templates import Ranges, Template
 from game.level import load_levels, parse_level
 from game.simulate import Placement, simulate
+from tests.analysis.gen_fixtures import LEVELS_DIR, push_level, real_level
 from vtlab.cli import main as vtlab_main
 
 # the Basic template on the fixture level, with a smaller search to keep the tests fast

@@ -11,12 +11,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from model_helpers import FAST, one_blas_thread, push_level
 
 from analysis.model import agent as agent_module
 from analysis.model.agent import ModelState, run_model
 from analysis.model.memory import GPMemory
 from game import NO_NOISE, Placement, Result, check_placement, simulate
+from tests.analysis.model_helpers import FAST, one_blas_thread, push_level
 
 
 class CountingSimulator:

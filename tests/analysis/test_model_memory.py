@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from model_helpers import one_blas_thread
 
 from analysis.model.memory import GPMemory
 from analysis.model.params import ModelParams
+from tests.analysis.model_helpers import one_blas_thread
 
 
 def _memory() -> GPMemory:

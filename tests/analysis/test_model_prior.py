@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from model_helpers import boxed_level, full_level, one_blas_thread, push_level
 
 from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, make_prior
 from game import check_placement
+from tests.analysis.model_helpers import boxed_level, full_level, one_blas_thread, push_level
 
 
 def _nearest_object_distance(prior: ObjectPrior | UniformPrior, samples: np.ndarray) -> np.ndarray:

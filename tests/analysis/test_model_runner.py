@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from model_helpers import FAST, one_blas_thread, push_level, push_level_dict, write_levels
 
-from analysis.model import runner
 from analysis.model.agent import ModelAttempt, run_model
 from analysis.model.records import COLUMNS, ModelRecord, read_records, records_for_run, write_records
 from analysis.model.runner import make_tasks, run_many, run_seed
+from game.original import to_original
+from tests.analysis.model_helpers import FAST, one_blas_thread, push_level, push_level_dict, write_levels
 from vtlab.cli import main
 
 SHORT = FAST.with_(max_attempts=2)
@@ -132,14 +133,6 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_process_pool(
     assert sum(done) == 6
 
 
-def test_an_unreachable_scheduler_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    if importlib.util.find_spec("distributed") is None:
-        pytest.skip("dask is an optional extra: pip install 'vtlab[dask]'")
-    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", "1s")
-    with pytest.raises(RuntimeError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
-        run_many(LEVELS[:1], "guess", SHORT, runs=1, seed=0, scheduler="tcp://127.0.0.1:9")
-
-
 def test_cli_model_run_writes_the_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     levels = write_levels(tmp_path / "levels", push_level_dict(block=False), push_level_dict(260.0, "PushB"))
     out = tmp_path / "guess.csv"
@@ -178,6 +171,18 @@ def test_cli_model_run_errors_are_one_line(
     assert main([*args, "--no-progress", *extra]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_cli_model_run_reads_original_format_levels_as_the_other_commands_do(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "original"
+    folder.mkdir()
+    (folder / "PushB.json").write_text(json.dumps(to_original(push_level(260.0, "PushB"))), encoding="utf-8")
+    out = tmp_path / "guess.csv"
+    args = ["model", "run", "--levels", str(folder), "--variant", "guess", "--runs", "2", "--seed", "1"]
+    assert main([*args, "--out", str(out), "--param", "max_time=6", "--no-progress"]) == 0, capsys.readouterr().err
+    assert {(r.trial, r.idx) for r in read_records(out)} == {("PushB", 0), ("PushB", 1)}
 
 
 def test_cli_model_run_rejects_a_missing_levels_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -6,13 +6,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from model_helpers import FAST, one_blas_thread, push_level
 
 from analysis.model.agent import ModelState, run_model
 from analysis.model.params import ModelParams
 from analysis.model.policy import PolicyMemory
 from analysis.model.prior import ObjectPrior
 from game import NO_NOISE, Placement, Result, simulate
+from tests.analysis.model_helpers import FAST, one_blas_thread, push_level
 
 
 def test_policy_moves_towards_rewarded_actions_and_away_from_failures() -> None:

@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 import pytest
-from model_helpers import FAST, one_blas_thread, push_level
 
 from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from game import check_placement
+from tests.analysis.model_helpers import FAST, one_blas_thread, push_level
 
 
 def test_sample_next_is_legal_reproducible_and_leaves_the_state_alone() -> None:

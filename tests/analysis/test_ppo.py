@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from gen_fixtures import push_level
+
+from tests.analysis.gen_fixtures import push_level
 
 torch = pytest.importorskip("torch", reason="the PPO baseline needs the optional extra 'rl' (torch)")
 pytest.importorskip("gymnasium", reason="the PPO baseline needs the optional extra 'rl' (gymnasium)")

@@ -9,10 +9,10 @@ from typing import Any
 
 import pytest
 
-from analysis.replay import is_original_format, load_level_dirs, read_attempts, replay
+from analysis.replay import read_attempts, replay
 from game import Placement, parse_level, simulate
-from game.level import Level, write_level
-from game.original import to_original
+from game.level import Level, load_levels, write_level
+from game.original import is_original_format, to_original
 from vtlab.cli import main
 
 HEADER = ["ID", "Trial", "AttemptNum", "Tool", "PosX", "PosY", "Time", "SuccessTrial", "TrialOrder", "SuccessPlace"]
@@ -85,7 +85,8 @@ def test_reads_rows_and_reports_malformed_ones(data: dict[str, Any]) -> None:
 def test_levels_in_both_formats_are_detected_by_content(data: dict[str, Any]) -> None:
     assert is_original_format(json.loads((data["orig"] / "LevelB.json").read_text()))
     assert not is_original_format(json.loads((data["vt"] / "LevelA.json").read_text()))
-    levels, problems = load_level_dirs([data["vt"], data["orig"], data["csv"].parent / "missing"])
+    problems: list[str] = []
+    levels = load_levels(data["vt"], data["orig"], data["csv"].parent / "missing", problems=problems)
     assert set(levels) == {"LevelA", "LevelB"}
     assert problems and "not a folder" in problems[0]
 
@@ -93,7 +94,7 @@ def test_levels_in_both_formats_are_detected_by_content(data: dict[str, Any]) ->
 @pytest.mark.parametrize("workers", [1, 2])
 def test_agreement_per_level_and_in_total(data: dict[str, Any], workers: int) -> None:
     attempts, _ = read_attempts(data["csv"])
-    levels, _ = load_level_dirs([data["vt"], data["orig"]])
+    levels = load_levels(data["vt"], data["orig"])
     report = replay(attempts, levels, workers=workers)
     n = len(PLACEMENTS)
     assert (report.levels["LevelA"].n, report.levels["LevelA"].agree) == (n, n - 1)
@@ -126,7 +127,7 @@ def test_bad_inputs_are_one_line_errors(tmp_path: Path, data: dict[str, Any], ca
     bad = tmp_path / "bad.csv"
     bad.write_text("a,b\n1,2\n")
     assert main(["analysis", "replay", "--attempts", str(bad), "--levels", str(data["vt"])]) == 2
-    assert "lacks column" in capsys.readouterr().err
+    assert "missing column" in capsys.readouterr().err
     assert main(["analysis", "replay", "--attempts", str(tmp_path / "none.csv"), "--levels", str(data["vt"])]) == 2
     assert main(["analysis", "replay", "--attempts", str(data["csv"]), "--levels", str(tmp_path)]) == 2
     assert "no usable level" in capsys.readouterr().err

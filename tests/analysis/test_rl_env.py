@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from gen_fixtures import push_level, real_level
 
 from analysis.rl.raster import BLACK, GREEN, RED, WHITE, render_scene, render_tool, render_tools
 from game.simulate import Outcome, Result
+from tests.analysis.gen_fixtures import push_level, real_level
 
 gym = pytest.importorskip("gymnasium", reason="the RL environment needs the optional extra 'rl' (gymnasium)")
 

@@ -6,11 +6,10 @@ import json
 import math
 from pathlib import Path
 
-import compare_data as data
 import numpy as np
 import pytest
 
-from analysis.compare.tables import HumanAttempt
+from analysis.attempts import HumanAttempt
 from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from analysis.sessions.density import DensitySettings, PlacementDensity
@@ -18,6 +17,7 @@ from analysis.sessions.run import replay_sessions
 from analysis.sessions.session import real_outcome, score_session
 from analysis.sessions.summary import best_variants, by_level, by_participant
 from game.level import Level, parse_level
+from tests.analysis import compare_data as data
 from vtlab.cli import main
 
 # tiny model settings so that a "full" sample costs a couple of short rollouts
@@ -230,4 +230,4 @@ def test_cli_sessions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
         "best_variant.csv",
     }
     code = main(["analysis", "sessions", "--attempts", str(attempts), "--levels", str(levels), "--param", "sigma_x"])
-    assert code == 2 and "name=value" in capsys.readouterr().err
+    assert code == 2 and "NAME=VALUE" in capsys.readouterr().err

@@ -40,10 +40,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"--n must be at least 1, got {args.n}")
     try:
         get_variant(args.variant)
-        pairs = dict(p.split("=", 1) for p in args.param if "=" in p)
-        if len(pairs) != len(args.param):
-            raise ValueError("--param needs NAME=VALUE")
-        params = ModelParams.from_strings(pairs)
+        params = ModelParams.from_strings(args.param)
     except ValueError as exc:
         raise CommandError(str(exc)) from None
     if not args.url.startswith(("http://", "https://")):

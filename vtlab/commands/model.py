@@ -12,7 +12,6 @@ file whether the runs go through a local pool or a Dask cluster.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from analysis.model.params import ModelParams
 from analysis.model.records import write_records
 from analysis.model.runner import run_many
 from analysis.model.variants import VARIANTS
+from analysis.parallel import progress_bar
 from game.level import Level, load_levels
 from vtlab.cli import CommandError
 
@@ -38,12 +38,25 @@ def _register_fit(inner: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
     f = inner.add_parser("fit", help="fit epsilon, sigma_x/y and collision noise to people's first placements")
     add_arguments(f)
-    f.set_defaults(func=fit_main)
+
+    def fit(args: argparse.Namespace) -> int:
+        try:
+            return fit_main(args)
+        except ValueError as exc:  # bad options, tables or parameters: one line, not a traceback
+            raise CommandError(str(exc)) from None
+
+    f.set_defaults(func=fit)
 
 
 def _register_run(inner: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     r = inner.add_parser("run", help="model runs over levels, one CSV row per model attempt")
-    r.add_argument("--levels", type=Path, required=True, help="folder of level files")
+    r.add_argument(
+        "--levels",
+        type=Path,
+        action="append",
+        required=True,
+        help="folder of level files, vtlab or original format (may be repeated)",
+    )
     r.add_argument("--level", action="append", default=[], metavar="ID", help="only this level (repeatable)")
     r.add_argument("--variant", default="full", choices=list(VARIANTS), help="model or ablation (default: full)")
     r.add_argument("--runs", type=int, required=True, help="runs per level")
@@ -62,29 +75,22 @@ def _register_run(inner: argparse._SubParsersAction) -> None:  # type: ignore[ty
     r.set_defaults(func=run)
 
 
-def _select(levels_dir: Path, wanted: list[str]) -> list[Level]:
-    if not levels_dir.is_dir():
-        raise CommandError(f"--levels {levels_dir}: not a folder of level files")
-    levels = load_levels(levels_dir)
+def _select(levels_dirs: list[Path], wanted: list[str]) -> list[Level]:
+    levels = load_levels(*levels_dirs)  # LevelError (one line per problem) if a folder or file is unusable
+    where = ", ".join(map(str, levels_dirs))
     if not levels:
-        raise CommandError(f"--levels {levels_dir}: no level files (*.json) found")
+        raise CommandError(f"--levels {where}: no level files (*.json) found")
     unknown = [w for w in wanted if w not in levels]
     if unknown:
-        raise CommandError(f"--level: no level {', '.join(unknown)} in {levels_dir}; there are {', '.join(levels)}")
+        raise CommandError(f"--level: no level {', '.join(unknown)} in {where}; there are {', '.join(levels)}")
     return [levels[w] for w in dict.fromkeys(wanted)] if wanted else list(levels.values())
 
 
 def _params(pairs: list[str]) -> ModelParams:
-    values: dict[str, str] = {}
-    for pair in pairs:
-        name, sep, value = pair.partition("=")
-        if not sep or not name:
-            raise CommandError(f"--param {pair!r}: write NAME=VALUE, e.g. act_threshold=0.7")
-        values[name.strip()] = value.strip()
     try:
-        return ModelParams.from_strings(values)
+        return ModelParams.from_strings(pairs)
     except ValueError as exc:
-        raise CommandError(f"--param: {exc}") from None
+        raise CommandError(str(exc)) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -97,25 +103,21 @@ def run(args: argparse.Namespace) -> int:
     levels = _select(args.levels, args.level)
     params = _params(args.param)
     total = len(levels) * args.runs
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit="run", desc=f"{args.variant}", disable=args.no_progress, file=sys.stderr)
     start = time.perf_counter()
     try:
-        rows = run_many(
-            levels,
-            args.variant,
-            params,
-            args.runs,
-            args.seed,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=bar.update,
-        )
+        with progress_bar(total, args.variant, enabled=not args.no_progress, unit="run") as update:
+            rows = run_many(
+                levels,
+                args.variant,
+                params,
+                args.runs,
+                args.seed,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=update,
+            )
     except RuntimeError as exc:  # e.g. Dask missing or its scheduler unreachable
         raise CommandError(str(exc)) from None
-    finally:
-        bar.close()
     n = write_records(args.out, rows)
     solved = sum(1 for r in rows if r.success)
     elapsed = time.perf_counter() - start

@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from analysis.attempts import TableError
 from analysis.compare.report import build_report
 from analysis.compare.stats import ablation_rows
-from analysis.compare.tables import TableError
 from vtlab.cli import CommandError
 
 

@@ -13,14 +13,16 @@ import argparse
 import json
 from pathlib import Path
 
-from analysis.replay import default_workers, format_table, load_level_dirs, read_attempts, replay
+from analysis.parallel import default_workers
+from analysis.replay import format_table, read_attempts, replay
+from game.level import load_levels
 from game.settings import FAITHFUL, WorldSettings
 from vtlab.cli import CommandError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("replay", help="re-simulate recorded placements and measure agreement with their outcomes")
-    p.add_argument("--attempts", type=Path, required=True, help="attempt CSV in the published layout")
+    p.add_argument("--attempts", type=Path, required=True, help="attempt CSV (published layout or vtlab's export)")
     p.add_argument("--levels", type=Path, action="append", required=True,
                    help="folder of level files, vtlab or original format (may be given several times)")
     p.add_argument("--workers", type=int, default=None, help="processes to use (default: all cores)")
@@ -35,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
         attempts, malformed = read_attempts(args.attempts)
     except ValueError as exc:
         raise CommandError(str(exc)) from None
-    levels, problems = load_level_dirs(args.levels)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     if not levels:
         raise CommandError("no usable level in " + ", ".join(map(str, args.levels))
                            + (": " + "; ".join(problems) if problems else ""))

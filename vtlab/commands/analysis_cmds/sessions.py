@@ -10,29 +10,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from analysis.compare.tables import TableError, read_human
+from analysis.attempts import TableError, read_human
 from analysis.model.params import ModelParams
 from analysis.model.variants import VARIANTS
-from analysis.replay import load_level_dirs
+from analysis.parallel import default_workers
 from analysis.sessions.density import DensitySettings
-from analysis.sessions.pool import default_workers
 from analysis.sessions.run import replay_sessions
 from analysis.sessions.summary import format_summary, write_outputs
+from game.level import load_levels
 from vtlab.cli import CommandError
-
-
-def parse_params(pairs: list[str] | None) -> ModelParams:
-    """``--param name=value`` options as model parameters (CommandError on a bad one)."""
-    values: dict[str, str] = {}
-    for item in pairs or []:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise CommandError(f"--param {item!r}: write it as name=value, e.g. --param sigma_x=30")
-        values[name.strip()] = value.strip()
-    try:
-        return ModelParams.from_strings(values)
-    except ValueError as exc:
-        raise CommandError(str(exc)) from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -78,7 +64,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def run(args: argparse.Namespace) -> int:
     variants = args.variant or ["full"]
-    params = parse_params(args.param)
+    try:
+        params = ModelParams.from_strings(args.param or [])
+    except ValueError as exc:
+        raise CommandError(str(exc)) from None
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1 or args.samples < 2:
         raise CommandError("--workers must be >= 1 and --samples >= 2")
@@ -88,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
         density = DensitySettings(bandwidth=args.bandwidth)
     except (TableError, ValueError) as exc:
         raise CommandError(str(exc)) from None
-    levels, problems = load_level_dirs(args.levels)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     if not levels:
         raise CommandError(
             "no usable level in " + ", ".join(map(str, args.levels)) + (": " + "; ".join(problems) if problems else "")

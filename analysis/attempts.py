@@ -1,7 +1,8 @@
-"""Readers for the two attempt tables the comparison works on, validated row by row.
+"""The one reader of attempt tables, validated row by row: people's and the model's.
 
-Human attempts (the published Virtual Tools release; vtlab's export has these ten columns first,
-then more, which are ignored here):
+Human attempts: the published Virtual Tools release (``FullGameSuccessData.csv``) and vtlab's own
+export (``vtlab export attempts``, docs/server.md's data dictionary), whose first ten columns are the
+published ones; of its further columns the reader uses ``practice`` and ``session_kind``:
 
     ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace
 
@@ -10,6 +11,10 @@ Model attempts (the published model layout; ``vtlab model run`` adds variant, se
     Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY[,variant,seed,success,reward]
 
 Every problem is reported as ``file:line: column: problem`` so that it can be fixed in an editor.
+By default a bad row makes the whole table unusable (``TableError``); a caller that can work with
+the good rows (the replay of recorded outcomes) passes a ``malformed`` list and gets every bad row
+there instead. Every analysis command reads its tables here (compare, sessions, fit, replay); this
+module reads the exported files, never the server's tables, and imports nothing of ``server``.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Collection, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -44,6 +50,14 @@ MAX_ERRORS = 20  # stop listing problems after this many; the first ones are wha
 
 class TableError(ValueError):
     """An attempt table that cannot be used; the message names the file, line and column."""
+
+
+@dataclass(frozen=True)
+class Malformed:
+    """A row that could not be read: its line in the file (header = 1) and what is wrong with it."""
+
+    line: int
+    problem: str
 
 
 def _blank_to_none(value: Any) -> Any:
@@ -89,6 +103,7 @@ class HumanAttempt(_Row):
     # vtlab's export marks its practice level; the published layout has no such column
     practice: Annotated[bool | None, BeforeValidator(_blank_to_none)] = None
     session_kind: Annotated[str | None, BeforeValidator(_blank_to_none)] = None  # vtlab: live, test or pilot
+    line: int = Field(default=0, exclude=True)  # line of the row in its file (header = 1), set by the reader
 
 
 class ModelAttempt(_Row):
@@ -127,15 +142,19 @@ def _describe(err: Any) -> str:
     return f"{col}: {msg}{shown}"
 
 
-def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str, str]]]:
-    """(line number, row) for each non-empty data row; checks the header first."""
+def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str, str | None] | str]]:
+    """(line number, row or the problem that makes it unreadable) for each non-empty data row; the
+    header is checked first (TableError if it lacks a required column)."""
     try:
         handle = path.open(newline="", encoding="utf-8-sig")
     except OSError as exc:
         raise TableError(f"{path}: cannot read: {exc.strerror}") from None
     with handle:
         reader = csv.DictReader(handle)
-        header = reader.fieldnames
+        try:
+            header = reader.fieldnames
+        except UnicodeDecodeError:
+            raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
         if not header:
             raise TableError(f"{path}: the file is empty; expected a header line {','.join(required)}")
         missing = [c for c in required if c not in header]
@@ -146,38 +165,48 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
             )
         try:
             for row in reader:
-                if None in row:  # more cells than header columns
-                    raise TableError(
-                        f"{path}:{reader.line_num}: {len(header) + len(row[None])} cells for "
-                        f"{len(header)} columns; check for an unquoted comma"
+                extra = row.pop(None, None)
+                if extra is not None:  # more cells than header columns
+                    yield reader.line_num, (
+                        f"{len(header) + len(extra)} cells for {len(header)} columns; check for an unquoted comma"
                     )
-                if all((v or "").strip() == "" for v in row.values()):
-                    continue
-                yield reader.line_num, row
+                elif any(v is None for v in row.values()):
+                    yield reader.line_num, f"{sum(v is None for v in row.values())} cell(s) missing at the end of the row"
+                elif any((v or "").strip() for v in row.values()):
+                    yield reader.line_num, row
         except csv.Error as exc:
             raise TableError(f"{path}:{reader.line_num}: not valid CSV: {exc}") from None
         except UnicodeDecodeError:
             raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
 
 
-def _read(path: str | Path, model: type[_Row], required: tuple[str, ...]) -> list[Any]:
+def read_table(
+    path: str | Path, model: type[_Row], required: tuple[str, ...], malformed: list[Malformed] | None = None
+) -> list[Any]:
+    """Every row of a table as ``model``; TableError listing the first problems, or, with a ``malformed``
+    list, the bad rows appended there (one entry per row) and the good ones returned."""
     p = Path(path)
     out: list[Any] = []
     errors: list[str] = []
     for line, row in _rows(p, required):
-        if any(v is None for v in row.values()):
-            errors.append(f"{p}:{line}: {sum(v is None for v in row.values())} cell(s) missing at the end of the row")
+        if isinstance(row, str):
+            problems = [row]
         else:
             try:
-                out.append(model.model_validate(row))
+                out.append(model.model_validate({**row, "line": line}))
+                continue
             except ValidationError as exc:
-                errors.extend(f"{p}:{line}: {_describe(e)}" for e in exc.errors())
+                problems = [_describe(e) for e in exc.errors()]
+        if malformed is not None:
+            malformed.append(Malformed(line, "; ".join(problems)))
+            continue
+        errors.extend(f"{p}:{line}: {problem}" for problem in problems)
         if len(errors) >= MAX_ERRORS:
             errors.append(f"{p}: stopped after {MAX_ERRORS} problems")
             break
     if errors:
         raise TableError("\n".join(errors))
-    if not out:
+    if not out and malformed is None:
         raise TableError(f"{p}: no data rows after the header")
     return out
 
@@ -188,20 +217,24 @@ def read_human(
     include_practice: bool = False,
     kinds: Collection[str] | None = None,
     notes: list[str] | None = None,
+    dedupe: bool = True,
+    malformed: list[Malformed] | None = None,
 ) -> list[HumanAttempt]:
     """All placements of a human attempt table (published layout or vtlab's export).
 
     Rows of vtlab's practice level (``practice`` = True) are left out unless ``include_practice``.
     ``kinds`` keeps only vtlab sessions of those kinds (e.g. ``{"live"}``); tables without a
     ``session_kind`` column are refused then, since the filter could not be applied.
-    A participant who appears on a level under two TrialOrders (the published release has a few
-    such repeated blocks) keeps the first one; a repeated attempt number within one TrialOrder
-    keeps its first row. Both are counted in ``notes`` when a list is given.
+    With ``dedupe`` (the default, for analyses of people's sequences) a participant who appears on a
+    level under two TrialOrders (the published release has a few such repeated blocks) keeps the first
+    one, and a repeated attempt number within one TrialOrder keeps its first row; both are counted
+    in ``notes`` when a list is given. ``dedupe=False`` keeps every recorded row (a replay of recorded
+    outcomes re-simulates each). ``malformed``: see the module docstring.
     """
-    rows: list[HumanAttempt] = _read(path, HumanAttempt, HUMAN_COLUMNS)
+    rows: list[HumanAttempt] = read_table(path, HumanAttempt, HUMAN_COLUMNS, malformed)
     if not include_practice:
         rows = [r for r in rows if not r.practice]
-        if not rows:
+        if not rows and malformed is None:
             raise TableError(f"{path}: every row is a practice placement; nothing to analyse")
     if kinds is not None:
         if any(r.session_kind is None for r in rows):
@@ -211,7 +244,7 @@ def read_human(
         rows = [r for r in rows if r.session_kind in kinds]
         if not rows:
             raise TableError(f"{path}: no rows of session kind {', '.join(sorted(kinds))}")
-    return _dedupe(rows, str(path), notes)
+    return _dedupe(rows, str(path), notes) if dedupe else rows
 
 
 def _dedupe(rows: list[HumanAttempt], path: str, notes: list[str] | None) -> list[HumanAttempt]:
@@ -251,7 +284,7 @@ def _dedupe(rows: list[HumanAttempt], path: str, notes: list[str] | None) -> lis
 
 def read_model(path: str | Path) -> list[ModelAttempt]:
     """All attempts of a model attempt table; checks that each run's rows agree on TotalAttempts."""
-    rows: list[ModelAttempt] = _read(path, ModelAttempt, MODEL_COLUMNS)
+    rows: list[ModelAttempt] = read_table(path, ModelAttempt, MODEL_COLUMNS)
     totals: dict[tuple[str | None, str, int], int] = {}
     counts: dict[tuple[str | None, str, int], int] = {}
     for r in rows:
