@@ -82,41 +82,53 @@ def run_tasks(
     workers: int = 1,
     scheduler: str | None = None,
     progress: Progress | None = None,
+    weight: Callable[[T], int] | None = None,
 ) -> list[R]:
     """``fn(task)`` for every task, in task order.
 
     workers: processes of a local pool (1 = in this process, no pool). scheduler: the address of a
     Dask distributed scheduler (``tcp://HOST:PORT``); when given, the tasks go there instead.
+    progress: called with ``weight(task)`` (default 1) as each task finishes, e.g. a bar counting
+    placements rather than tasks.
     """
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
+    done: Callable[[int], None] | None = None
+    if progress is not None:
+        report = progress
+        weights = [weight(t) if weight else 1 for t in tasks]
+
+        def done(i: int) -> None:
+            report(weights[i])
+
     if scheduler is not None:
-        return _run_dask(fn, tasks, scheduler, progress)
+        return _run_dask(fn, tasks, scheduler, done)
     if workers == 1 or len(tasks) <= 1:
         single_thread()
         out: list[R] = []
-        for task in tasks:
+        for i, task in enumerate(tasks):
             out.append(fn(task))
-            if progress:
-                progress(1)
+            if done:
+                done(i)
         return out
-    return _run_pool(fn, tasks, min(workers, len(tasks)), progress)
+    return _run_pool(fn, tasks, min(workers, len(tasks)), done)
 
 
 def _collect(results: dict[int, R], n: int) -> list[R]:
     return [results[i] for i in range(n)]
 
 
-def _run_pool(fn: Callable[[T], R], tasks: Sequence[T], workers: int, progress: Progress | None) -> list[R]:
+def _run_pool(fn: Callable[[T], R], tasks: Sequence[T], workers: int, done: Callable[[int], None] | None) -> list[R]:
     ctx = multiprocessing.get_context("spawn")
     results: dict[int, R] = {}
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=single_thread) as pool:
         futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         try:
             for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if progress:
-                    progress(1)
+                i = futures[fut]
+                results[i] = fut.result()
+                if done:
+                    done(i)
         except BaseException:  # a failed task (or Ctrl-C): do not wait for the queue to drain
             for fut in futures:
                 fut.cancel()
@@ -124,7 +136,9 @@ def _run_pool(fn: Callable[[T], R], tasks: Sequence[T], workers: int, progress: 
     return _collect(results, len(tasks))
 
 
-def _run_dask(fn: Callable[[T], R], tasks: Sequence[T], scheduler: str, progress: Progress | None) -> list[R]:
+def _run_dask(
+    fn: Callable[[T], R], tasks: Sequence[T], scheduler: str, done: Callable[[int], None] | None
+) -> list[R]:
     try:
         from distributed import Client
         from distributed import as_completed as dask_completed
@@ -143,9 +157,10 @@ def _run_dask(fn: Callable[[T], R], tasks: Sequence[T], scheduler: str, progress
         futures = client.map(partial(_single_threaded, fn), list(tasks), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in dask_completed(futures):  # type: ignore[no-untyped-call]
-            results[index[fut.key]] = fut.result()
-            if progress:
-                progress(1)
+            i = index[fut.key]
+            results[i] = fut.result()
+            if done:
+                done(i)
     finally:
         client.close()  # type: ignore[no-untyped-call]
     return _collect(results, len(tasks))

@@ -4,6 +4,8 @@ Before the participant's k-th placement the model's memory holds exactly that pa
 earlier real outcomes on the level (re-simulated with the authoritative ``game.simulate`` to get
 their rewards, as the participant saw them). The model's predictive distribution over the next
 placement is sampled (``ModelState.sample_next``) and evaluated at the placement the person made.
+Predictions that do not depend on the participant (the first placement; every placement of a
+variant without memory) are scored on subsets of one pool of samples per level (``shared``).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from analysis.attempts import HumanAttempt
 from analysis.model.agent import ModelState
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
+from analysis.model.variants import get_variant
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
 from game.simulate import Placement, simulate
@@ -84,6 +87,24 @@ def real_outcome(level: Level, p: HumanAttempt, params: ModelParams) -> tuple[fl
     return (res.reward if res.reward is not None else 0.0), res.solved
 
 
+def history_matters(variant: str) -> bool:
+    """Whether the variant's prediction of a placement depends on the participant's earlier outcomes.
+
+    A variant without memory (P+S, Prior, Guess) predicts every placement of a level from the same
+    distribution, so one pool of samples per level serves every placement of every participant.
+    """
+    return get_variant(variant).memory
+
+
+def subset(pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` rows of a pool of independent samples, drawn without replacement: themselves an independent
+    sample of the same distribution, so a placement scored on them gets an estimate of the same size
+    (and bias) as one scored on ``n`` fresh draws."""
+    if len(pool) < n:
+        raise ValueError(f"a shared pool of {len(pool)} samples cannot give subsets of {n}")
+    return pool[rng.choice(len(pool), size=n, replace=False)]
+
+
 def score_session(
     level: Level,
     rows: Sequence[HumanAttempt],
@@ -94,8 +115,17 @@ def score_session(
     rng: np.random.Generator,
     density: DensitySettings = DEFAULT_DENSITY,
     state_factory: StateFactory = model_state,
+    shared: np.ndarray | None = None,
 ) -> list[AttemptScore]:
-    """Score every placement of one participant on one level under ``variant``."""
+    """Score every placement of one participant on one level under ``variant``.
+
+    ``shared``: a pool of the model's samples for this level with an empty memory (more than
+    ``n_samples`` rows; ``ModelState(level, variant, params).sample_next``). Every participant's
+    first placement is predicted by that distribution, and -- for a variant without memory (see
+    ``history_matters``) -- every later one too, so those placements are scored on ``n_samples``-row
+    subsets of the pool instead of fresh draws of the proposal loop. Without it every placement gets
+    fresh draws (the same distribution, at the full cost).
+    """
     placements = session_placements(rows)
     if not placements:
         return []
@@ -108,11 +138,15 @@ def score_session(
             )
     world = (level.world.width, level.world.height)
     uniform = -math.log(len(state.tools)) - math.log(world[0] * world[1])
+    memoryless = not history_matters(variant)
     scores: list[AttemptScore] = []
     for k, p in enumerate(placements):
         if state.n_real != k:  # the contract of the replay: memory = exactly the k earlier outcomes
             raise RuntimeError(f"model state holds {state.n_real} real outcomes before placement {k}")
-        samples = state.sample_next(n_samples, rng)
+        if shared is not None and (k == 0 or memoryless):
+            samples = subset(shared, n_samples, rng)
+        else:
+            samples = state.sample_next(n_samples, rng)
         s = PlacementDensity(samples, len(state.tools), world, density).score(state.tool_index(p.Tool), p.PosX, p.PosY)
         reward, solved = real_outcome(level, p, params)
         scores.append(

@@ -6,12 +6,14 @@ every variant scored, so the totals add up the same placements).
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
+from analysis.model.variants import get_variant
 from analysis.sessions.session import AttemptScore
 
 Row = dict[str, object]
@@ -127,6 +129,48 @@ def format_summary(scores: Sequence[AttemptScore], variants: Sequence[str]) -> s
         counts = best_counts(best, variants)
         lines.append("participants best explained: " + ", ".join(f"{v} {n}" for v, n in counts.items()))
     return "\n".join(lines)
+
+
+def _number(value: object) -> float:
+    if not isinstance(value, (int, float)):
+        raise TypeError(f"expected a number, got {value!r}")
+    return float(value)
+
+
+def participants_markdown(scores: Sequence[AttemptScore], variants: Sequence[str]) -> str:
+    """The per-participant summary as a Markdown table (for docs/model.md): each participant's
+    placements, total log-likelihood under each variant, the best variant and its margin over the
+    next; then one line per variant with its total and how many participants it explains best.
+
+    As in ``best_variants``, only sessions scored under every variant count.
+    """
+    labels = {v: get_variant(v).label for v in variants}
+    best = best_variants(scores, variants)
+    placements: dict[str, int] = {}
+    first = variants[0]
+    for s in scores:
+        if s.variant == first:
+            placements[s.participant] = placements.get(s.participant, 0) + 1
+    head = ["participant", "placements", *(f"log-lik {labels[v]}" for v in variants), "best", "margin"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(" --- " for _ in head) + "|"]
+    for r in best:
+        pid = str(r["participant"])
+        margin = r["margin_log_lik"]
+        cells = [
+            pid,
+            str(placements.get(pid, 0)),
+            *(f"{_number(r[f'log_lik_{v}']):.1f}" for v in variants),
+            labels[str(r["best"])],
+            "" if not isinstance(margin, float) or math.isnan(margin) else f"{margin:.1f}",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    counts = best_counts(best, variants)
+    totals = {v: sum(_number(r[f"log_lik_{v}"]) for r in best) for v in variants}
+    lines.append("")
+    lines.append("| variant | total log-lik | participants best explained |")
+    lines.append("| --- | --- | --- |")
+    lines.extend(f"| {labels[v]} | {totals[v]:.1f} | {counts[v]} of {len(best)} |" for v in variants)
+    return "\n".join(lines) + "\n"
 
 
 def write_outputs(scores: Sequence[AttemptScore], variants: Sequence[str], out: Path) -> list[Path]:

@@ -14,8 +14,8 @@ from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from analysis.sessions.density import DensitySettings, PlacementDensity
 from analysis.sessions.run import replay_sessions
-from analysis.sessions.session import real_outcome, score_session
-from analysis.sessions.summary import best_variants, by_level, by_participant
+from analysis.sessions.session import real_outcome, score_session, subset
+from analysis.sessions.summary import best_variants, by_level, by_participant, participants_markdown
 from game.level import Level, parse_level
 from tests.analysis import compare_data as data
 from vtlab.cli import main
@@ -147,6 +147,61 @@ def test_full_model_memory_holds_only_real_outcomes_between_predictions(level: L
     assert CountingModelState.seen == [(0, 0), (1, 1), (2, 2)]
 
 
+@pytest.mark.parametrize(("variant", "fresh_at"), [("full", [1, 2, 3]), ("ps", []), ("guess", [])])
+def test_a_shared_pool_replaces_the_draws_that_do_not_depend_on_the_participant(
+    level: Level, variant: str, fresh_at: list[int]
+) -> None:
+    states: list[RecordingState] = []
+
+    def factory(lv: Level, v: str, params: ModelParams) -> RecordingState:
+        states.append(RecordingState(lv, v, params))
+        return states[-1]
+
+    pool = ModelState(level, "guess", FAST).sample_next(40, np.random.default_rng(5))
+    scores = score_session(
+        level, _session(), variant, params=FAST, n_samples=8, rng=np.random.default_rng(1), state_factory=factory,
+        shared=pool,
+    )  # fmt: skip
+    # the first placement (empty memory) always comes from the pool; later ones only without memory
+    assert [len(memory) for memory in states[0].memory_at_sample] == fresh_at
+    assert [s.memory for s in scores] == [0, 1, 2, 3] and all(math.isfinite(s.log_lik) for s in scores)
+    with pytest.raises(ValueError, match="cannot give subsets of 8"):
+        score_session(level, _session(), variant, params=FAST, n_samples=8, rng=np.random.default_rng(1),
+                      shared=pool[:5])  # fmt: skip
+
+
+def test_a_subset_of_the_pool_is_drawn_without_replacement() -> None:
+    pool = np.column_stack([np.zeros(30), np.arange(30.0), np.arange(30.0)])
+    rows = subset(pool, 12, np.random.default_rng(0))
+    assert rows.shape == (12, 3) and len(set(rows[:, 1])) == 12 and set(rows[:, 1]) <= set(pool[:, 1])
+    assert not np.array_equal(rows, subset(pool, 12, np.random.default_rng(1)))
+
+
+def test_a_participants_scores_do_not_depend_on_who_else_is_replayed(level: Level) -> None:
+    kw = {"params": FAST, "n_samples": 4, "pool_factor": 3, "seed": 2}
+    alone = replay_sessions(_session("p1"), {"Shelf": level}, ["full", "guess"], **kw)  # type: ignore[arg-type]
+    both = replay_sessions(_session("p1") + _session("p2"), {"Shelf": level}, ["full", "guess"], **kw)  # type: ignore[arg-type]
+    assert alone.scores == [s for s in both.scores if s.participant == "p1"]
+    assert both.pool_draws == {"full": 12, "guess": 12}  # one pool per level and variant
+
+
+def test_per_participant_summary_as_markdown(level: Level) -> None:
+    rows = _session("p1") + _session("p2")[:2]
+    result = replay_sessions(rows, {"Shelf": level}, ["guess", "prior"], params=FAST, n_samples=5, seed=4)
+    table = participants_markdown(result.scores, ["guess", "prior"])
+    lines = table.splitlines()
+    assert lines[0] == "| participant | placements | log-lik Guess | log-lik Prior | best | margin |"
+    best = {str(r["participant"]): r for r in best_variants(result.scores, ["guess", "prior"])}
+    for pid, n in (("p1", 4), ("p2", 2)):
+        (row,) = [line for line in lines if line.startswith(f"| {pid} |")]
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[1] == str(n)
+        assert float(cells[2]) == pytest.approx(best[pid]["log_lik_guess"], abs=0.05)
+        assert cells[4] == {"guess": "Guess", "prior": "Prior"}[str(best[pid]["best"])]
+    wins = sum(1 for r in best.values() if r["best"] == "guess")
+    assert f"| Guess | {sum(float(best[p]['log_lik_guess']) for p in best):.1f} | {wins} of 2 |" in table  # type: ignore[arg-type]
+
+
 def test_session_stops_at_the_first_success(level: Level) -> None:
     rows = _session()
     rows[1] = rows[1].model_copy(update={"SuccessPlace": True, "SuccessTrial": True})
@@ -218,9 +273,13 @@ def test_cli_sessions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
             "1",
             "--out",
             str(out),
+            "--out-markdown",
+            str(tmp_path / "participants.md"),
+            "--no-progress",
         ]
     )
     printed = capsys.readouterr().out
+    assert (tmp_path / "participants.md").read_text().startswith("| participant | placements | log-lik Guess |")
     assert code == 0 and "participants best explained" in printed
     assert {p.name for p in out.iterdir()} == {
         "attempts.csv",

@@ -1,4 +1,5 @@
-"""``vtlab analysis sessions --attempts FILE.csv --levels DIR [--variant V ...] [--out DIR]``.
+"""``vtlab analysis sessions --attempts FILE.csv --levels DIR [--variant V ...] [--out DIR] [--out-markdown FILE]
+[--workers N | --scheduler tcp://HOST:PORT]``.
 
 Replays each participant's session against the model, placement by placement: log-likelihood and
 percentile of every human placement under the model's predictive distribution, summaries per
@@ -15,8 +16,8 @@ from analysis.model.params import ModelParams
 from analysis.model.variants import VARIANTS
 from analysis.parallel import default_workers
 from analysis.sessions.density import DensitySettings
-from analysis.sessions.run import replay_sessions
-from analysis.sessions.summary import format_summary, write_outputs
+from analysis.sessions.run import DEFAULT_POOL_FACTOR, DEFAULT_SAMPLES, replay_sessions
+from analysis.sessions.summary import format_summary, participants_markdown, write_outputs
 from game.level import load_levels
 from vtlab.cli import CommandError
 
@@ -42,11 +43,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--samples",
         type=int,
-        default=50,
-        help="model samples per predicted placement (default 50; each runs the full proposal loop)",
+        default=DEFAULT_SAMPLES,
+        help=f"model samples per predicted placement (default {DEFAULT_SAMPLES}; each runs the full proposal loop)",
+    )
+    p.add_argument(
+        "--pool-factor",
+        type=int,
+        default=DEFAULT_POOL_FACTOR,
+        help="a level's shared pool of first-placement predictions holds this many times --samples draws "
+        f"(default {DEFAULT_POOL_FACTOR})",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="URL", help="a Dask scheduler, tcp://HOST:PORT (needs vtlab[dask])")
     p.add_argument("--participant", action="append", default=None, metavar="ID", help="only these participants")
     p.add_argument("--level", action="append", default=None, metavar="ID", help="only these levels")
     p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE", help="model parameter")
@@ -59,6 +68,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="vtlab export only: keep sessions of this kind (repeatable; default: all)",
     )
     p.add_argument("--out", type=Path, default=None, help="folder for attempts.csv and the summary CSVs")
+    p.add_argument(
+        "--out-markdown",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write the per-participant summary (log-likelihood per variant, best variant) as a Markdown table",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
 
@@ -69,8 +86,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CommandError(str(exc)) from None
     workers = default_workers() if args.workers is None else args.workers
-    if workers < 1 or args.samples < 2:
-        raise CommandError("--workers must be >= 1 and --samples >= 2")
+    if workers < 1 or args.samples < 2 or args.pool_factor < 2:
+        raise CommandError("--workers must be >= 1, --samples and --pool-factor >= 2")
+    if args.out_markdown is not None and not args.out_markdown.parent.is_dir():
+        raise CommandError(f"--out-markdown {args.out_markdown}: the folder {args.out_markdown.parent} does not exist")
     try:
         table_notes: list[str] = []
         rows = read_human(args.attempts, kinds=args.session_kind, notes=table_notes)
@@ -83,19 +102,24 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(
             "no usable level in " + ", ".join(map(str, args.levels)) + (": " + "; ".join(problems) if problems else "")
         )
-    result = replay_sessions(
-        rows,
-        levels,
-        variants,
-        params=params,
-        n_samples=args.samples,
-        seed=args.seed,
-        workers=workers,
-        participants=args.participant,
-        level_ids=args.level,
-        density=density,
-        progress=True,
-    )
+    try:
+        result = replay_sessions(
+            rows,
+            levels,
+            variants,
+            params=params,
+            n_samples=args.samples,
+            pool_factor=args.pool_factor,
+            seed=args.seed,
+            workers=workers,
+            scheduler=args.scheduler,
+            participants=args.participant,
+            level_ids=args.level,
+            density=density,
+            progress=not args.no_progress,
+        )
+    except RuntimeError as exc:  # e.g. Dask missing or its scheduler unreachable
+        raise CommandError(str(exc)) from None
     for note in table_notes + problems + result.notes:
         print(f"note: {note}")
     if not result.scores:
@@ -104,4 +128,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         for path in write_outputs(result.scores, variants, args.out):
             print(f"wrote {path}")
+    if args.out_markdown is not None:
+        args.out_markdown.write_text(participants_markdown(result.scores, variants), encoding="utf-8")
+        print(f"wrote {args.out_markdown}")
     return 0
