@@ -69,6 +69,10 @@ def _float_int(value: Any) -> Any:
     if isinstance(value, str):
         s = value.strip()
         try:
+            return int(s)  # exact, also for 63-bit run seeds beyond a float's 53 bits
+        except ValueError:
+            pass
+        try:
             f = float(s)
         except ValueError:
             return s

@@ -4,9 +4,9 @@
     results = run_tasks(simulate_batch, tasks, scheduler="tcp://10.0.0.5:8786")  # Dask (the dask extra)
 
 Results come back in task order whatever the number of workers or the order in which tasks finish,
-so a task that carries its own seed gives the same numbers everywhere. ``progress`` is called with
-1 each time a task finishes (a tqdm bar's ``update``). ``fn`` must be a module-level function and the
-tasks picklable.
+so a task that carries its own seed gives the same numbers everywhere. ``progress`` is called as
+each task finishes, with 1 or the task's ``weight`` (a tqdm bar's ``update``; ``progress_bar``).
+``fn`` must be a module-level function and the tasks picklable.
 
 Why spawn and one thread: the local pool starts its workers with ``spawn``, never ``fork``: the
 parent may hold threads (a progress bar, BLAS pools, pytest's or a server's) that fork would copy
@@ -86,7 +86,8 @@ def run_tasks(
 ) -> list[R]:
     """``fn(task)`` for every task, in task order.
 
-    workers: processes of a local pool (1 = in this process, no pool). scheduler: the address of a
+    workers: processes of a local pool (1 = in this process, no pool; this process then keeps one
+    BLAS/OpenMP thread from here on, like a worker). scheduler: the address of a
     Dask distributed scheduler (``tcp://HOST:PORT``); when given, the tasks go there instead.
     progress: called with ``weight(task)`` (default 1) as each task finishes, e.g. a bar counting
     placements rather than tasks.

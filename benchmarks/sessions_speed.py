@@ -5,7 +5,7 @@
 
 Runs the replay in this process (CPU time of this process: insensitive to other work on the
 machine) on a subset of participants chosen to resemble the whole table: ``--participants`` of them
-taken every ``N/participants``-th in name order, at the offset whose placements and mean memory size
+taken every ``ceil(N / participants)``-th in name order, at the offset whose placements and mean memory size
 are closest to the whole table's. Then it extrapolates to every participant, round by round:
 
 - shared pools (one per level and variant, ``pool_factor x samples`` draws whatever the selection):
@@ -51,7 +51,7 @@ def _placements(sessions: Sessions, pids: set[str] | None = None) -> tuple[int, 
 def representative(sessions: Sessions, count: int) -> list[str]:
     """``count`` participants, every N/count-th by name, at the offset closest to the whole table."""
     pids = sorted({pid for by_pid in sessions.values() for pid in by_pid})
-    step = max(1, len(pids) // count)
+    step = max(1, -(-len(pids) // count))  # ceil: the chosen ones spread over the whole list
     n_all, later_all = _placements(sessions)
 
     def distance(offset: int) -> float:

@@ -4,6 +4,9 @@ Before each of a participant's placements on a level, the model's memory holds e
 participant's earlier real outcomes there; the model's predictive distribution over the next
 placement is evaluated at the placement actually made (log-likelihood and percentile).
 
+    from analysis.attempts import read_human
     from analysis.sessions.run import replay_sessions
-    result = replay_sessions(read_human("attempts.csv"), levels, ["full", "guess"], n_samples=50)
+    from analysis.sessions.summary import participants_markdown
+    result = replay_sessions(read_human("attempts.csv"), levels, ["full", "guess", "prior"], workers=2)
+    print(participants_markdown(result.scores, result.variants))   # the per-participant table
 """

@@ -218,3 +218,10 @@ def test_reads_what_the_server_exports(tmp_path: Path) -> None:
     rows = read_human(path, kinds={"live"})
     assert [(r.Trial, r.AttemptNum, r.SuccessPlace) for r in rows] == [("Basic", 0, False), ("Basic", 1, True)]
     assert rows[0].PosX == 101.5 and rows[0].Tool == "obj2"
+
+
+def test_a_63_bit_run_seed_is_read_exactly(tmp_path: Path) -> None:
+    seed = 2**62 + 1  # not representable as a float
+    path = tmp_path / "m.csv"
+    path.write_text(f"{','.join(MODEL_HEADER)},seed\nBasic,0,0,1,obj1,1.5,2.5,{seed}\n", encoding="utf-8")
+    assert read_model(path)[0].seed == seed

@@ -66,3 +66,15 @@ def test_an_unreachable_scheduler_is_a_clear_error(monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(parallel, "CONNECT_TIMEOUT", "1s")
     with pytest.raises(RuntimeError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
         run_tasks(_fails, [1], scheduler="tcp://127.0.0.1:9")
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_gives_the_same_results_in_the_same_order() -> None:
+    distributed = pytest.importorskip("distributed", reason="dask is an optional extra: pip install 'vtlab[dask]'")
+    tasks = [(n, 0.2 if n == 0 else 0.0) for n in range(5)]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        done: list[int] = []
+        results = run_tasks(_square_after, tasks, scheduler=cluster.scheduler_address, progress=done.append)
+        facts = run_tasks(_worker_facts, [0, 1], scheduler=cluster.scheduler_address)
+    assert results == [n * n for n in range(5)] and sum(done) == 5
+    assert {env for _, env, _ in facts} == {"1"}  # Dask workers run one BLAS thread too
