@@ -25,7 +25,7 @@ from analysis.attempts import HumanAttempt, read_human
 from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from analysis.parallel import single_thread
-from analysis.sessions.density import PlacementDensity
+from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from analysis.sessions.session import history_matters, real_outcome, session_placements, subset
 from game.level import Level, load_levels
 
@@ -33,13 +33,21 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sessions_speed import HUMANS, LEVELS, Sessions, representative  # noqa: E402
 
 
-def _log_lik(samples: np.ndarray, level: Level, state: ModelState, p: HumanAttempt) -> float:
+def _log_lik(
+    samples: np.ndarray, level: Level, state: ModelState, p: HumanAttempt, settings: DensitySettings
+) -> float:
     world = (level.world.width, level.world.height)
-    return PlacementDensity(samples, len(state.tools), world).log_density(state.tool_index(p.Tool), p.PosX, p.PosY)
+    density = PlacementDensity(samples, len(state.tools), world, settings)
+    return density.log_density(state.tool_index(p.Tool), p.PosX, p.PosY)
 
 
 def errors(
-    cases: list[tuple[Level, list[HumanAttempt], int]], variant: str, ns: list[int], reference: int, sets: int
+    cases: list[tuple[Level, list[HumanAttempt], int]],
+    variant: str,
+    ns: list[int],
+    reference: int,
+    sets: int,
+    settings: DensitySettings = DEFAULT_DENSITY,
 ) -> dict[int, list[tuple[str, int, float]]]:
     """Per n: (participant, set, log-lik error against the reference) of every case and set."""
     params = ModelParams()
@@ -54,11 +62,11 @@ def errors(
         if history_matters(variant) or level.id not in pools:
             pools[level.id] = state.sample_next(reference + sets * max(ns), rng)
         pool = pools[level.id]
-        truth = _log_lik(pool[:reference], level, state, person)
+        truth = _log_lik(pool[:reference], level, state, person, settings)
         rest = pool[reference:]
         for n in ns:
             for j in range(sets):
-                out[n].append((person.ID, j, _log_lik(subset(rest, n, rng), level, state, person) - truth))
+                out[n].append((person.ID, j, _log_lik(subset(rest, n, rng), level, state, person, settings) - truth))
     return out
 
 
@@ -82,7 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sets", type=int, default=2, help="independent sets per n (default 2)")
     ap.add_argument("--placements", type=int, default=12, help="full-model placements to use (default 12)")
     ap.add_argument("--participants", type=int, default=5)
+    ap.add_argument("--bandwidth", type=float, default=None, help="a fixed KDE bandwidth (default: Scott's rule)")
     args = ap.parse_args(argv)
+    settings = DensitySettings(bandwidth=args.bandwidth)
     single_thread()
     levels = load_levels(LEVELS)
     sessions: Sessions = {}
@@ -105,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             pick = np.random.default_rng(1).choice(len(later), size=min(args.placements, len(later)), replace=False)
             cases = [later[i] for i in sorted(pick)]
         print(f"{variant}: {len(cases)} placements of {', '.join(sorted(chosen))}", file=sys.stderr)
-        report(variant, errors(cases, variant, ns, args.reference, args.sets))
+        report(variant, errors(cases, variant, ns, args.reference, args.sets, settings))
     return 0
 
 

@@ -7,8 +7,8 @@ processes or a Dask cluster):
    with an empty memory. Every participant's first placement on the level is predicted by that same
    distribution, and so is every placement under a variant without memory (P+S, Prior, Guess); each
    such placement is scored on its own ``n_samples``-subset of the pool (``session.subset``), so it
-   costs no model draws. This is where most of the old cost went: the same first-placement
-   distribution was re-sampled for each of the 1,316 published sessions.
+   costs no model draws. The published table's 1,316 first placements (a fifth of its 5,892) used
+   to re-sample that same distribution once each.
 2. *batches* of a few sessions of one level and variant: each placement after the first (of a
    variant with memory) gets ``n_samples`` fresh draws from the state holding exactly that
    participant's earlier outcomes.
@@ -38,7 +38,9 @@ from analysis.sessions.session import AttemptScore, history_matters, score_sessi
 from game.level import Level
 
 SESSIONS_PER_BATCH = 4  # sessions of one level per task: enough to amortise a task, small enough to balance
-DEFAULT_SAMPLES = 20  # model draws per predicted placement (benchmarks/sessions_speed.py: adequate, 2.5x cheaper than 50)
+# model draws per predicted placement: 2.5x cheaper than the old 50; the density's log-likelihood is then biased
+# by about -0.6 nats per placement instead of -0.2 (prior variant, benchmarks/sessions_density.py)
+DEFAULT_SAMPLES = 20
 DEFAULT_POOL_FACTOR = 8  # a level's shared pool holds this many times n_samples draws
 
 
