@@ -47,13 +47,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
+from analysis.attempts import HumanAttempt
 from analysis.compare.outcomes import human_outcomes
-from analysis.compare.tables import HumanAttempt
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import LegalGrid, Placement, legal_grid, score_prior, total
 from analysis.model.params import DEFAULT_PARAMS, FITTED_FILE, FITTED_NAMES, ModelParams
+from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
-from analysis.sessions.pool import run_tasks
 from game.level import Level
 
 PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform")
@@ -142,9 +142,10 @@ def evaluate_level(task: EvalTask) -> LevelFit:
     first = float(sum(density.log_density(state.tool_index(t), x, y) for t, x, y in task.placements))
     counts = np.bincount(np.asarray(cats, dtype=int), minlength=UNSOLVED + 1)[1:] + 0.5
     log_p = np.log(counts / counts.sum())
-    attempts = float(sum(log_p[c - 1] for c in task.categories))
+    attempts_ll = float(sum(log_p[c - 1] for c in task.categories))
     used = [c if c != UNSOLVED else p.max_attempts for c in cats]
-    return LevelFit(first, attempts, float(np.mean(used)) if used else math.nan, float(np.mean(np.array(cats) != UNSOLVED)))
+    accuracy = float(np.mean(np.array(cats) != UNSOLVED))
+    return LevelFit(first, attempts_ll, float(np.mean(used)) if used else math.nan, accuracy)
 
 
 # -- stage 1: the prior -------------------------------------------------------------------------
@@ -268,7 +269,8 @@ class Fitter:
             for p in todo
             for lv in self.levels
         ]
-        values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=self.progress, desc="fit"))
+        with progress_bar(len(tasks), "fit", enabled=self.progress) as update:
+            values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=update))
         for p in todo:
             self.surface[p] = {lv: next(values) for lv in self.levels}
         return [self._total(p) for p in points]
@@ -397,7 +399,7 @@ def write_fit(result: FitResult, out: Path) -> list[Path]:
     if result.sweeps:
         paths.append(plot_sweeps(result, out / "surface.png"))
     if result.prior is not None:
-        paths.append(write_csv(out / "prior.csv", result.prior.surface))
+        paths.append(write_csv(out / "prior.csv", [dict(row) for row in result.prior.surface]))
     return paths
 
 
@@ -459,23 +461,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """``vtlab model fit``: run the fit from parsed arguments and print the fitted values."""
-    from analysis.compare.tables import TableError, read_human
-    from analysis.replay import load_level_dirs
-    from analysis.sessions.pool import default_workers
-    from vtlab.cli import CommandError
-    from vtlab.commands.analysis_cmds.sessions import parse_params
+    from analysis.attempts import read_human
+    from analysis.parallel import default_workers
+    from game.level import load_levels
 
-    base = parse_params(args.param)
+    base = ModelParams.from_strings(args.param or [])
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1 or args.runs < 1 or args.samples < 0 or args.rounds < 1:
-        raise CommandError("--workers, --runs and --rounds must be >= 1, --samples >= 0")
-    try:
-        grid = parse_grid(args.grid)
-        table_notes: list[str] = []
-        rows = read_human(args.human, notes=table_notes)
-    except (TableError, ValueError) as exc:
-        raise CommandError(str(exc)) from None
-    levels, problems = load_level_dirs(args.levels)
+        raise ValueError("--workers, --runs and --rounds must be >= 1, --samples >= 0")
+    grid = parse_grid(args.grid)
+    table_notes: list[str] = []
+    rows = read_human(args.human, notes=table_notes)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     firsts = first_placements(rows)
     if args.level:
         firsts = {lv: f for lv, f in firsts.items() if lv in args.level}
@@ -492,21 +490,18 @@ def main(args: argparse.Namespace) -> int:
             f"{prior_fit.log_lik:.3f} nats per first placement (uniform over legal placements {prior_fit.uniform_log_lik:.3f})"
         )
         base = base.with_(**prior_fit.best)
-    try:
-        fitter = Fitter(
-            levels,
-            firsts,
-            attempt_categories(rows),
-            base=base,
-            runs=args.runs,
-            n_samples=args.samples,
-            seed=args.seed,
-            workers=workers,
-            objective=args.objective,
-            progress=not args.no_progress,
-        )
-    except ValueError as exc:
-        raise CommandError(str(exc)) from None
+    fitter = Fitter(
+        levels,
+        firsts,
+        attempt_categories(rows),
+        base=base,
+        runs=args.runs,
+        n_samples=args.samples,
+        seed=args.seed,
+        workers=workers,
+        objective=args.objective,
+        progress=not args.no_progress,
+    )
     result = fitter.coordinate(grid, args.rounds) if args.method == "coordinate" else fitter.full_grid(grid)
     result.prior = prior_fit
     print(

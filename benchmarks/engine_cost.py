@@ -33,11 +33,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from analysis.attempts import HumanAttempt  # noqa: E402
 from analysis.model.params import ModelParams  # noqa: E402
-from analysis.replay import Attempt, load_level_dirs, read_attempts  # noqa: E402
+from analysis.replay import read_attempts  # noqa: E402
 from benchmarks.physics import failing_placement  # noqa: E402
 from game import Placement, load_level, simulate  # noqa: E402
-from game.level import Level  # noqa: E402
+from game.level import Level, load_levels  # noqa: E402
 from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings  # noqa: E402
 from game.simulate import no_action_distance  # noqa: E402
 
@@ -45,29 +46,29 @@ ENGINES: dict[str, WorldSettings] = {"original_engine": ORIGINAL_ENGINE, "chipmu
 TEN_BODIES = ROOT / "benchmarks" / "levels" / "TenBodies.json"
 
 
-def sample(attempts: list[Attempt], levels: dict[str, Level], successes: int, failures: int,
-           seed: int) -> list[Attempt]:
-    known = [a for a in attempts if a.level in levels and a.tool in levels[a.level].tools]
+def sample(attempts: list[HumanAttempt], levels: dict[str, Level], successes: int, failures: int,
+           seed: int) -> list[HumanAttempt]:
+    known = [a for a in attempts if a.Trial in levels and a.Tool in levels[a.Trial].tools]
     rng = random.Random(seed)
-    won = [a for a in known if a.success]
-    lost = [a for a in known if not a.success]
+    won = [a for a in known if a.SuccessPlace]
+    lost = [a for a in known if not a.SuccessPlace]
     return rng.sample(won, min(successes, len(won))) + rng.sample(lost, min(failures, len(lost)))
 
 
-def placement_costs(chosen: list[Attempt], levels: dict[str, Level]) -> dict[str, dict[str, Any]]:
-    for level in {a.level for a in chosen}:
+def placement_costs(chosen: list[HumanAttempt], levels: dict[str, Level]) -> dict[str, dict[str, Any]]:
+    for level in {a.Trial for a in chosen}:
         for settings in ENGINES.values():
             no_action_distance(levels[level], settings)  # cached, as each server worker has it
     times: dict[str, list[float]] = {name: [] for name in ENGINES}
     agree: dict[str, dict[bool, list[bool]]] = {name: {True: [], False: []} for name in ENGINES}
     for a in chosen:
-        level, place = levels[a.level], Placement(a.tool, a.x, a.y)
+        level, place = levels[a.Trial], Placement(a.Tool, a.PosX, a.PosY)
         for name, settings in ENGINES.items():
             t0 = time.process_time()
             # the browser accepted every recorded placement; a tie vtlab's check refuses is simulated anyway
             result = simulate(level, place, settings=settings, check_legality=False)
             times[name].append(time.process_time() - t0)
-            agree[name][a.success].append(result.solved == a.success)
+            agree[name][a.SuccessPlace].append(result.solved == a.SuccessPlace)
     out = {}
     for name in ENGINES:
         ts = sorted(times[name])
@@ -107,11 +108,12 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     attempts, _ = read_attempts(args.attempts)
-    levels, problems = load_level_dirs(args.levels)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     for p in problems:
         print(f"skipped level: {p}", file=sys.stderr)
     chosen = sample(attempts, levels, args.successes, args.failures, args.seed)
-    result = {"placements": len(chosen), "recorded_successes": sum(a.success for a in chosen),
+    result = {"placements": len(chosen), "recorded_successes": sum(a.SuccessPlace for a in chosen),
               "cost": placement_costs(chosen, levels), "rollouts": rollout_rates(args.rollouts)}
     if args.json:
         print(json.dumps(result, indent=1))

@@ -24,7 +24,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from analysis.replay import Report, default_workers, load_level_dirs, read_attempts, replay  # noqa: E402
+from analysis.parallel import default_workers  # noqa: E402
+from analysis.replay import Report, read_attempts, replay  # noqa: E402
+from game.level import load_levels  # noqa: E402
 from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE, WorldSettings  # noqa: E402
 
 
@@ -75,7 +77,8 @@ def main() -> None:
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
     attempts, malformed = read_attempts(args.attempts)
-    levels, problems = load_level_dirs(args.levels)
+    problems: list[str] = []
+    levels = load_levels(*args.levels, problems=problems)
     for p in problems:
         print(f"skipped level: {p}", file=sys.stderr)
     presets = [("original_engine", ORIGINAL_ENGINE), ("chipmunk7_contacts", CHIPMUNK7_CONTACTS)]

@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from analysis.attempts import HumanAttempt, ModelAttempt, read_human, read_model
 from analysis.compare import plots
 from analysis.compare.outcomes import (
     Outcomes,
@@ -27,7 +28,6 @@ from analysis.compare.outcomes import (
 )
 from analysis.compare.repeats import human_runs, model_runs, repeat_counts
 from analysis.compare.stats import Comparison, Estimate, compare
-from analysis.compare.tables import HumanAttempt, ModelAttempt, read_human, read_model
 from analysis.fit import first_placements
 from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
 from analysis.model.params import DEFAULT_PARAMS, fitted_file
@@ -109,9 +109,9 @@ def build_model_doc(
         write_records(path, records)
         model_rows[VARIANTS[v].label] = _model_rows(records)
     for stem, name in PUBLISHED.items():
-        path = published_dir / f"{stem}.csv" if published_dir else None
-        if path is not None and path.exists():
-            model_rows[name] = [r for r in read_model(path) if r.Trial in played]
+        published = published_dir / f"{stem}.csv" if published_dir else None
+        if published is not None and published.exists():
+            model_rows[name] = [r for r in read_model(published) if r.Trial in played]
     groups = {name: model_outcomes(rows) for name, rows in model_rows.items()}
     comparisons = {name: compare(human, g, name, reps=reps, seed=seed) for name, g in groups.items()}
     params = DEFAULT_PARAMS

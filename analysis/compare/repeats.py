@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
-from analysis.compare.tables import MAX_ATTEMPTS, UNSOLVED_TOTAL, HumanAttempt, ModelAttempt
+from analysis.attempts import MAX_ATTEMPTS, UNSOLVED_TOTAL, HumanAttempt, ModelAttempt
 
 Step = tuple[str, float, float, bool]  # tool, x, y, solved
 

@@ -6,11 +6,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import compare_data as data
 import numpy as np
 import pytest
 
-from analysis.compare.tables import HumanAttempt
+from analysis.attempts import HumanAttempt
 from analysis.fit import (
     FIT_PARAMS,
     UNSOLVED,
@@ -28,6 +27,7 @@ from analysis.model.likelihood import legal_grid, score_prior
 from analysis.model.params import FITTED_NAMES, ModelParams, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
+from tests.analysis import compare_data as data
 from vtlab.cli import main as vtlab_main
 
 # small and quick: two rollouts per proposal, three proposals, runs of at most 6 s of game time

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import compare_data as data
 import numpy as np
 import pytest
 
+from analysis.attempts import read_model
 from analysis.compare.repeats import repeat_counts, repeat_rate
-from analysis.compare.tables import read_model
+from tests.analysis import compare_data as data
 from vtlab.cli import main as vtlab_main
 
 

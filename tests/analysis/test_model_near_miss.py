@@ -15,11 +15,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from model_helpers import FAST
 
 from analysis.model.agent import run_model
 from game.level import load_level
 from game.simulate import Outcome, Placement, Result
+from tests.analysis.model_helpers import FAST
 
 LEVEL = load_level(Path(__file__).resolve().parents[2] / "levels" / "Catapult.json")
 BASIN = (300.0, 450.0)  # the near miss: anything within 70 units of it
