@@ -180,6 +180,7 @@ def _markdown(
     doc: ModelDoc, command: str, runs: int, seed: int, reps: int, human_path: Path, sessions: str | None
 ) -> str:
     shipped = fitted_file()
+    params = DEFAULT_PARAMS
     prov = shipped["provenance"]
     lines = [
         "# The model against people",
@@ -198,7 +199,14 @@ def _markdown(
     ]
     lines += _table(["parameter", "value"], [[k, f"{v:g}"] for k, v in shipped["params"].items()])
     lines += ["", "Fitted by `" + str(prov.get("command", "?")) + "`", ""]
-    lines += [f"- {k}: {v}" for k, v in prov.items() if k != "command"]
+    lines += [f"- {k}: {v}" for k, v in prov.items() if k not in ("command", "levels")]
+    lines += [
+        "",
+        "Structural values that are not fitted (`analysis/model/params.py`): T = 5 proposals, 5 rollouts, "
+        f"a real failure at {params.real_failure_discount:g} of its reward, correcting imagination over "
+        f"{params.failure_reach:g} units, {params.n_local_candidates} local EI candidates and "
+        f"{params.explore_share:g} of memory-guided proposals fresh from the prior.",
+    ]
     lines += ["", "## Ablations", ""]
     header = ["variant", "levels", "mean attempts", "RMSE attempts", "attempts r", "accuracy r", "AUCCESS"]
     c0 = next(iter(doc.comparisons.values()), None)

@@ -69,10 +69,11 @@ class Choice:
 
 def propose(prior: Prior, memory: Memory | None, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
     """One legal proposal (tool index, x, y): a prior sample, the best legal EI candidate, or (SSUP)
-    a sample of the policy."""
+    a sample of the policy. With a memory, a share ``explore_share`` of proposals are still fresh prior
+    samples: Expected Improvement alone kept refining near misses where a fresh look found solutions."""
     if isinstance(memory, PolicyMemory):
         return memory.propose(prior, rng)
-    if memory is None or len(memory) == 0:
+    if memory is None or len(memory) == 0 or (params.explore_share > 0 and rng.uniform() < params.explore_share):
         return prior.sample(rng)
     candidates = prior.sample_raw(params.n_candidates, rng)
     if params.n_local_candidates:

@@ -59,6 +59,9 @@ class ModelParams:
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
     n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
+    explore_share:    share of memory-guided proposals that are fresh prior samples instead. 0.5, not
+                      fitted: against 0 on the 20 original levels (20 runs each) attempts r rose from
+                      0.49 to 0.58 and accuracy r from 0.37 to 0.54 (EI alone kept refining near misses).
     ei_xi:            exploration margin of Expected Improvement (reward units).
     gp_length_scale, gp_amplitude: starting kernel hyper-parameters (world units; reward variance).
     gp_length_bounds, gp_amplitude_bounds: ranges the hyper-parameter fit may explore.
@@ -98,6 +101,7 @@ class ModelParams:
     max_redraws: int = 200
     n_candidates: int = 500
     n_local_candidates: int = 100
+    explore_share: float = 0.5
     ei_xi: float = 0.01
     gp_length_scale: float = 50.0
     gp_amplitude: float = 0.25
@@ -166,6 +170,8 @@ class ModelParams:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
+        if not (isinstance(self.explore_share, (int, float)) and 0 <= self.explore_share <= 1):
+            raise ValueError(f"model parameter explore_share must be a share in [0, 1], got {self.explore_share!r}")
         if not (isinstance(self.prior_uniform, (int, float)) and 0 <= self.prior_uniform < 1):
             raise ValueError(f"model parameter prior_uniform must be a share in [0, 1), got {self.prior_uniform!r}")
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):

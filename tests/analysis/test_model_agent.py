@@ -206,3 +206,22 @@ def test_unknown_variant_is_named() -> None:
 
 
 __all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
+
+
+def test_explore_share_keeps_a_share_of_fresh_prior_proposals(monkeypatch: pytest.MonkeyPatch) -> None:
+    state = ModelState(push_level(), "full", FAST.with_(explore_share=1.0))
+    state.observe_real("box", 250.0, 300.0, 0.2, solved=False)
+
+    def refuse(*args: Any, **kwargs: Any) -> np.ndarray:
+        raise AssertionError("Expected Improvement was used")
+
+    monkeypatch.setattr(GPMemory, "expected_improvement", refuse)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        state.propose(rng)  # every proposal a prior sample
+    guided = ModelState(push_level(), "full", FAST.with_(explore_share=0.0))
+    guided.observe_real("box", 250.0, 300.0, 0.2, solved=False)
+    with pytest.raises(AssertionError, match="Expected Improvement"):
+        guided.propose(rng)
+    with pytest.raises(ValueError, match="explore_share"):
+        FAST.with_(explore_share=1.5)
