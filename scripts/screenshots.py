@@ -159,12 +159,12 @@ def shoot(url: str, token: str, levels: dict[str, Level], out: Path) -> None:
         page.goto(url + "/admin")
         page.fill("#token", token)
         page.click("#login button[type=submit]")
-        page.wait_for_function("document.querySelector('#dashboard').dataset.refreshed")
+        page.wait_for_function("() => document.querySelector('#dashboard').dataset.refreshed")
         page.locator("#live").screenshot(path=str(out / "dashboard-live.png"))
         page.locator("#study").screenshot(path=str(out / "dashboard-study.png"))
         # the model's predicted first placements beside the people's (computed once, a few seconds)
         page.click("#predict")
-        page.wait_for_function("(JSON.parse(document.querySelector('#pic-model').dataset.drawn || '{}').n || 0) > 0",
+        page.wait_for_function("() => (JSON.parse(document.querySelector('#pic-model').dataset.drawn || '{}').n || 0) > 0",
                                timeout=300_000)
         page.locator("#levels .scenes").screenshot(path=str(out / "dashboard-level.png"))
         browser.close()

@@ -88,7 +88,7 @@ def dashboard(browser: Any, study: Server) -> Iterator[Any]:
     page.goto(study.url + "/admin")
     page.fill("#token", study.token)
     page.click("#login button[type=submit]")
-    page.wait_for_function("document.querySelector('#dashboard').dataset.refreshed")
+    page.wait_for_function("() => document.querySelector('#dashboard').dataset.refreshed")
     yield page
     assert errors == []
     assert [u for u in requested if not u.startswith((study.url, "data:", "blob:"))] == [], "nothing from other hosts"
@@ -122,16 +122,16 @@ def test_the_live_monitor_filters_pages_and_opens_a_session_in_place(dashboard: 
 
     # 15 active sessions, 10 a page
     page.select_option("#filters select[name=limit]", "10")
-    page.wait_for_function("document.querySelector('#page-info').textContent === '1–10 of 15'")
+    page.wait_for_function("() => document.querySelector('#page-info').textContent === '1–10 of 15'")
     assert page.locator("#sessions tbody tr").count() == 10
     page.click("#page-next")
-    page.wait_for_function("document.querySelector('#page-info').textContent === '11–15 of 15'")
+    page.wait_for_function("() => document.querySelector('#page-info').textContent === '11–15 of 15'")
     assert page.locator("#sessions tbody tr").count() == 5 and page.is_disabled("#page-next")
     # filters: the phase, a search
     page.select_option("#filters select[name=phase]", "practice")
-    page.wait_for_function("document.querySelector('#page-info').textContent === '1–2 of 2'")
+    page.wait_for_function("() => document.querySelector('#page-info').textContent === '1–2 of 2'")
     page.fill("#filters input[name=q]", "dash-p4")
-    page.wait_for_function("document.querySelector('#page-info').textContent === '1–1 of 1'")
+    page.wait_for_function("() => document.querySelector('#page-info').textContent === '1–1 of 1'")
     assert "dash-p4" in page.text_content("#sessions tbody")
     screenshot(page, "30-dashboard-filtered")
 
@@ -142,7 +142,7 @@ def test_the_live_monitor_filters_pages_and_opens_a_session_in_place(dashboard: 
                         " return [r.top, r.bottom, innerHeight]; })()")
     assert 0 <= box[0] and box[1] <= box[2], box
     page.click("#detail [data-role=attempts] button:text('replay')")
-    page.wait_for_function("document.querySelector('#replay-caption').textContent.includes(' at (120.0, 450.0)')")
+    page.wait_for_function("() => document.querySelector('#replay-caption').textContent.includes(' at (120.0, 450.0)')")
     page.keyboard.press("Escape")
     assert not page.is_visible("#detail")
 
@@ -150,8 +150,8 @@ def test_the_live_monitor_filters_pages_and_opens_a_session_in_place(dashboard: 
 def test_every_picture_of_a_level_is_drawn_from_the_data(dashboard: Any, study: Server) -> None:
     page = dashboard
     page.click(f"#stats tr[data-level-id='{PRACTICE}'] button")
-    page.wait_for_function(f"document.querySelector('#level-name').textContent === '{PRACTICE}'")
-    page.wait_for_function("JSON.parse(document.querySelector('#pic-all').dataset.drawn || '[]').length === 6")
+    page.wait_for_function(f"() => document.querySelector('#level-name').textContent === '{PRACTICE}'")
+    page.wait_for_function("() => JSON.parse(document.querySelector('#pic-all').dataset.drawn || '[]').length === 6")
     server = study.admin_json(f"/api/admin/dashboard/levels/{PRACTICE}")
     colors = page.evaluate("async () => (await import('/static/js/placement-maps.js')).TOOL_COLORS")
     tool_color = dict(zip(server["tools"], colors, strict=False))
@@ -233,9 +233,9 @@ def test_the_model_s_predicted_first_placements_are_drawn_beside_the_people_s(da
 
     page.route(f"**/api/levels/{PRACTICE}/predictions*", answer)
     page.click(f"#stats tr[data-level-id='{PRACTICE}'] button")
-    page.wait_for_function(f"document.querySelector('#level-name').textContent === '{PRACTICE}'")
+    page.wait_for_function(f"() => document.querySelector('#level-name').textContent === '{PRACTICE}'")
     page.click("#predict")
-    page.wait_for_function("(JSON.parse(document.querySelector('#pic-model').dataset.drawn || '{}').n || 0) === 9",
+    page.wait_for_function("() => (JSON.parse(document.querySelector('#pic-model').dataset.drawn || '{}').n || 0) === 9",
                            timeout=15000)
     assert len(asked) == 2 and all(a.startswith("Bearer ") for a in asked), "polled with the experimenter token"
     model = drawn(page, "#pic-model")

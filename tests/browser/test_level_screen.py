@@ -109,9 +109,9 @@ def test_short_windows_draw_the_scene_as_large_as_fits(browser: Any, server: Ser
 
 def test_time_up_after_a_reload_says_what_to_do(quick_server: Server, page: Any) -> None:
     begin(page, quick_server, "timeup-1")
-    page.wait_for_function("!document.querySelector('[data-role=next]').disabled", timeout=15000)
+    page.wait_for_function("() => !document.querySelector('[data-role=next]').disabled", timeout=15000)
     reload_game(page)
-    page.wait_for_function("document.querySelector('[data-role=timer]').textContent === '0:00'")
+    page.wait_for_function("() => document.querySelector('[data-role=timer]').textContent === '0:00'")
     assert page.is_enabled("[data-role=next]")
     assert page.is_disabled("button.tool[data-tool=obj1]")
     assert "Time is up" in page.text_content("[data-role=status]")
@@ -163,7 +163,7 @@ def test_a_failing_run_ends_when_the_scene_rests_and_a_reload_shows_the_last_run
     assert "Not solved" in page.text_content("[data-role=status]")
 
     reload_game(page)
-    page.wait_for_function("/^\\d+:0$/.test(document.querySelector('canvas.scene').dataset.restored || '')")
+    page.wait_for_function("() => /^\\d+:0$/.test(document.querySelector('canvas.scene').dataset.restored || '')")
     assert page.get_attribute(SCENE, "data-mode") == "shown"
     drawn = page.evaluate(PIXEL, list(tool_end))
     assert drawn != untouched, f"the tool where the run left it, {tool_end}: {drawn}"
@@ -188,7 +188,7 @@ def test_a_failing_run_ends_when_the_scene_rests_and_a_reload_shows_the_last_run
     click_world(page, sol.x, sol.y)
     wait_mode(page, "shown")
     reload_game(page)
-    page.wait_for_function("/^\\d+:1$/.test(document.querySelector('canvas.scene').dataset.restored || '')")
+    page.wait_for_function("() => /^\\d+:1$/.test(document.querySelector('canvas.scene').dataset.restored || '')")
     ball = final_poses("ui_practice", sol.tool, sol.x, sol.y)["Ball"]
     assert is_red(page.evaluate(PIXEL, [ball[0], ball[1]])), "the ball where the solving run left it"
     assert not is_red(page.evaluate(PIXEL, [185, 235])), "not back on the ledge"
