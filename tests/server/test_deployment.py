@@ -44,7 +44,9 @@ def _dry_run(target: str, venv: Path) -> list[str]:
     """The commands `make <target>` would run on a fresh clone (nothing is executed)."""
     if shutil.which("make") is None:
         pytest.skip("make is not installed")
-    out = subprocess.run(["make", "-n", target, f"VENV={venv}"], cwd=ROOT, capture_output=True, text=True, check=True)
+    # --no-print-directory: under `make test` (as in CI) a nested make prints its directory changes
+    out = subprocess.run(["make", "--no-print-directory", "-n", target, f"VENV={venv}"], cwd=ROOT,
+                         capture_output=True, text=True, check=True)
     return out.stdout.splitlines()
 
 
