@@ -33,6 +33,10 @@ class Settings(BaseSettings):
     placement_rate: float = Field(default=2.0, gt=0, description="placements per second a session may sustain")
     placement_burst: int = Field(default=5, ge=1, description="placements a session may send at once")
     max_body_bytes: int = Field(default=64 * 1024, ge=1024)
+    threads: int = Field(default=40, ge=1, le=1000, description="requests one process works on at once")
+    db_pool_size: int = Field(default=10, ge=1, le=500, description="PostgreSQL connections a process keeps open")
+    db_max_overflow: int = Field(default=20, ge=0, le=500, description="extra PostgreSQL connections at peaks")
+    keep_alive_s: int = Field(default=30, ge=1, le=3600, description="idle seconds before closing a connection")
     predictions_public: bool = Field(default=False, description="serve model predictions without the admin token")
 
     @field_validator("admin_token")

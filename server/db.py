@@ -8,13 +8,14 @@ failing with "database is locked" when two readers try to upgrade). Read-only wo
 
 from __future__ import annotations
 
+import hashlib
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -36,8 +37,9 @@ def make_engine(url: str, **kwargs: Any) -> Engine:
         engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30}, **kwargs)
         _sqlite_pragmas(engine)
         return engine
-    kwargs.setdefault("pool_size", 20)
+    kwargs.setdefault("pool_size", 10)
     kwargs.setdefault("max_overflow", 20)
+    kwargs.setdefault("pool_timeout", 10)  # then 503 database_busy rather than a request hanging for 30 s
     return create_engine(url, pool_pre_ping=True, **kwargs)
 
 
@@ -94,9 +96,29 @@ def alembic_config(url: str) -> Any:
 
 
 def upgrade(url: str, revision: str = "head") -> None:
-    """Apply the Alembic migrations to ``url`` (creating a SQLite file if needed)."""
+    """Apply the Alembic migrations to ``url`` (creating a SQLite file if needed).
+
+    On PostgreSQL the migration runs under an advisory lock, so several server processes starting at once
+    against one database migrate it once (the others wait, then find it at head).
+    """
     from alembic import command
 
     if is_sqlite(url):
         make_engine(url).dispose()  # creates the folder
-    command.upgrade(alembic_config(url), revision)
+        command.upgrade(alembic_config(url), revision)
+        return
+    engine = make_engine(url, pool_size=1, max_overflow=0)
+    try:
+        with engine.connect() as conn:
+            conn.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": lock_key("vtlab.migrations")})
+            cfg = alembic_config(url)
+            cfg.attributes["connection"] = conn
+            command.upgrade(cfg, revision)
+            conn.commit()
+    finally:
+        engine.dispose()
+
+
+def lock_key(name: str) -> int:
+    """A PostgreSQL advisory lock key (signed 64-bit) for a name."""
+    return int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "big", signed=True)

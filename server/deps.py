@@ -14,7 +14,9 @@ from server.errors import ApiError
 _bearer = HTTPBearer(auto_error=False, description="the experimenter token (VTLAB_ADMIN_TOKEN)")
 
 
-def get_ctx(request: Request) -> AppContext:
+async def get_ctx(request: Request) -> AppContext:
+    # async so FastAPI calls it on the event loop: a sync dependency costs every request an extra trip
+    # through the thread pool (a wait for a free thread and for the GIL), for one attribute lookup
     ctx: AppContext = request.app.state.ctx
     return ctx
 

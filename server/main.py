@@ -6,17 +6,19 @@ import secrets
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
+import anyio.to_thread
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
 from server.config import Settings, get_settings
 from server.context import AppContext, Clock, RateLimiter, SystemClock
-from server.db import make_engine, read_sessionmaker, write_sessionmaker
+from server.db import is_sqlite, make_engine, read_sessionmaker, write_sessionmaker
 from server.errors import BodyLimit, install_error_handlers
 from server.experiment import Experiment, load_experiment
 from server.predictions import Predictor
 from server.routes import admin, events, export, pages, placements, predictions, sessions
 from server.routes import experiment as experiment_routes
+from server.services.predictions import release_leases
 from server.simulator import Simulator
 
 
@@ -36,7 +38,9 @@ def create_app(
     """
     settings = settings or get_settings()
     exp = experiment or load_experiment(settings.experiment, settings.levels_dir)
-    engine = make_engine(settings.database_url)
+    pool = {} if is_sqlite(settings.database_url) else {"pool_size": settings.db_pool_size,
+                                                         "max_overflow": settings.db_max_overflow}
+    engine = make_engine(settings.database_url, **pool)
     token = settings.admin_token.get_secret_value() if settings.admin_token else secrets.token_urlsafe(32)
     owned = simulator is None
     owns_predictor = predictor is None
@@ -55,12 +59,15 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # the sync endpoints run in this pool of threads; each waits in it for the database and the simulation
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.threads
         try:
             yield
         finally:
             if owned:
                 ctx.simulator.close()
             if owns_predictor:
+                release_leases(ctx)  # its unfinished jobs stop with it: any process may restart them at once
                 ctx.predictor.close()
             engine.dispose()
 

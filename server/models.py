@@ -168,6 +168,8 @@ class PredictionRow(Base):
     """A cached model prediction for one level version: pending, done (with its placements) or failed.
 
     ``params_hash`` fingerprints the model parameters the worker used, so a change of parameters is a miss.
+    ``runner`` is the server process computing a pending row, which holds it until ``lease_until``: with several
+    server processes on one database, the others answer "pending" meanwhile instead of computing it again.
     """
 
     __tablename__ = "predictions"
@@ -189,3 +191,5 @@ class PredictionRow(Base):
     seconds: Mapped[float | None] = mapped_column(Float)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    runner: Mapped[str | None] = mapped_column(String(32))
+    lease_until: Mapped[datetime | None] = mapped_column(UTCDateTime)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import multiprocessing
+import secrets
 import threading
 import time
 from collections.abc import Callable
@@ -58,6 +59,7 @@ class Predictor:
     """The prediction worker pool and the jobs running in it (by job id); thread-safe."""
 
     def __init__(self) -> None:
+        self.runner_id = secrets.token_hex(8)  # names this process's jobs in the database (their lease)
         self._lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
         self._fingerprint: Future[str] | None = None
@@ -88,6 +90,10 @@ class Predictor:
     def running(self, job_id: str) -> bool:
         with self._lock:
             return job_id in self._jobs
+
+    def running_jobs(self) -> list[str]:
+        with self._lock:
+            return list(self._jobs)
 
     def submit(
         self,

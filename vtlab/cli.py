@@ -45,4 +45,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run as ``python -m vtlab.cli``: use the importable module's main, whose CommandError is the class the
+    # command modules raise (this file's own copy, ``__main__.CommandError``, would not catch theirs)
+    from vtlab.cli import main as cli_main
+
+    sys.exit(cli_main())

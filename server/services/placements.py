@@ -23,7 +23,7 @@ from server.db import transaction
 from server.errors import ApiError
 from server.models import AttemptRow, SessionRow, TrialRow
 from server.schemas import PlacementIn, PlacementOut
-from server.services.sessions import get_session, log_event
+from server.services.sessions import get_session, hash_token, log_event
 from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
 
@@ -58,18 +58,32 @@ def _same(a: AttemptRow, body: PlacementIn) -> bool:
     return a.tool == body.tool and a.x == body.x and a.y == body.y
 
 
-def _current(db: Session, session: SessionRow) -> TrialRow:
-    trial = db.scalar(select(TrialRow).where(TrialRow.session_id == session.id,
-                                             TrialRow.index == session.current_index))
-    assert trial is not None
-    return trial
+def _arrival(db: Session, token: str, attempt_id: str, experiment_id: str) -> tuple[SessionRow, TrialRow, AttemptRow | None]:
+    """The session, its current trial and an attempt already recorded with this id, read by one statement.
+
+    One statement reads one snapshot (also under PostgreSQL's READ COMMITTED), so a retry that races its
+    original, which commits the attempt and perhaps the level's solution, sees both or neither: never the solved
+    level without the attempt that solved it (which would refuse the retry as "already solved").
+    """
+    row = db.execute(
+        select(SessionRow, TrialRow, AttemptRow)
+        .join(TrialRow, (TrialRow.session_id == SessionRow.id) & (TrialRow.index == SessionRow.current_index))
+        .outerjoin(AttemptRow, (AttemptRow.session_id == SessionRow.id) & (AttemptRow.client_attempt_id == attempt_id))
+        .where(SessionRow.token_hash == hash_token(token))
+    ).first()
+    if row is None:
+        get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 404 (a session has trials)
+        raise AssertionError("a session without its current trial")
+    session, trial, prior = row
+    if session.experiment_id != experiment_id:
+        get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 409 other_experiment
+    return session, trial, prior
 
 
-def _check(db: Session, session: SessionRow, body: PlacementIn, received: datetime) -> TrialRow:
+def _check(session: SessionRow, trial: TrialRow, body: PlacementIn, received: datetime) -> TrialRow:
     if session.phase not in ("practice", "trials"):
         raise ApiError(409, "wrong_phase", f"placements are only accepted during the levels (phase is {session.phase!r})",
                        {"phase": session.phase})
-    trial = _current(db, session)
     assert trial.deadline_at is not None
     if body.trial_index != trial.index or body.level_id != trial.level_id:
         raise ApiError(409, "wrong_trial",
@@ -88,11 +102,10 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     received = ctx.clock.now()
     # the checks only read: a deferred transaction, so they never wait for SQLite's write lock
     with transaction(ctx.read) as db:
-        session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
-        prior = _find_attempt(db, session.id, body.attempt_id)
+        session, trial, prior = _arrival(db, token, body.attempt_id, ctx.experiment.id)
         if prior is not None:
             return _replay(ctx, db, session, prior, body)
-        trial = _check(db, session, body, received)
+        trial = _check(session, trial, body, received)
         if not ctx.simulator.knows(trial.level_hash):
             # the level file was edited after this session started: its attempts would not be comparable
             raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "

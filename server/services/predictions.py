@@ -1,9 +1,14 @@
 """Model predictions, cached in the database by (level content hash, variant, n, model parameters).
 
 A request finds the cache row or creates it ``pending`` and starts the computation in the prediction
-worker; it never waits for the computation. The worker's answer is written by a callback. A row left
-``pending`` by a stopped server (no job running in this process) is restarted by the next request; a
-``failed`` one is answered once with the error and retried by the request after.
+worker; it never waits for the computation. The worker's answer is written by a callback. A ``failed`` row is
+answered once with the error and retried by the request after.
+
+Several server processes may share the database, so a pending row is computed by the one process that holds
+its lease (``runner``, ``lease_until``); the others answer "pending" and find the result in the database when it
+is there. The runner extends the lease while it is polled and gives it up when it stops, so the next request
+(to any process) restarts an unfinished row at once; a row of a process that died is taken over when its lease
+has run out (``LEASE``).
 """
 
 from __future__ import annotations
@@ -12,10 +17,10 @@ import logging
 import secrets
 from concurrent.futures import CancelledError, Future
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import or_, select, update
 from sqlalchemy.exc import IntegrityError
 
 from server.context import AppContext
@@ -26,6 +31,7 @@ from server.predictions import prediction_seed
 
 log = logging.getLogger("vtlab.server")
 STARTING = "starting"  # the job id reported while the prediction worker starts
+LEASE = timedelta(minutes=10)  # longer than the largest prediction (n=200) takes on a busy core
 
 
 @dataclass(frozen=True)
@@ -99,7 +105,7 @@ def _claim(ctx: AppContext, level_id: str, level_hash: str, variant: str, n: int
                 )
                 db.add(row)
             elif row.status == "failed":
-                row.status, row.error = "pending", None
+                row.status, row.error, row.lease_until = "pending", None, None
             db.flush()
             return row
     except IntegrityError:  # a concurrent first request inserted the same key
@@ -131,6 +137,7 @@ def _record(ctx: AppContext, job_id: str, fut: Future[dict[str, Any]]) -> None:
                 for k, v in values.items():
                     setattr(row, k, v)
                 row.finished_at = datetime.now(UTC)
+                row.lease_until = None
     except Exception:  # noqa: BLE001 - e.g. the database went away at shutdown; the row stays pending
         log.exception("could not store prediction %s", job_id)
 
@@ -161,8 +168,45 @@ def get_prediction(ctx: AppContext, level_id: str, variant: str, n: int) -> Pred
         return state
     row = row or _claim(ctx, level_id, level.content_hash, variant, n, params_hash)
     job_id = row.job_id
-    if not ctx.predictor.running(job_id):
+    if ctx.predictor.running(job_id):
+        _take_lease(ctx, job_id)  # extend it: this process is still computing
+    elif _take_lease(ctx, job_id):
         ctx.predictor.submit(
             job_id, level.canonical_json(), variant, n, row.seed, lambda fut: _record(ctx, job_id, fut)
         )
     return _state(row)
+
+
+def _take_lease(ctx: AppContext, job_id: str) -> bool:
+    """Make this process the runner of a pending row unless another process holds a live lease on it."""
+    now = ctx.clock.now()
+    me = ctx.predictor.runner_id
+    with transaction(ctx.write) as db:
+        taken = db.execute(
+            update(PredictionRow)
+            .where(
+                PredictionRow.job_id == job_id,
+                PredictionRow.status == "pending",
+                or_(PredictionRow.runner.is_(None), PredictionRow.runner == me, PredictionRow.lease_until.is_(None),
+                    PredictionRow.lease_until < now),
+            )
+            .values(runner=me, lease_until=now + LEASE)
+        )
+        return bool(taken.rowcount)  # type: ignore[attr-defined]
+
+
+def release_leases(ctx: AppContext) -> None:
+    """(at shutdown) Give up the leases of this process's unfinished jobs, so any process restarts them."""
+    jobs = ctx.predictor.running_jobs()
+    if not jobs:
+        return
+    try:
+        with transaction(ctx.write) as db:
+            db.execute(
+                update(PredictionRow)
+                .where(PredictionRow.job_id.in_(jobs), PredictionRow.runner == ctx.predictor.runner_id,
+                       PredictionRow.status == "pending")
+                .values(lease_until=None)
+            )
+    except Exception:  # noqa: BLE001 - the database may be gone at shutdown; the leases then run out
+        log.exception("could not release the prediction leases")

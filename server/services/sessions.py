@@ -13,6 +13,7 @@ from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session, selectinload
 
 from server.assignment import choose_members, plan_trials
+from server.db import lock_key
 from server.errors import ApiError
 from server.experiment import Experiment
 from server.models import EventRow, SessionRow, TrialRow
@@ -60,8 +61,9 @@ def create_session(
         raise ApiError(409, "mturk_preview", "this is an MTurk preview: accept the HIT to start the task")
     recruiter, recruiter_id = recruiter_of(params)
     if db.get_bind().dialect.name == "postgresql":
-        # serialise balancing decisions across processes (SQLite already serialises with BEGIN IMMEDIATE)
-        db.execute(text("SELECT pg_advisory_xact_lock(4242)"))
+        # serialise this experiment's balancing decisions across all server processes until the commit
+        # (SQLite, one process, already serialises them with BEGIN IMMEDIATE)
+        db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": lock_key(f"vtlab.balance:{experiment.id}")})
     if recruiter_id is not None:
         existing = db.scalar(
             select(SessionRow.id).where(

@@ -3,15 +3,20 @@
     vtlab serve [--database URL] [--experiment FILE] [--levels DIR] [--host H] [--port P] [--workers N]
 
 When ``VTLAB_ADMIN_TOKEN`` is unset a random experimenter token is generated and printed once.
+
+Several ``vtlab serve`` processes may serve one experiment from one PostgreSQL database (every shared state is
+in the database). SQLite is the embedded one-process database: a second ``vtlab serve`` on the same SQLite file
+is refused with a message saying so.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import secrets
 import sys
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from vtlab.cli import CommandError
 
@@ -57,6 +62,38 @@ def migrate(url: str) -> None:
         raise CommandError(f"cannot migrate {url}: {str(exc.orig).strip()}") from None
 
 
+def hold_sqlite(url: str) -> IO[str] | None:
+    """For a SQLite file, take the lock that makes this the only ``vtlab serve`` on it (held until exit)."""
+    import fcntl
+
+    from sqlalchemy.engine import make_url
+
+    from server.db import is_sqlite
+
+    if not is_sqlite(url):
+        return None
+    database = make_url(url).database
+    if not database or database == ":memory:":
+        return None
+    path = Path(database).resolve().with_name(Path(database).name + ".serve-lock")
+    lock = path.open("a+", encoding="utf-8")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.seek(0)
+        other = lock.read().strip() or "unknown"
+        lock.close()
+        raise CommandError(
+            f"another vtlab serve (pid {other}) is already serving the SQLite database {database}. SQLite is the "
+            "embedded database of one server process; to run several processes, serve from PostgreSQL "
+            "(--database postgresql+psycopg://USER@HOST/DB) and start each process with the same --database"
+        ) from None
+    lock.truncate(0)
+    lock.write(f"{os.getpid()}\n")
+    lock.flush()
+    return lock
+
+
 def run(args: argparse.Namespace) -> int:
     import uvicorn
     from pydantic import SecretStr
@@ -69,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         experiment = load_experiment(settings.experiment, settings.levels_dir)
     except ExperimentError as exc:
         raise CommandError(str(exc)) from None
+    sqlite_lock = hold_sqlite(settings.database_url)  # noqa: F841 - held (open) while this process serves
     migrate(settings.database_url)
     if settings.admin_token is None:
         settings.admin_token = SecretStr(secrets.token_urlsafe(32))
@@ -78,5 +116,8 @@ def run(args: argparse.Namespace) -> int:
     app.state.ctx.simulator.warm_up()
     print(f"vtlab: serving experiment {experiment.id!r} ({len(experiment.levels)} levels) on "
           f"http://{args.host}:{args.port} with {settings.workers} simulation workers", file=sys.stderr, flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, access_log=args.access_log, log_level="warning")
+    # keep idle connections longer than a participant's pause between requests: a client that reuses a
+    # connection the server is closing at that instant sees a reset (uvicorn's default is 5 s)
+    uvicorn.run(app, host=args.host, port=args.port, access_log=args.access_log, log_level="warning",
+                timeout_keep_alive=int(settings.keep_alive_s))
     return 0
