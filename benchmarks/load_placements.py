@@ -4,11 +4,19 @@
     python benchmarks/load_placements.py --database sqlite     # one backend
     python benchmarks/load_placements.py --participants 100 --interval 2 --duration 30
     python benchmarks/load_placements.py --engine faithful     # the experiment's engine set to faithful
+    python benchmarks/load_placements.py --database postgres --servers 2 --participants 200   # two processes
 
 Each participant starts a session, consents, reads the instructions, then places a tool every ``interval``
-seconds (first placement at a random offset, so arrivals are spread) for ``duration`` seconds. Reported:
-p50/p95/p99/max placement latency (request sent -> answer with trajectory received), placements per second,
-and every non-200 answer. The target on a 2-core machine: 50 participants every 3 s, p99 <= 250 ms, no errors.
+seconds (first placement at a random offset, so arrivals are spread) for ``duration`` seconds, and moves on
+with "next" whenever the level is solved, as the participant's page does. With ``--servers N`` that many
+``vtlab serve`` processes share the database and every request goes to the next one in turn (a load balancer
+without stickiness: the hardest case for shared state). The participants are driven by ``--clients``
+processes (one asyncio loop each), so the client is not the bottleneck it becomes in one Python process.
+Reported: p50/p95/p99/max placement latency (request sent -> answer with trajectory received), placements
+per second, every failed request of any kind (a non-2xx answer, a reset connection), the p99 latency of the
+other requests, the clients' event-loop lag (a lagging client inflates the latencies it measures), the CPU
+time per placement of the servers and of their simulation workers, and the load averages before and after.
+The target on a 2-core machine: 200 participants every 3 s on two processes, p99 <= 250 ms, no errors.
 
 By default the levels are vtlab's synthetic sample levels (``server.samples``), so the figure measures the
 server rather than a particular level; ``--experiment`` runs any experiment file instead. ``--engine`` runs a
@@ -20,6 +28,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import multiprocessing
 import os
 import random
 import secrets
@@ -67,12 +76,43 @@ def start_server(db_url: str, experiment: Path, levels: Path, port: int, workers
     raise SystemExit("vtlab serve did not come up within 90 s")
 
 
-async def participant(c: httpx.AsyncClient, k: int, interval: float, until: float, counted_from: float,
-                      lat: list[float], errors: list[str]) -> None:
-    r = await c.post("/api/sessions", json={"params": {"PROLIFIC_PID": f"bench-{k}-{secrets.token_hex(3)}"}})
-    token = r.json()["token"]
-    await c.post(f"/api/sessions/{token}/consent", json={"agree": True})
-    state = (await c.post(f"/api/sessions/{token}/instructions", json={})).json()
+class Failed(Exception):
+    """A request of the participant's flow that did not get the answer the flow needs."""
+
+
+class Driver:
+    """One participant's HTTP requests, each to the next server in turn; records latencies and failures."""
+
+    def __init__(self, client: httpx.AsyncClient, bases: list[str], k: int, out: dict[str, list]):  # type: ignore[type-arg]
+        self.c, self.bases, self.turn, self.out = client, bases, k, out
+
+    async def request(self, kind: str, path: str, body: object, ok: tuple[int, ...] = (200, 201),
+                      counted: bool = True) -> httpx.Response:
+        base = self.bases[self.turn % len(self.bases)]
+        self.turn += 1
+        t0 = time.perf_counter()
+        try:
+            r = await self.c.post(base + path, json=body)
+        except httpx.HTTPError as exc:
+            self.out["errors"].append(f"{kind}: {type(exc).__name__}: {exc}")
+            raise Failed from None
+        dt = time.perf_counter() - t0
+        if r.status_code not in ok:
+            self.out["errors"].append(f"{kind}: {r.status_code} {r.text[:200]}")
+            raise Failed
+        if counted:
+            self.out["placement" if kind == "placement" else "other"].append(dt)
+        return r
+
+
+async def participant(d: Driver, k: int, interval: float, until: float, counted_from: float) -> None:
+    try:
+        r = await d.request("start", "/api/sessions", {"params": {"PROLIFIC_PID": f"bench-{k}-{secrets.token_hex(3)}"}})
+        token = r.json()["token"]
+        await d.request("consent", f"/api/sessions/{token}/consent", {"agree": True})
+        state = (await d.request("instructions", f"/api/sessions/{token}/instructions", {})).json()
+    except Failed:
+        return
     rng = random.Random(k)
     await asyncio.sleep(rng.uniform(0, interval))
     i = 0
@@ -84,47 +124,73 @@ async def participant(c: httpx.AsyncClient, k: int, interval: float, until: floa
                 "x": rng.uniform(30, 380), "y": rng.uniform(160, 560), "client_time_ms": 1000.0 * i,
                 "attempt_id": f"b{k}-{i:05d}-{secrets.token_hex(4)}"}
         t0 = time.perf_counter()
-        counted = time.monotonic() >= counted_from
         try:
-            r = await c.post(f"/api/sessions/{token}/placements", json=body)
-        except httpx.HTTPError as exc:
-            errors.append(f"{type(exc).__name__}: {exc}")
-            await asyncio.sleep(interval)
-            continue
-        dt = time.perf_counter() - t0
-        if r.status_code == 200:
-            if counted:
-                lat.append(dt)
-            if r.json()["trial"]["can_advance"]:
-                state = (await c.post(f"/api/sessions/{token}/next", json={"trial_index": trial["index"]})).json()
-                if state.get("trial"):
-                    trial = state["trial"]
-        elif r.status_code == 422 and r.json()["error"]["code"] == "illegal_placement":
-            if counted:
-                lat.append(dt)  # a refusal is a complete answer too (the level's own geometry)
-        else:
-            errors.append(f"{r.status_code} {r.text[:200]}")
-        await asyncio.sleep(max(0.0, interval - dt))
+            # an illegal placement (422) is a complete answer too (the level's own geometry)
+            r = await d.request("placement", f"/api/sessions/{token}/placements", body, ok=(200, 422),
+                                counted=time.monotonic() >= counted_from)
+            if r.status_code == 422 and r.json()["error"]["code"] != "illegal_placement":
+                d.out["errors"].append(f"placement: 422 {r.text[:200]}")
+            elif r.status_code == 200 and r.json()["trial"]["can_advance"]:
+                state = (await d.request("next", f"/api/sessions/{token}/next", {"trial_index": trial["index"]})).json()
+        except Failed:
+            pass
+        await asyncio.sleep(max(0.0, interval - (time.perf_counter() - t0)))
 
 
-async def drive(base: str, n: int, interval: float, duration: float, warmup: float) -> dict[str, object]:
-    lat: list[float] = []
-    errors: list[str] = []
-    limits = httpx.Limits(max_connections=n + 10, max_keepalive_connections=n + 10)
-    async with httpx.AsyncClient(base_url=base, timeout=30, limits=limits) as c:
-        start = time.monotonic()
+async def _drive(bases: list[str], ks: range, interval: float, duration: float, warmup: float,
+                 start: float) -> dict[str, list]:  # type: ignore[type-arg]
+    out: dict[str, list] = {"placement": [], "other": [], "errors": [], "lag": []}  # type: ignore[type-arg]
+    limits = httpx.Limits(max_connections=len(ks) * len(bases) + 10, max_keepalive_connections=len(ks) * len(bases) + 10)
+
+    async def lag_probe() -> None:  # how late this client's event loop wakes up: its own overload
+        while True:
+            t = time.perf_counter()
+            await asyncio.sleep(0.05)
+            out["lag"].append(time.perf_counter() - t - 0.05)
+
+    probe = asyncio.get_running_loop().create_task(lag_probe())
+    async with httpx.AsyncClient(timeout=30, limits=limits) as c:
         until = start + warmup + duration
-        await asyncio.gather(*(participant(c, k, interval, until, start + warmup, lat, errors) for k in range(n)))
-        elapsed = time.monotonic() - start - warmup
-    lat.sort()
+        await asyncio.gather(*(participant(Driver(c, bases, k, out), k, interval, until, start + warmup) for k in ks))
+    probe.cancel()
+    return out
 
-    def pct(p: float) -> float:
-        return 1000 * lat[min(len(lat) - 1, int(p * len(lat)))] if lat else float("nan")
+
+def _client_process(bases: list[str], ks: range, interval: float, duration: float, warmup: float, start: float,
+                    results: multiprocessing.Queue[dict[str, list]]) -> None:  # type: ignore[type-arg]
+    wait = start - time.time()
+    if wait > 0:
+        time.sleep(wait)
+    results.put(asyncio.run(_drive(bases, ks, interval, duration, warmup, time.monotonic())))
+
+
+def drive(bases: list[str], n: int, interval: float, duration: float, warmup: float,
+          clients: int) -> dict[str, object]:
+    """Run ``n`` participants from ``clients`` processes, all starting at the same moment."""
+    ctx = multiprocessing.get_context("spawn")
+    results: multiprocessing.Queue[dict[str, list]] = ctx.Queue()  # type: ignore[type-arg]
+    start = time.time() + 3.0  # every client process has started by then
+    procs = [ctx.Process(target=_client_process, args=(bases, range(i, n, clients), interval, duration, warmup,
+                                                          start, results)) for i in range(clients)]
+    for p in procs:
+        p.start()
+    parts = [results.get(timeout=duration + warmup + 300) for _ in procs]
+    for p in procs:
+        p.join(timeout=30)
+    lat = sorted(x for part in parts for x in part["placement"])
+    other = sorted(x for part in parts for x in part["other"])
+    lag = sorted(x for part in parts for x in part["lag"])
+    errors = [e for part in parts for e in part["errors"]]
+
+    def pct(values: list[float], p: float) -> float:
+        return round(1000 * values[min(len(values) - 1, int(p * len(values)))], 1) if values else float("nan")
 
     return {"placements": len(lat), "errors": len(errors), "first_errors": errors[:3],
-            "placements_per_s": round(len(lat) / elapsed, 2), "p50_ms": round(pct(0.50), 1),
-            "p95_ms": round(pct(0.95), 1), "p99_ms": round(pct(0.99), 1), "max_ms": round(1000 * lat[-1], 1) if lat else None,
-            "mean_ms": round(1000 * statistics.fmean(lat), 1) if lat else None}
+            "placements_per_s": round(len(lat) / duration, 2), "p50_ms": pct(lat, 0.50), "p95_ms": pct(lat, 0.95),
+            "p99_ms": pct(lat, 0.99), "max_ms": round(1000 * lat[-1], 1) if lat else None,
+            "mean_ms": round(1000 * statistics.fmean(lat), 1) if lat else None,
+            "other_requests": len(other), "other_p99_ms": pct(other, 0.99),
+            "client_lag_p99_ms": pct(lag, 0.99), "client_lag_max_ms": round(1000 * lag[-1], 1) if lag else None}
 
 
 def cpu_seconds(pid: int) -> dict[str, float]:
@@ -172,28 +238,39 @@ def drop_schema(schema: str) -> None:
 def run_one(backend: str, args: argparse.Namespace, experiment: Path, levels: Path, tmp: Path) -> dict[str, object]:
     schema = None
     if backend == "sqlite":
+        if args.servers > 1:
+            raise SystemExit("SQLite is the embedded database of one server process: --servers > 1 needs "
+                             "--database postgres")
         url = f"sqlite:///{tmp / 'bench.db'}"
     else:
         url, schema = postgres_schema_url()
-    port = free_port()
-    proc = start_server(url, experiment, levels, port, args.workers)
+    workers = args.workers or max(1, (os.cpu_count() or 1) // args.servers)
+    ports = [free_port() for _ in range(args.servers)]
+    procs: list[subprocess.Popen[bytes]] = []
     try:
-        before = cpu_seconds(proc.pid)
-        result = asyncio.run(drive(f"http://127.0.0.1:{port}", args.participants, args.interval, args.duration,
-                                   args.warmup))
-        after = cpu_seconds(proc.pid)
+        for port in ports:  # one after the other: the first migrates the database
+            procs.append(start_server(url, experiment, levels, port, workers))
+        load_before = os.getloadavg()
+        before = [cpu_seconds(p.pid) for p in procs]
+        result = drive([f"http://127.0.0.1:{port}" for port in ports], args.participants, args.interval,
+                       args.duration, args.warmup, args.clients)
+        after = [cpu_seconds(p.pid) for p in procs]
+        load_after = os.getloadavg()
         # CPU per placement is the load-independent figure: on a busy machine latency also measures the neighbours
-        n_all = max(1, int(result["placements"]) * (args.duration + args.warmup) / args.duration)
-        result["server_cpu_ms_per_placement"] = round(1000 * (after["server"] - before["server"]) / n_all, 1)
-        result["worker_cpu_ms_per_placement"] = round(1000 * (after["workers"] - before["workers"]) / n_all, 1)
+        n_all = max(1, int(result["placements"]) * (args.duration + args.warmup) / args.duration)  # type: ignore[call-overload]
+        for part in ("server", "workers"):
+            used = sum(a[part] - b[part] for a, b in zip(after, before, strict=True))
+            result[f"{'server' if part == 'server' else 'worker'}_cpu_ms_per_placement"] = round(1000 * used / n_all, 1)
     finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=30)
+        for proc in procs:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=30)
         if schema:
             drop_schema(schema)
-    return {"backend": backend, "engine": args.engine or "file's", "participants": args.participants,
-            "interval_s": args.interval, "duration_s": args.duration, "warmup_s": args.warmup, "load_average_1m": os.getloadavg()[0],
-            "cpus": os.cpu_count(), **result}
+    return {"backend": backend, "engine": args.engine or "file's", "servers": args.servers, "workers": workers,
+            "participants": args.participants, "interval_s": args.interval, "duration_s": args.duration,
+            "warmup_s": args.warmup, "load_before": [round(x, 2) for x in load_before],
+            "load_after": [round(x, 2) for x in load_after], "cpus": os.cpu_count(), **result}
 
 
 def with_engine(experiment: Path, engine: str, tmp: Path) -> Path:
@@ -217,7 +294,9 @@ def main() -> int:
     ap.add_argument("--warmup", type=float, default=5.0,
                     help="seconds at the start (50 sessions starting at once) whose latencies are not counted; "
                     "errors are always counted")
-    ap.add_argument("--workers", type=int, help="simulation workers of the server (default: one per CPU)")
+    ap.add_argument("--servers", type=int, default=1, help="vtlab serve processes on the one database (PostgreSQL)")
+    ap.add_argument("--workers", type=int, help="simulation workers of each server (default: CPUs / servers)")
+    ap.add_argument("--clients", type=int, default=2, help="client processes the participants are spread over")
     ap.add_argument("--experiment", type=Path, help="experiment file (default: synthetic sample levels)")
     ap.add_argument("--levels", type=Path, default=REPO / "levels")
     ap.add_argument("--engine", choices=["original", "faithful"],
@@ -235,13 +314,15 @@ def main() -> int:
             experiment = with_engine(experiment, args.engine, tmp)
         backends = ["sqlite", "postgres"] if args.database == "both" else [args.database]
         results = [run_one(b, args, experiment, levels, tmp) for b in backends]
-    print(f"\n{'backend':9} {'placements':>10} {'per s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} {'max ms':>7} "
-          f"{'errors':>6} {'cpu ms/placement (server+sim)':>30} {'load avg':>8}")
+    print(f"\n{'backend':9} {'servers':>7} {'people':>6} {'placements':>10} {'per s':>7} {'p50 ms':>7} {'p95 ms':>7} "
+          f"{'p99 ms':>7} {'max ms':>7} {'errors':>6} {'other p99':>9} {'client lag p99':>14} "
+          f"{'cpu ms/placement (server+sim)':>30} {'load before':>16} {'load after':>16}")
     for r in results:
-        print(f"{r['backend']:9} {r['placements']:>10} {r['placements_per_s']:>7} {r['p50_ms']:>7} {r['p95_ms']:>7} "
-              f"{r['p99_ms']:>7} {r['max_ms']:>7} {r['errors']:>6} "
+        print(f"{r['backend']:9} {r['servers']:>7} {r['participants']:>6} {r['placements']:>10} {r['placements_per_s']:>7} "
+              f"{r['p50_ms']:>7} {r['p95_ms']:>7} {r['p99_ms']:>7} {r['max_ms']:>7} {r['errors']:>6} "
+              f"{r['other_p99_ms']:>9} {r['client_lag_p99_ms']:>14} "
               f"{str(r['server_cpu_ms_per_placement']) + ' + ' + str(r['worker_cpu_ms_per_placement']):>30} "
-              f"{r['load_average_1m']:>8.1f}")
+              f"{' '.join(map(str, r['load_before'])):>16} {' '.join(map(str, r['load_after'])):>16}")  # type: ignore[call-overload]
     print(json.dumps(results))
     ok = all(r["errors"] == 0 and float(r["p99_ms"]) <= 250 for r in results)  # type: ignore[arg-type]
     return 0 if ok else 1

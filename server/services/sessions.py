@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import func, select, text
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, selectinload
 
 from server.assignment import choose_members, plan_trials
@@ -53,18 +54,29 @@ def member_counts(db: Session, experiment: Experiment) -> dict[str, int]:
     return {lid: int(n) for lid, n in rows}
 
 
+def _already_participated(recruiter: str, recruiter_id: str) -> ApiError:
+    return ApiError(
+        409,
+        "already_participated",
+        f"the {recruiter} id {recruiter_id!r} has already taken part in this study; "
+        "each person may take part once. If you think this is a mistake, contact the researchers.",
+        {"recruiter": recruiter, "recruiter_id": recruiter_id},
+    )
+
+
 def create_session(
     db: Session, *, experiment: Experiment, params: dict[str, str], client: dict[str, Any], kind: str, now: datetime
 ) -> tuple[str, SessionRow]:
-    """Start a session; return (token, row). Refuses MTurk previews and a second run per recruiter id."""
+    """Start a session; return (token, row). Refuses MTurk previews and a second run per recruiter id.
+
+    The pair members are chosen from the counts of the sessions committed so far, so the choice and the commit
+    of this session's trials are serialised across every server process (PostgreSQL: an advisory lock per
+    experiment, taken only after the session row is written; SQLite: ``BEGIN IMMEDIATE``).
+    """
     if params.get("assignmentId") == MTURK_PREVIEW:
         raise ApiError(409, "mturk_preview", "this is an MTurk preview: accept the HIT to start the task")
     recruiter, recruiter_id = recruiter_of(params)
-    if db.get_bind().dialect.name == "postgresql":
-        # serialise this experiment's balancing decisions across all server processes until the commit
-        # (SQLite, one process, already serialises them with BEGIN IMMEDIATE)
-        db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": lock_key(f"vtlab.balance:{experiment.id}")})
-    if recruiter_id is not None:
+    if recruiter is not None and recruiter_id is not None:
         existing = db.scalar(
             select(SessionRow.id).where(
                 SessionRow.experiment_id == experiment.id,
@@ -73,19 +85,9 @@ def create_session(
             )
         )
         if existing is not None:
-            raise ApiError(
-                409,
-                "already_participated",
-                f"the {recruiter} id {recruiter_id!r} has already taken part in this study; "
-                "each person may take part once. If you think this is a mistake, contact the researchers.",
-                {"recruiter": recruiter, "recruiter_id": recruiter_id},
-            )
+            raise _already_participated(recruiter, recruiter_id)
     seed = secrets.randbits(63)
-    rng = np.random.default_rng(seed)
-    members = choose_members(experiment.definition, member_counts(db, experiment), rng)
-    planned = plan_trials(experiment.definition, members, rng)
     token = secrets.token_urlsafe(32)  # 256 bits
-    limit_ms = int(round(experiment.definition.time_limit_s * 1000))
     row = SessionRow(
         public_id=secrets.token_hex(8),
         token_hash=hash_token(token),
@@ -104,6 +106,21 @@ def create_session(
         n_trials=experiment.definition.n_trials,
         created_at=now,
     )
+    db.add(row)
+    try:
+        db.flush()
+    except IntegrityError:
+        # the same recruiter id started a session at the same moment (through another request or process)
+        if recruiter is None or recruiter_id is None:
+            raise
+        raise _already_participated(recruiter, recruiter_id) from None
+    if client:
+        db.add(EventRow(session_id=row.id, type="paradata", server_time=now, data=client))
+    if db.get_bind().dialect.name == "postgresql":
+        db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": lock_key(f"vtlab.balance:{experiment.id}")})
+    rng = np.random.default_rng(seed)
+    members = choose_members(experiment.definition, member_counts(db, experiment), rng)
+    limit_ms = int(round(experiment.definition.time_limit_s * 1000))
     row.trials = [
         TrialRow(
             index=p.index,
@@ -115,12 +132,9 @@ def create_session(
             time_limit_ms=limit_ms,
             n_attempts=0,
         )
-        for p in planned
+        for p in plan_trials(experiment.definition, members, rng)
     ]
-    db.add(row)
     db.flush()
-    if client:
-        db.add(EventRow(session_id=row.id, type="paradata", server_time=now, data=client))
     return token, row
 
 

@@ -123,6 +123,17 @@ def test_pair_members_stay_balanced_under_concurrent_starts_on_both(two: list[Se
         assert abs(counts.get(a, 0) - counts.get(b, 0)) <= 1, counts
 
 
+def test_one_recruiter_id_starting_on_both_at_once_gets_one_session(two: list[Server]) -> None:
+    pid = f"twice-{secrets.token_hex(4)}"
+
+    def create(server: Server) -> httpx.Response:
+        return httpx.post(f"{server.base}/api/sessions", json={"params": {"PROLIFIC_PID": pid}}, timeout=60)
+
+    answers = at_once([lambda s=s: create(s) for s in (two[0], two[1], two[0], two[1])])  # type: ignore[misc]
+    assert sorted(a.status_code for a in answers) == [201, 409, 409, 409], answers
+    assert {a.json()["error"]["code"] for a in answers if a.status_code == 409} == {"already_participated"}
+
+
 def test_a_retried_attempt_sent_to_both_is_recorded_once(two: list[Server], pg_schema: str) -> None:
     for round_ in range(3):
         token, state = begin(two[round_ % 2].base, f"retry-{secrets.token_hex(4)}")
