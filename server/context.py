@@ -56,6 +56,7 @@ class AppContext:
     engine: Engine
     write: sessionmaker[Session]
     read: sessionmaker[Session]
+    check: sessionmaker[Session]  # one-statement checks (PostgreSQL: no transaction)
     simulator: Simulator
     admin_token: str
     clock: Clock = field(default_factory=SystemClock)

@@ -40,7 +40,11 @@ def make_engine(url: str, **kwargs: Any) -> Engine:
     kwargs.setdefault("pool_size", 10)
     kwargs.setdefault("max_overflow", 20)
     kwargs.setdefault("pool_timeout", 10)  # then 503 database_busy rather than a request hanging for 30 s
-    return create_engine(url, pool_pre_ping=True, **kwargs)
+    # No pre-ping: it is one more round trip per transaction, paid by every request. A connection broken by a
+    # database restart fails its request instead; SQLAlchemy then replaces every older connection of the pool,
+    # and the error is a 503 that the participant's page retries (server.errors).
+    kwargs.setdefault("pool_recycle", 3600)
+    return create_engine(url, **kwargs)
 
 
 def _sqlite_pragmas(engine: Engine) -> None:
@@ -65,6 +69,15 @@ def write_sessionmaker(engine: Engine) -> sessionmaker[Session]:
     """Sessions for request handling (SQLite: ``BEGIN IMMEDIATE``, one writer of this process at a time)."""
     info = {"write_lock": threading.RLock()} if engine.dialect.name == "sqlite" else {}
     return sessionmaker(engine, expire_on_commit=False, info=info)
+
+
+def check_sessionmaker(engine: Engine) -> sessionmaker[Session]:
+    """Sessions for a request's single-statement checks: on PostgreSQL outside any transaction (no BEGIN and
+    COMMIT round trips; one statement reads one snapshot anyway), on SQLite deferred like :func:`read_sessionmaker`.
+    """
+    if engine.dialect.name == "postgresql":
+        return sessionmaker(engine.execution_options(isolation_level="AUTOCOMMIT"), expire_on_commit=False)
+    return read_sessionmaker(engine)
 
 
 def read_sessionmaker(engine: Engine) -> sessionmaker[Session]:

@@ -15,6 +15,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel
+from sqlalchemy.exc import DBAPIError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -101,6 +102,14 @@ def install_error_handlers(app: FastAPI) -> None:
         log.warning("no free database connection for %s %s: %s", request.method, request.url.path, exc)
         return error_response(503, "database_busy", "the server is busy (no free database connection); retry in a "
                               "moment", {"retry_after_ms": 1000}, {"Retry-After": "1"})
+
+    @app.exception_handler(DBAPIError)
+    async def _database(request: Request, exc: DBAPIError) -> JSONResponse:
+        if exc.connection_invalidated:  # the connection broke (a database restart): the pool has been renewed
+            log.warning("database connection lost on %s %s: %s", request.method, request.url.path, exc.orig)
+            return error_response(503, "database_unavailable", "the database connection was lost; retry in a moment",
+                                  {"retry_after_ms": 1000}, {"Retry-After": "1"})
+        return await _unexpected(request, exc)
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -12,7 +12,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server.config import Settings, get_settings
 from server.context import AppContext, Clock, RateLimiter, SystemClock
-from server.db import is_sqlite, make_engine, read_sessionmaker, write_sessionmaker
+from server.db import check_sessionmaker, is_sqlite, make_engine, read_sessionmaker, write_sessionmaker
 from server.errors import BodyLimit, install_error_handlers
 from server.experiment import Experiment, load_experiment
 from server.predictions import Predictor
@@ -50,6 +50,7 @@ def create_app(
         engine=engine,
         write=write_sessionmaker(engine),
         read=read_sessionmaker(engine),
+        check=check_sessionmaker(engine),
         simulator=simulator or Simulator(exp.levels.values(), settings.workers, baseline=exp.settings),
         admin_token=token,
         clock=clock or SystemClock(),

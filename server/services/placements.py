@@ -2,8 +2,9 @@
 
 The two transactions are deliberate: the simulation takes tens of milliseconds and must not hold SQLite's
 write lock (or a PostgreSQL row lock) meanwhile. The deadline is judged at the moment the request arrived;
-the attempt number is assigned in the second transaction under the session's row lock, and the
-(session, attempt_id) unique constraint makes a retried request a replay instead of a second row.
+the attempt number is assigned in the second transaction under the trial's row lock, and the
+(session, attempt_id) unique constraint makes a retried request a replay instead of a second row (also when
+the retry went to another server process).
 A new placement is simulated with the experiment's engine; a stored one is re-simulated with its own row's settings.
 """
 
@@ -12,8 +13,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -21,9 +23,9 @@ from game.settings import WorldSettings
 from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
-from server.models import AttemptRow, SessionRow, TrialRow
+from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.schemas import PlacementIn, PlacementOut
-from server.services.sessions import get_session, hash_token, log_event
+from server.services.sessions import get_session, hash_token
 from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
 
@@ -98,10 +100,16 @@ def _check(session: SessionRow, trial: TrialRow, body: PlacementIn, received: da
 
 
 def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
-    """Handle one placement request end to end (runs in a worker thread)."""
+    """Handle one placement request end to end (runs in a worker thread).
+
+    Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
+    CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the checks are one
+    statement (outside a transaction on PostgreSQL) and the write is three (number the attempt, insert it, read
+    the level's attempts back for the answer).
+    """
     received = ctx.clock.now()
-    # the checks only read: a deferred transaction, so they never wait for SQLite's write lock
-    with transaction(ctx.read) as db:
+    # the checks only read: one statement, so they never wait for SQLite's write lock or open a transaction
+    with transaction(ctx.check) as db:
         session, trial, prior = _arrival(db, token, body.attempt_id, ctx.experiment.id)
         if prior is not None:
             return _replay(ctx, db, session, prior, body)
@@ -125,23 +133,25 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     now = ctx.clock.now()
     if not sim.legal:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
-            log_event(db, session, "illegal_placement", now,
-                      {"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason, "attempt_id": body.attempt_id,
-                       "trial_index": body.trial_index, "level_id": body.level_id},
-                      level_time_ms=body.client_time_ms)
+            db.add(EventRow(session_id=checked.session_id, trial_index=trial.index, type="illegal_placement",
+                            level_time_ms=body.client_time_ms, server_time=now,
+                            data={"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason,
+                                  "attempt_id": body.attempt_id, "trial_index": body.trial_index,
+                                  "level_id": body.level_id}))
         raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
     try:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, experiment_id=ctx.experiment.id, lock=True, eager=False)
-            prior = _find_attempt(db, session.id, body.attempt_id)
-            if prior is not None:  # the same request, retried while we simulated, won the race
-                return _replay(ctx, db, session, prior, body, result=sim.result_json)
-            trial = db.get_one(TrialRow, checked.trial_id)
+            # number the attempt (and mark the level solved) in one statement; its row lock on the trial orders
+            # this level's attempts across every server process, and "next" (which updates the trial) waits for it
+            values: dict[str, Any] = {"n_attempts": TrialRow.n_attempts + 1}
+            if sim.outcome == "solved":
+                values["solved_at"] = func.coalesce(TrialRow.solved_at, now)
+            numbered = db.execute(update(TrialRow).where(TrialRow.id == checked.trial_id).values(**values)
+                                  .returning(TrialRow)).scalar_one()
             attempt = AttemptRow(
-                session_id=session.id,
-                trial_id=trial.id,
-                attempt_num=trial.n_attempts,
+                session_id=checked.session_id,
+                trial_id=checked.trial_id,
+                attempt_num=numbered.n_attempts - 1,
                 client_attempt_id=body.attempt_id,
                 tool=body.tool,
                 x=body.x,
@@ -157,19 +167,19 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
                 engine_version=ctx.simulator.engine_version,
                 settings=settings.as_dict(),
             )
-            trial.n_attempts += 1
-            if sim.outcome == "solved" and trial.solved_at is None:
-                trial.solved_at = now
-            trial.attempts.append(attempt)
+            db.add(attempt)
+            # the insert (a retry of this attempt_id that committed first makes it an IntegrityError), then the
+            # level's attempts for the answer
             db.flush()
             out = PlacementOut(
                 attempt=attempt_out(attempt),
                 result=sim.result_json,
-                trial=trial_out(trial, session, ctx.experiment, now, with_level=False),
+                trial=trial_out(numbered, session, ctx.experiment, now, with_level=False),
                 replayed=False,
             )
     except IntegrityError:
-        # a concurrent duplicate committed first (possible on SQLite without row locks): answer as a replay
+        # the same attempt, retried while this one simulated, committed first: answer as a replay (the rollback
+        # undid this request's numbering)
         with transaction(ctx.read) as db:
             session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
             prior = _find_attempt(db, session.id, body.attempt_id)

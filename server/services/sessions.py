@@ -143,10 +143,12 @@ def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = Tr
     """The session of this token (``eager``: with its trials and their attempts); 404 when there is none.
 
     ``lock`` takes the session's row lock on PostgreSQL, serialising concurrent requests of one participant.
+    It is ``FOR NO KEY UPDATE``, which lets a placement insert its attempt (whose foreign key takes a key-share
+    lock on the session) meanwhile: the two meet on the trial row instead, always in the same order.
     """
     q = select(SessionRow).where(SessionRow.token_hash == hash_token(token))
     if lock:
-        q = q.with_for_update()
+        q = q.with_for_update(key_share=True)
     if eager:
         q = q.options(selectinload(SessionRow.trials).selectinload(TrialRow.attempts))
     row = db.scalar(q)
