@@ -6,7 +6,8 @@
     python benchmarks/load_placements.py --engine faithful     # the experiment's engine set to faithful
     python benchmarks/load_placements.py --database postgres --servers 2 --participants 200   # two processes
 
-Each participant starts a session, consents, reads the instructions, then places a tool every ``interval``
+Each participant arrives at a random moment of the first ``ramp`` seconds (default 10), starts a session,
+consents, reads the instructions, then places a tool every ``interval``
 seconds (first placement at a random offset, so arrivals are spread) for ``duration`` seconds, and moves on
 with "next" whenever the level is solved, as the participant's page does. With ``--servers N`` that many
 ``vtlab serve`` processes share the database and every request goes to the next one in turn (a load balancer
@@ -105,7 +106,9 @@ class Driver:
         return r
 
 
-async def participant(d: Driver, k: int, interval: float, until: float, counted_from: float) -> None:
+async def participant(d: Driver, k: int, interval: float, until: float, counted_from: float, ramp: float) -> None:
+    rng = random.Random(k)
+    await asyncio.sleep(rng.uniform(0, ramp))  # arrivals spread over the ramp, as a study's link fills up
     try:
         r = await d.request("start", "/api/sessions", {"params": {"PROLIFIC_PID": f"bench-{k}-{secrets.token_hex(3)}"}})
         token = r.json()["token"]
@@ -113,7 +116,6 @@ async def participant(d: Driver, k: int, interval: float, until: float, counted_
         state = (await d.request("instructions", f"/api/sessions/{token}/instructions", {})).json()
     except Failed:
         return
-    rng = random.Random(k)
     await asyncio.sleep(rng.uniform(0, interval))
     i = 0
     while time.monotonic() < until and state["phase"] in ("practice", "trials"):
@@ -137,7 +139,7 @@ async def participant(d: Driver, k: int, interval: float, until: float, counted_
         await asyncio.sleep(max(0.0, interval - (time.perf_counter() - t0)))
 
 
-async def _drive(bases: list[str], ks: range, interval: float, duration: float, warmup: float,
+async def _drive(bases: list[str], ks: range, interval: float, duration: float, warmup: float, ramp: float,
                  start: float) -> dict[str, list]:  # type: ignore[type-arg]
     out: dict[str, list] = {"placement": [], "other": [], "errors": [], "lag": []}  # type: ignore[type-arg]
     limits = httpx.Limits(max_connections=len(ks) * len(bases) + 10, max_keepalive_connections=len(ks) * len(bases) + 10)
@@ -151,27 +153,28 @@ async def _drive(bases: list[str], ks: range, interval: float, duration: float, 
     probe = asyncio.get_running_loop().create_task(lag_probe())
     async with httpx.AsyncClient(timeout=30, limits=limits) as c:
         until = start + warmup + duration
-        await asyncio.gather(*(participant(Driver(c, bases, k, out), k, interval, until, start + warmup) for k in ks))
+        await asyncio.gather(*(participant(Driver(c, bases, k, out), k, interval, until, start + warmup, ramp)
+                               for k in ks))
     probe.cancel()
     return out
 
 
-def _client_process(bases: list[str], ks: range, interval: float, duration: float, warmup: float, start: float,
-                    results: multiprocessing.Queue[dict[str, list]]) -> None:  # type: ignore[type-arg]
+def _client_process(bases: list[str], ks: range, interval: float, duration: float, warmup: float, ramp: float,
+                    start: float, results: multiprocessing.Queue[dict[str, list]]) -> None:  # type: ignore[type-arg]
     wait = start - time.time()
     if wait > 0:
         time.sleep(wait)
-    results.put(asyncio.run(_drive(bases, ks, interval, duration, warmup, time.monotonic())))
+    results.put(asyncio.run(_drive(bases, ks, interval, duration, warmup, ramp, time.monotonic())))
 
 
-def drive(bases: list[str], n: int, interval: float, duration: float, warmup: float,
+def drive(bases: list[str], n: int, interval: float, duration: float, warmup: float, ramp: float,
           clients: int) -> dict[str, object]:
     """Run ``n`` participants from ``clients`` processes, all starting at the same moment."""
     ctx = multiprocessing.get_context("spawn")
     results: multiprocessing.Queue[dict[str, list]] = ctx.Queue()  # type: ignore[type-arg]
     start = time.time() + 3.0  # every client process has started by then
     procs = [ctx.Process(target=_client_process, args=(bases, range(i, n, clients), interval, duration, warmup,
-                                                          start, results)) for i in range(clients)]
+                                                          ramp, start, results)) for i in range(clients)]
     for p in procs:
         p.start()
     parts = [results.get(timeout=duration + warmup + 300) for _ in procs]
@@ -253,7 +256,7 @@ def run_one(backend: str, args: argparse.Namespace, experiment: Path, levels: Pa
         load_before = os.getloadavg()
         before = [cpu_seconds(p.pid) for p in procs]
         result = drive([f"http://127.0.0.1:{port}" for port in ports], args.participants, args.interval,
-                       args.duration, args.warmup, args.clients)
+                       args.duration, args.warmup, args.ramp, args.clients)
         after = [cpu_seconds(p.pid) for p in procs]
         load_after = os.getloadavg()
         # CPU per placement is the load-independent figure: on a busy machine latency also measures the neighbours
@@ -269,7 +272,7 @@ def run_one(backend: str, args: argparse.Namespace, experiment: Path, levels: Pa
             drop_schema(schema)
     return {"backend": backend, "engine": args.engine or "file's", "servers": args.servers, "workers": workers,
             "participants": args.participants, "interval_s": args.interval, "duration_s": args.duration,
-            "warmup_s": args.warmup, "load_before": [round(x, 2) for x in load_before],
+            "warmup_s": args.warmup, "ramp_s": args.ramp, "load_before": [round(x, 2) for x in load_before],
             "load_after": [round(x, 2) for x in load_after], "cpus": os.cpu_count(), **result}
 
 
@@ -291,8 +294,10 @@ def main() -> int:
     ap.add_argument("--participants", type=int, default=50)
     ap.add_argument("--interval", type=float, default=3.0)
     ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--warmup", type=float, default=5.0,
-                    help="seconds at the start (50 sessions starting at once) whose latencies are not counted; "
+    ap.add_argument("--ramp", type=float, default=10.0,
+                    help="the participants arrive (start their sessions) at random moments over these first seconds")
+    ap.add_argument("--warmup", type=float, default=15.0,
+                    help="seconds at the start (the ramp and the first placements) whose latencies are not counted; "
                     "errors are always counted")
     ap.add_argument("--servers", type=int, default=1, help="vtlab serve processes on the one database (PostgreSQL)")
     ap.add_argument("--workers", type=int, help="simulation workers of each server (default: CPUs / servers)")
