@@ -83,3 +83,11 @@ def create_app(
     if settings.static_dir.is_dir():
         app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
     return app
+
+
+def app_from_environment() -> FastAPI:
+    """(``vtlab serve --processes N``) The app of one server process, from the ``VTLAB_*`` environment, with
+    its simulation workers started. The database is already migrated by the command."""
+    app = create_app(get_settings())
+    app.state.ctx.simulator.warm_up()
+    return app

@@ -52,10 +52,11 @@ def serve_env(env: Mapping[str, str] | None = None) -> dict[str, str]:
     return out
 
 
-def start(db_url: str, experiment: Path, log: Path, env: Mapping[str, str] | None = None) -> Server:
+def start(db_url: str, experiment: Path, log: Path, env: Mapping[str, str] | None = None,
+          extra: tuple[str, ...] = ()) -> Server:
     """A ``vtlab serve`` on a free port (its own process group), once it answers ``/api/health``."""
     port = free_port()
-    proc = subprocess.Popen(serve_command(db_url, experiment, port), env=serve_env(env), stdout=log.open("ab"),
+    proc = subprocess.Popen(serve_command(db_url, experiment, port) + list(extra), env=serve_env(env), stdout=log.open("ab"),
                             stderr=subprocess.STDOUT, start_new_session=True)
     server = Server(proc, f"http://127.0.0.1:{port}", log)
     deadline = time.monotonic() + 90
@@ -70,6 +71,20 @@ def start(db_url: str, experiment: Path, log: Path, env: Mapping[str, str] | Non
         time.sleep(0.2)
     server.stop()
     raise AssertionError(f"vtlab serve did not come up:\n{log.read_text()}")
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid``."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
 
 
 @contextmanager

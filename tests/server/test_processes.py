@@ -21,7 +21,7 @@ from sqlalchemy.engine import make_url
 from server.db import upgrade
 from server.samples import SOLVING, write_sample_experiment
 from tests.server.conftest import PG_URL, auth, postgres_or_skip
-from tests.server.serving import Server, free_port, serve_command, serve_env, servers, start
+from tests.server.serving import Server, children, free_port, serve_command, serve_env, servers, start
 
 pytestmark = [pytest.mark.slow, pytest.mark.postgres]
 
@@ -226,6 +226,34 @@ def test_a_sessions_limits_hold_across_both_processes(
                            json=placement(state["trial"], (100.0 + k, 300.0)), timeout=30)
             statuses.append(r.status_code)
         assert Counter(statuses) == {200: burst, 429: burst}, statuses
+
+
+def test_the_processes_option_serves_from_several_processes_on_one_port(
+    pg_schema: str, experiment_file: Path, tmp_path: Path
+) -> None:
+    server = start(pg_schema, experiment_file, tmp_path / "serve.log", extra=("--processes", "2"))
+    try:
+        # uvicorn's supervisor and its two server processes (each with its own simulation worker)
+        serving = [c for c in children(server.proc.pid)
+                   if "spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
+        assert len(serving) == 2, serving
+        for _ in range(4):  # a new connection each time: the kernel hands them to either process
+            token, state = begin(server.base, f"procs-{secrets.token_hex(4)}")
+            r = httpx.post(f"{server.base}/api/sessions/{token}/placements", json=placement(state["trial"], SOLVING),
+                           timeout=60)
+            assert r.status_code == 200 and r.json()["attempt"]["outcome"] == "solved", r.text
+    finally:
+        server.stop()
+
+
+def test_sqlite_refuses_several_processes(tmp_path: Path) -> None:
+    experiment = write_sample_experiment(tmp_path / "levels")
+    db_url = f"sqlite:///{tmp_path / 'vtlab.db'}"
+    cmd = serve_command(db_url, experiment, free_port()) + ["--processes", "2"]
+    out = subprocess.run(cmd, env=serve_env(), capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    assert "--processes 2: SQLite is the embedded database of one server process" in out.stderr
+    assert "PostgreSQL" in out.stderr
 
 
 def test_sqlite_refuses_a_second_server_process(tmp_path: Path) -> None:

@@ -1,12 +1,14 @@
 """``vtlab serve``: migrate the database, then run the experiment server.
 
     vtlab serve [--database URL] [--experiment FILE] [--levels DIR] [--host H] [--port P] [--workers N]
+                [--processes N]
 
 When ``VTLAB_ADMIN_TOKEN`` is unset a random experimenter token is generated and printed once.
 
 Several ``vtlab serve`` processes may serve one experiment from one PostgreSQL database (every shared state is
-in the database). SQLite is the embedded one-process database: a second ``vtlab serve`` on the same SQLite file
-is refused with a message saying so.
+in the database), on ports of their own behind a proxy or, with ``--processes N``, as N processes sharing one
+port. SQLite is the embedded one-process database: ``--processes`` above 1, or a second ``vtlab serve`` on the
+same SQLite file, is refused with a message saying so.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--levels", type=Path, help="folder of level files (default: levels)")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
-    p.add_argument("--workers", type=int, help="simulation processes (default: one per CPU)")
+    p.add_argument("--workers", type=int, help="simulation processes (default: one per CPU; per server process)")
+    p.add_argument("--processes", type=int, default=1,
+                   help="server processes sharing this port (PostgreSQL only; each with its own --workers)")
     p.add_argument("--access-log", action="store_true", help="log every request")
     p.set_defaults(func=run)
 
@@ -98,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
     from pydantic import SecretStr
 
+    from server.db import is_sqlite
     from server.experiment import ExperimentError, load_experiment
     from server.main import create_app
 
@@ -106,12 +111,19 @@ def run(args: argparse.Namespace) -> int:
         experiment = load_experiment(settings.experiment, settings.levels_dir)
     except ExperimentError as exc:
         raise CommandError(str(exc)) from None
+    if args.processes < 1:
+        raise CommandError("--processes must be at least 1")
+    if args.processes > 1 and is_sqlite(settings.database_url):
+        raise CommandError(f"--processes {args.processes}: SQLite is the embedded database of one server process; "
+                           "to run several processes, serve from PostgreSQL (--database postgresql+psycopg://USER@HOST/DB)")
     sqlite_lock = hold_sqlite(settings.database_url)  # noqa: F841 - held (open) while this process serves
     migrate(settings.database_url)
     if settings.admin_token is None:
         settings.admin_token = SecretStr(secrets.token_urlsafe(32))
         print(f"vtlab: experimenter token (shown once; set VTLAB_ADMIN_TOKEN to choose your own): "
               f"{settings.admin_token.get_secret_value()}", file=sys.stderr, flush=True)
+    if args.processes > 1:
+        return serve_processes(settings, args)
     app = create_app(settings, experiment=experiment)
     app.state.ctx.simulator.warm_up()
     print(f"vtlab: serving experiment {experiment.id!r} ({len(experiment.levels)} levels) on "
@@ -119,5 +131,22 @@ def run(args: argparse.Namespace) -> int:
     # keep idle connections longer than a participant's pause between requests: a client that reuses a
     # connection the server is closing at that instant sees a reset (uvicorn's default is 5 s)
     uvicorn.run(app, host=args.host, port=args.port, access_log=args.access_log, log_level="warning",
+                timeout_keep_alive=int(settings.keep_alive_s))
+    return 0
+
+
+def serve_processes(settings: Any, args: argparse.Namespace) -> int:
+    """Run ``args.processes`` uvicorn workers on one port; each builds the app from the environment set here."""
+    import uvicorn
+
+    os.environ.update({
+        "VTLAB_DATABASE_URL": settings.database_url, "VTLAB_EXPERIMENT": str(settings.experiment),
+        "VTLAB_LEVELS_DIR": str(settings.levels_dir), "VTLAB_WORKERS": str(settings.workers),
+        "VTLAB_ADMIN_TOKEN": settings.admin_token.get_secret_value(),
+    })
+    print(f"vtlab: serving on http://{args.host}:{args.port} with {args.processes} server processes of "
+          f"{settings.workers} simulation workers each", file=sys.stderr, flush=True)
+    uvicorn.run("server.main:app_from_environment", factory=True, workers=args.processes, host=args.host,
+                port=args.port, access_log=args.access_log, log_level="warning",
                 timeout_keep_alive=int(settings.keep_alive_s))
     return 0
