@@ -142,7 +142,11 @@ async def participant(d: Driver, k: int, interval: float, until: float, counted_
 async def _drive(bases: list[str], ks: range, interval: float, duration: float, warmup: float, ramp: float,
                  start: float) -> dict[str, list]:  # type: ignore[type-arg]
     out: dict[str, list] = {"placement": [], "other": [], "errors": [], "lag": []}  # type: ignore[type-arg]
-    limits = httpx.Limits(max_connections=len(ks) * len(bases) + 10, max_keepalive_connections=len(ks) * len(bases) + 10)
+    # idle connections are given up after 20 s, before the server's 30 s (VTLAB_KEEP_ALIVE_S) close them: a
+    # request sent on a connection at the moment the server closes it fails with a reset (a browser resends it,
+    # the participant's page retries it with the same attempt id; this client would count an error)
+    n_conn = len(ks) * len(bases) + 10
+    limits = httpx.Limits(max_connections=n_conn, max_keepalive_connections=n_conn, keepalive_expiry=20.0)
 
     async def lag_probe() -> None:  # how late this client's event loop wakes up: its own overload
         while True:
