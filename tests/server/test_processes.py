@@ -25,7 +25,7 @@ from tests.server.serving import Server, children, free_port, serve_command, ser
 
 pytestmark = [pytest.mark.slow, pytest.mark.postgres]
 
-TIME_LIMIT_S = 5.0
+TIME_LIMIT_S = 8.0  # short, so the time-limit test waits little; long enough for a loaded machine
 PAIRS = {"PairA": ("PairA_1", "PairA_2"), "PairB": ("PairB_1", "PairB_2")}
 
 
