@@ -109,9 +109,9 @@ def play_level(
             raise BotError(f"placement: HTTP {r.status_code}: {r.text[:300]}")
         out = r.json()
         reward = out["result"].get("reward")
-        state.observe_real(tool, x, y, float(reward) if reward is not None else 0.0)
-        made += 1
         solved = out["attempt"]["outcome"] == "solved"
+        state.observe_real(tool, x, y, float(reward) if reward is not None else None, solved=solved)
+        made += 1
     res.attempts += made
     res.solved += int(solved)
     res.levels += 1
@@ -202,7 +202,7 @@ def run_bots(
     """``n`` bots at once (one thread each: they wait on the network and on each level's clock)."""
     if n < 1:
         raise ValueError(f"n must be at least 1, got {n}")
-    from analysis.model.runner import single_thread
+    from analysis.parallel import single_thread
 
     single_thread()  # n bots' GP fits in one process: one BLAS thread each is faster than oversubscription
     with ThreadPoolExecutor(max_workers=n) as pool:

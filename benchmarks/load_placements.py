@@ -3,7 +3,7 @@
     python benchmarks/load_placements.py                       # SQLite and PostgreSQL, 50 participants, 60 s
     python benchmarks/load_placements.py --database sqlite     # one backend
     python benchmarks/load_placements.py --participants 100 --interval 2 --duration 30
-    python benchmarks/load_placements.py --engine faithful     # the experiment's engine set to faithful
+    python benchmarks/load_placements.py --engine chipmunk7_contacts   # the experiment's engine set
     python benchmarks/load_placements.py --database postgres --servers 2 --participants 200   # two processes
 
 Each participant arrives at a random moment of the first ``ramp`` seconds (default 10), starts a session,
@@ -21,7 +21,8 @@ The target on a 2-core machine: 200 participants every 3 s on two processes, p99
 
 By default the levels are vtlab's synthetic sample levels (``server.samples``), so the figure measures the
 server rather than a particular level; ``--experiment`` runs any experiment file instead. ``--engine`` runs a
-copy of the experiment file with its ``engine`` set (``faithful`` costs 30-45 times the simulation CPU).
+copy of the experiment file with its ``engine`` set (``original_engine``, the default, or ``chipmunk7_contacts``;
+the former names ``faithful`` and ``original`` are accepted too).
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ def free_port() -> int:
 
 
 def start_server(db_url: str, experiment: Path, levels: Path, port: int, workers: int | None) -> subprocess.Popen[bytes]:
-    env = dict(os.environ, VTLAB_ADMIN_TOKEN=TOKEN)
+    # every simulated participant comes from this machine's address: lift the per-address limits
+    env = dict(os.environ, VTLAB_ADMIN_TOKEN=TOKEN, VTLAB_ADDRESS_FACTOR="1000", VTLAB_SESSIONS_PER_ADDRESS_BURST="10000")
     cmd = [sys.executable, "-m", "vtlab.cli", "serve", "--database", db_url, "--experiment", str(experiment),
            "--levels", str(levels), "--port", str(port)]
     if workers:
@@ -308,8 +310,9 @@ def main() -> int:
     ap.add_argument("--clients", type=int, default=2, help="client processes the participants are spread over")
     ap.add_argument("--experiment", type=Path, help="experiment file (default: synthetic sample levels)")
     ap.add_argument("--levels", type=Path, default=REPO / "levels")
-    ap.add_argument("--engine", choices=["original", "faithful"],
-                    help="set the experiment's engine (default: the file's own, original for the sample levels)")
+    ap.add_argument("--engine", choices=["original_engine", "chipmunk7_contacts", "faithful", "original"],
+                    help="set the experiment's engine (default: the file's own, the default engine for the sample "
+                         "levels)")
     args = ap.parse_args()
     from server.samples import write_sample_experiment
 

@@ -71,15 +71,6 @@ def write_sessionmaker(engine: Engine) -> sessionmaker[Session]:
     return sessionmaker(engine, expire_on_commit=False, info=info)
 
 
-def check_sessionmaker(engine: Engine) -> sessionmaker[Session]:
-    """Sessions for a request's single-statement checks: on PostgreSQL outside any transaction (no BEGIN and
-    COMMIT round trips; one statement reads one snapshot anyway), on SQLite deferred like :func:`read_sessionmaker`.
-    """
-    if engine.dialect.name == "postgresql":
-        return sessionmaker(engine.execution_options(isolation_level="AUTOCOMMIT"), expire_on_commit=False)
-    return read_sessionmaker(engine)
-
-
 def read_sessionmaker(engine: Engine) -> sessionmaker[Session]:
     """Sessions for long reads such as streamed exports (SQLite: deferred, never blocks writers)."""
     return sessionmaker(engine.execution_options(sqlite_begin="DEFERRED"), expire_on_commit=False)

@@ -5,7 +5,7 @@ guess, and ssup), ``prior`` (object-based and uniform priors), ``memory`` (Gauss
 with Expected Improvement), ``policy`` (SSUP's policy-gradient memory), ``agent`` (the SSR loop),
 ``runner`` (many runs; process pool or Dask), ``records`` (the model CSV layout).
 
-Speed: call ``analysis.model.runner.single_thread()`` once in any process that runs the model
+Speed: call ``analysis.parallel.single_thread()`` once in any process that runs the model
 (the runner's workers do): with several BLAS threads on a busy machine the GP's small linear
 algebra becomes many times slower.
 
@@ -19,8 +19,8 @@ Predict a participant's next placement from their earlier outcomes (the model's 
 distribution; e.g. for log-likelihoods of human placements)::
 
     state = ModelState(level, "full", params)
-    for tool, x, y, reward in earlier_attempts:       # the participant's real outcomes so far
-        state.observe_real(tool, x, y, reward)        # tool: name or index into state.tools
+    for tool, x, y, reward, solved in earlier:        # the participant's real outcomes so far
+        state.observe_real(tool, x, y, reward, solved=solved)   # tool: name or index into state.tools
     samples = state.sample_next(200, rng)             # (200, 3): tool index, x, y
     # state is unchanged by sample_next: each draw imagines on a private copy of the memory
 

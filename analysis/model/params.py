@@ -2,67 +2,102 @@
 
 The defaults follow the structure of the published model (Allen, Smith & Tenenbaum, 2019/2020):
 T = 5 proposals per real attempt, 5 noisy rollouts per proposal, at most 10 real attempts, an
-object-based Gaussian prior and collision noise on contact direction and elasticity. The tuned
-values (act threshold, prior spreads, noise sigmas) are starting points to be fitted against
-people's first placements; they are stored exactly as given (scikit-learn's rule: no silent
-clipping or rewriting), and ``validate()`` says what is wrong with a bad set.
+object-based prior and collision noise on contact direction and elasticity. The tuned values (act
+threshold, prior spreads and uniform weight, noise sigmas) are the ones ``vtlab model fit`` found on
+the published data; they live, with their provenance, in ``fitted_params.json`` beside this file,
+and are the defaults of every ``ModelParams()``. Values are stored exactly as given
+(scikit-learn's rule: no silent clipping or rewriting), and ``validate()`` says what is wrong with a
+bad set.
 
 Randomness never lives here: runs take a ``numpy.random.Generator``.
 """
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 from game.noise import NoiseParams
-from game.settings import ORIGINAL, WorldSettings
+from game.settings import ORIGINAL_ENGINE, WorldSettings
+
+FITTED_FILE = Path(__file__).with_name("fitted_params.json")
+FITTED_NAMES = ("act_threshold", "sigma_x", "sigma_y", "prior_uniform", "collision_direction", "collision_elasticity")
+
+
+def fitted_file() -> dict[str, Any]:
+    """The shipped fit: ``{"params": {name: value}, "provenance": {...}}`` (see ``vtlab model fit``)."""
+    data: dict[str, Any] = json.loads(FITTED_FILE.read_text(encoding="utf-8"))
+    missing = [n for n in FITTED_NAMES if n not in data.get("params", {})]
+    if missing:
+        raise RuntimeError(f"{FITTED_FILE}: params lacks {', '.join(missing)}; re-run `vtlab model fit --ship`")
+    return data
+
+
+_FITTED: dict[str, float] = {n: float(v) for n, v in fitted_file()["params"].items()}
 
 
 @dataclass(frozen=True)
 class ModelParams:
     """Parameters of one model configuration.
 
-    act_threshold:    epsilon of the act rule, on the reward scale: act on a proposal as soon as the
-                      mean reward of its rollouts reaches this value (1 = only imagined successes).
+    act_threshold:    epsilon of the act rule, on the reward scale: act on a proposal as soon as its
+                      value reaches this (1 = only imagined successes). With a memory the value is
+                      the memory's posterior mean at the proposal, so what real attempts taught counts;
+                      without one, the mean reward of its rollouts.
     n_proposals:      T, proposals considered per real attempt before acting on the best one.
     n_rollouts:       noisy simulations per proposal.
     max_attempts:     real attempts before the run counts as failed.
-    sigma_x, sigma_y: spread (world units) of the object-based prior around an object's position.
+    sigma_x, sigma_y: spread (world units) of the object-based prior around an object's extent.
+    prior_uniform:    share of the object prior's clicks drawn uniformly over the scene.
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
+    n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
     ei_xi:            exploration margin of Expected Improvement (reward units).
     gp_length_scale, gp_amplitude: starting kernel hyper-parameters (world units; reward variance).
     gp_length_bounds, gp_amplitude_bounds: ranges the hyper-parameter fit may explore.
     noise_imagined, noise_real: observation noise variance of an imagined mean reward and of a real
                       outcome in the memory (a real outcome is trusted more).
+    real_failure_discount: a real failure enters the memory at this share of its (bounded) reward:
+                      it did not solve the level, however close it came, so its neighbourhood for
+                      that tool is worth less than imagination said (0 = as little as doing nothing).
+    failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
+                      nearby placements of the same tool (a Gaussian fall-off of this length).
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
                       fall asleep (s; Chipmunk's sleeping), and end once every body sleeps with no
                       goal timer running; ``math.inf`` = never, the authoritative semantics. Several
                       times faster on busy levels (benchmarks/physics.py); real attempts never sleep.
-    settings:         engine settings of the real attempts; the imagined rollouts run
-                      ``imagined_settings`` (these with ``sleep_time``).
+    settings:         engine settings of the real attempts: the original engine, as the server runs a
+                      participant's placement; the imagined rollouts run ``imagined_settings``.
+    imagine_original_contacts: whether imagined rollouts also use the original engine's contacts.
+                      Off by default: imagination is noisy by design, Chipmunk 7's own contacts give a
+                      rollout at 1.8 times the speed (280 against 155 per second per core on
+                      benchmarks/levels/TenBodies.json), and the shipped parameters were fitted so.
     ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
                       imagined prior samples per tool to initialise it, probability of a prior
                       proposal, learning rate, weight of a real outcome, initial spread (units).
     """
 
-    act_threshold: float = 0.6
+    act_threshold: float = _FITTED["act_threshold"]
     n_proposals: int = 5
     n_rollouts: int = 5
     max_attempts: int = 10
-    sigma_x: float = 20.0
-    sigma_y: float = 20.0
-    collision_direction: float = 0.2
-    collision_elasticity: float = 0.2
+    sigma_x: float = _FITTED["sigma_x"]
+    sigma_y: float = _FITTED["sigma_y"]
+    prior_uniform: float = _FITTED["prior_uniform"]
+    collision_direction: float = _FITTED["collision_direction"]
+    collision_elasticity: float = _FITTED["collision_elasticity"]
     max_redraws: int = 200
     n_candidates: int = 500
+    n_local_candidates: int = 100
     ei_xi: float = 0.01
     gp_length_scale: float = 50.0
     gp_amplitude: float = 0.25
@@ -70,6 +105,8 @@ class ModelParams:
     gp_amplitude_bounds: tuple[float, float] = (0.01, 4.0)
     noise_imagined: float = 0.02
     noise_real: float = 0.005
+    real_failure_discount: float = 0.5
+    failure_reach: float = 25.0
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4
@@ -78,7 +115,8 @@ class ModelParams:
     ssup_lr: float = 0.5
     ssup_real_weight: float = 2.0
     ssup_sigma_init: float = 50.0
-    settings: WorldSettings = field(default=ORIGINAL)
+    settings: WorldSettings = field(default=ORIGINAL_ENGINE)
+    imagine_original_contacts: bool = False
 
     @property
     def noise(self) -> NoiseParams:
@@ -87,9 +125,11 @@ class ModelParams:
 
     @cached_property
     def imagined_settings(self) -> WorldSettings:
-        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``."""
+        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``, and
+        Chipmunk 7's own contacts unless ``imagine_original_contacts``."""
         # cached_property writes the instance __dict__ directly, which a frozen dataclass allows
-        return self.settings.with_(sleep_time_threshold=self.sleep_time)
+        contacts = self.settings.original_narrow_phase and self.imagine_original_contacts
+        return self.settings.with_(sleep_time_threshold=self.sleep_time, original_narrow_phase=contacts)
 
     def validate(self) -> ModelParams:
         """Return self, or raise ValueError naming the first bad parameter and its allowed range."""
@@ -97,8 +137,10 @@ class ModelParams:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"model parameter {name} must be an integer >= 1, got {value!r}")
-        if not isinstance(self.max_redraws, int) or self.max_redraws < 0:
-            raise ValueError(f"model parameter max_redraws must be an integer >= 0, got {self.max_redraws!r}")
+        for name in ("max_redraws", "n_local_candidates"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise ValueError(f"model parameter {name} must be an integer >= 0, got {value!r}")
         for name in (
             "sigma_x",
             "sigma_y",
@@ -106,6 +148,7 @@ class ModelParams:
             "gp_amplitude",
             "noise_imagined",
             "noise_real",
+            "failure_reach",
             "ssup_lr",
             "ssup_real_weight",
             "ssup_sigma_init",
@@ -123,6 +166,12 @@ class ModelParams:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
+        if not (isinstance(self.prior_uniform, (int, float)) and 0 <= self.prior_uniform < 1):
+            raise ValueError(f"model parameter prior_uniform must be a share in [0, 1), got {self.prior_uniform!r}")
+        if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
+            raise ValueError(
+                f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"
+            )
         if not (0 <= self.ssup_epsilon <= 1):
             raise ValueError(f"model parameter ssup_epsilon must be a probability in [0, 1], got {self.ssup_epsilon!r}")
         for name in ("gp_length_bounds", "gp_amplitude_bounds"):
@@ -144,8 +193,20 @@ class ModelParams:
         return d
 
     @classmethod
-    def from_strings(cls, pairs: dict[str, str], base: ModelParams | None = None) -> ModelParams:
-        """Parameters from ``name -> text`` (command-line ``--param name=value``), on top of ``base``."""
+    def from_strings(cls, pairs: Mapping[str, str] | Iterable[str], base: ModelParams | None = None) -> ModelParams:
+        """Parameters from text on top of ``base``: the one parser of every command's ``--param NAME=VALUE``.
+
+        ``pairs`` is either ``name -> text`` or the options themselves (``["act_threshold=0.7", ...]``;
+        a later option of the same name wins). ValueError says which option is wrong and why.
+        """
+        if not isinstance(pairs, Mapping):
+            items: dict[str, str] = {}
+            for option in pairs:
+                name, sep, value = option.partition("=")
+                if not sep or not name.strip():
+                    raise ValueError(f"--param {option!r}: write NAME=VALUE, e.g. --param act_threshold=0.7")
+                items[name.strip()] = value.strip()
+            pairs = items
         base = base or cls()
         known = {f.name: f for f in fields(cls) if f.name != "settings"}
         changes: dict[str, Any] = {}
@@ -161,6 +222,10 @@ class ModelParams:
                 if len(parts) != 2:
                     raise ValueError(f"model parameter {name} needs two numbers 'low,high', got {text!r}")
                 changes[name] = (_number(name, parts[0]), _number(name, parts[1]))
+            elif isinstance(current, bool):
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(f"model parameter {name} needs true or false, got {text!r}")
+                changes[name] = text.lower() in ("true", "1")
             elif isinstance(current, int):
                 try:
                     changes[name] = int(text)

@@ -1,16 +1,17 @@
-"""A placement: check, simulate (in the worker pool, outside any transaction), commit, answer.
+"""A placement: limit and check, simulate (in the worker pool, outside any transaction), commit, answer.
 
 The two transactions are deliberate: the simulation takes tens of milliseconds and must not hold SQLite's
-write lock (or a PostgreSQL row lock) meanwhile. The deadline is judged at the moment the request arrived;
-the attempt number is assigned in the second transaction under the trial's row lock, and the
+write lock (or a PostgreSQL row lock) meanwhile. The first takes the rate limits (in the database, shared by
+every server process; a replay and a refused placement cost a token too, so nothing sidesteps them) and checks
+the session, trial and deadline (read by one statement), judged at the moment the request arrived; the attempt
+number is assigned in the second transaction by one UPDATE under the trial's row lock, and the
 (session, attempt_id) unique constraint makes a retried request a replay instead of a second row (also when
-the retry went to another server process).
-A new placement is simulated with the experiment's engine; a stored one is re-simulated with its own row's settings.
+the retry went to another server process). A replay is answered from the stored row, never simulated again.
+A new placement is simulated with the experiment's engine.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -20,12 +21,13 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from game.settings import WorldSettings
+from server import limits
 from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.schemas import PlacementIn, PlacementOut
-from server.services.sessions import get_session, hash_token
+from server.services.sessions import get_session, hash_token, still_active
 from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
 
@@ -34,6 +36,7 @@ from server.simulator import SimulationUnavailable
 class _Checked:
     session_id: int
     trial_id: int
+    trial_index: int
     level_hash: str
     started_at: datetime
     deadline_at: datetime
@@ -99,32 +102,47 @@ def _check(session: SessionRow, trial: TrialRow, body: PlacementIn, received: da
     return trial
 
 
-def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
+def _admit(ctx: AppContext, db: Session, session: SessionRow, trial: TrialRow, prior: AttemptRow | None,
+           body: PlacementIn, received: datetime) -> PlacementOut | _Checked:
+    """A replay's answer, or what the simulation needs; ApiError when the placement is refused."""
+    if prior is not None:
+        return _replay(ctx, db, session, prior, body)
+    trial = _check(session, trial, body, received)
+    if not ctx.simulator.knows(trial.level_hash):
+        # the level file was edited after this session started: its attempts would not be comparable
+        raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
+                       "the researchers must restore it (its content hash is in the trials table)",
+                       {"level_hash": trial.level_hash})
+    assert trial.started_at is not None and trial.deadline_at is not None
+    return _Checked(session.id, trial.id, trial.index, trial.level_hash, trial.started_at, trial.deadline_at)
+
+
+def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknown") -> PlacementOut:
     """Handle one placement request end to end (runs in a worker thread).
 
     Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
-    CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the checks are one
-    statement (outside a transaction on PostgreSQL) and the write is three (number the attempt, insert it, read
-    the level's attempts back for the answer).
+    CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the admission is the
+    address's bucket, one statement for the session, its trial and a prior attempt, and the session's bucket
+    (plus the session's last activity, at most once a minute); the write is three (number the attempt, insert
+    it, commit).
     """
     received = ctx.clock.now()
-    # the checks only read: one statement, so they never wait for SQLite's write lock or open a transaction
-    with transaction(ctx.check) as db:
-        session, trial, prior = _arrival(db, token, body.attempt_id, ctx.experiment.id)
-        if prior is not None:
-            return _replay(ctx, db, session, prior, body)
-        trial = _check(session, trial, body, received)
-        if not ctx.simulator.knows(trial.level_hash):
-            # the level file was edited after this session started: its attempts would not be comparable
-            raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
-                           "the researchers must restore it (its content hash is in the trials table)",
-                           {"level_hash": trial.level_hash})
-        wait = ctx.limiter.take(session.id, time.monotonic())
-        if wait > 0:
-            raise ApiError(429, "rate_limited", f"too many placements: wait {wait:.1f} s",
-                           {"retry_after_ms": int(wait * 1000) + 1})
-        assert trial.started_at is not None and trial.deadline_at is not None
-        checked = _Checked(session.id, trial.id, trial.level_hash, trial.started_at, trial.deadline_at)
+    refused: ApiError | None = None
+    with transaction(ctx.write) as db:
+        # one lock order for every request of a participant: the address's buckets, the session, its buckets
+        ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_address(address))
+        try:
+            session, trial, prior = _arrival(db, token, body.attempt_id, ctx.experiment.id)
+            still_active(session, now=received, idle=ctx.idle_limit, touch=True)
+            ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_session(session.id))
+            admitted = _admit(ctx, db, session, trial, prior, body, received)
+        except ApiError as exc:
+            refused = exc  # raised after the commit: a refused placement still spends what it took
+    if refused is not None:
+        raise refused
+    if isinstance(admitted, PlacementOut):
+        return admitted
+    checked = admitted
     settings = ctx.experiment.settings
     try:
         sim = ctx.simulator.run(checked.level_hash, body.tool, body.x, body.y, settings=settings)
@@ -133,7 +151,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     now = ctx.clock.now()
     if not sim.legal:
         with transaction(ctx.write) as db:
-            db.add(EventRow(session_id=checked.session_id, trial_index=trial.index, type="illegal_placement",
+            db.add(EventRow(session_id=checked.session_id, trial_index=checked.trial_index, type="illegal_placement",
                             level_time_ms=body.client_time_ms, server_time=now,
                             data={"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason,
                                   "attempt_id": body.attempt_id, "trial_index": body.trial_index,
@@ -189,19 +207,24 @@ def place(ctx: AppContext, token: str, body: PlacementIn) -> PlacementOut:
     return out
 
 
+def stored_result(attempt: AttemptRow) -> dict[str, object]:
+    """What the row of an attempt records of its result (its trajectory is not stored; the experimenter's
+    replay endpoint re-simulates it)."""
+    return {"outcome": attempt.outcome, "reason": None, "success_time": attempt.success_time,
+            "reward": attempt.reward, "trajectory": None}
+
+
 def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow, body: PlacementIn,
             result: dict[str, object] | None = None) -> PlacementOut:
-    """The first answer to an attempt id again (the simulation is deterministic, so it is re-run if needed)."""
-    if not _same(prior, body):
-        raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
-                       "generate a new id for every placement", {"attempt_num": prior.attempt_num})
-    if result is None:
-        if not ctx.simulator.knows(prior.level_hash):
-            raise ApiError(409, "level_changed", "the level of this attempt has changed since it was recorded")
-        settings = recorded_settings(prior)
-        result = ctx.simulator.run(prior.level_hash, prior.tool, prior.x, prior.y, settings=settings).result_json
+    """The first answer to an attempt id again, from its row (``result``: the simulation just run, if any).
+
+    An attempt id belongs to one placement on one trial: the same id sent for another trial or another
+    placement is refused."""
     trial = db.get_one(TrialRow, prior.trial_id)
-    return PlacementOut(attempt=attempt_out(prior), result=result,
+    if not _same(prior, body) or trial.index != body.trial_index or trial.level_id != body.level_id:
+        raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
+                       "generate a new id for every placement",
+                       {"attempt_num": prior.attempt_num, "trial_index": trial.index})
+    return PlacementOut(attempt=attempt_out(prior), result=result if result is not None else stored_result(prior),
                         trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False),
                         replayed=True)
-

@@ -7,18 +7,18 @@ import math
 
 import numpy as np
 import pytest
-from model_helpers import FAST, one_blas_thread, push_level
 
 from analysis.model.agent import ModelState
 from analysis.model.params import ModelParams
 from game import check_placement
+from tests.analysis.model_helpers import FAST, one_blas_thread, push_level
 
 
 def test_sample_next_is_legal_reproducible_and_leaves_the_state_alone() -> None:
     level = push_level()
     state = ModelState(level, "pm", FAST)
-    state.observe_real("bar", 250.0, 300.0, 0.0)
-    state.observe_real(0, 480.0, 320.0, -0.1)
+    state.observe_real("bar", 250.0, 300.0, 0.0, solved=False)
+    state.observe_real(0, 480.0, 320.0, -0.1, solved=False)
     assert state.memory is not None
     before = len(state.memory)
     a = state.sample_next(25, np.random.default_rng(1))
@@ -32,7 +32,7 @@ def test_sample_next_is_legal_reproducible_and_leaves_the_state_alone() -> None:
 
 def test_full_model_samples_imagine_on_a_private_memory() -> None:
     state = ModelState(push_level(), "full", FAST.with_(act_threshold=0.3))
-    state.observe_real("box", 250.0, 300.0, 0.0)
+    state.observe_real("box", 250.0, 300.0, 0.0, solved=False)
     assert state.memory is not None
     samples = state.sample_next(3, np.random.default_rng(0))
     assert samples.shape == (3, 3) and len(state.memory) == 1
@@ -45,7 +45,7 @@ def test_failures_push_the_predicted_placements_away() -> None:
     taught = ModelState(level, "pm", FAST)
     rng = np.random.default_rng(0)
     for _ in range(8):
-        taught.observe_real("wedge", 240.0 + rng.normal(0, 15), 300.0 + rng.normal(0, 15), -0.5)
+        taught.observe_real("wedge", 240.0 + rng.normal(0, 15), 300.0 + rng.normal(0, 15), -0.5, solved=False)
     wedge = fresh.tools.index("wedge")
     share_fresh = np.mean(fresh.sample_next(60, np.random.default_rng(2))[:, 0] == wedge)
     share_taught = np.mean(taught.sample_next(60, np.random.default_rng(2))[:, 0] == wedge)
@@ -55,7 +55,7 @@ def test_failures_push_the_predicted_placements_away() -> None:
 def test_observe_real_checks_the_tool() -> None:
     state = ModelState(push_level(), "full", FAST)
     with pytest.raises(ValueError, match="unknown tool 'hammer'"):
-        state.observe_real("hammer", 1.0, 2.0, 0.0)
+        state.observe_real("hammer", 1.0, 2.0, 0.0, solved=False)
 
 
 def test_parameters_are_stored_unchanged_and_validated() -> None:
@@ -78,10 +78,15 @@ def test_parameters_are_stored_unchanged_and_validated() -> None:
 def test_sleep_time_is_validated_and_only_the_imagined_settings_sleep() -> None:
     p = ModelParams()
     assert p.sleep_time == 0.5 and p.settings.sleep_time_threshold == math.inf
-    assert p.imagined_settings == p.settings.with_(sleep_time_threshold=0.5)
+    # real attempts run the original engine; imagination sleeps and uses Chipmunk 7's own contacts
+    assert p.settings.original_narrow_phase
+    assert p.imagined_settings == p.settings.with_(sleep_time_threshold=0.5, original_narrow_phase=False)
     assert p.imagined_settings is p.imagined_settings  # built once
+    original = p.with_(imagine_original_contacts=True)
+    assert original.imagined_settings == p.settings.with_(sleep_time_threshold=0.5)
     never = p.with_(sleep_time=math.inf)
-    assert never.imagined_settings == never.settings and never.as_dict()["sleep_time"] is None
+    assert never.imagined_settings == never.settings.with_(original_narrow_phase=False)
+    assert never.as_dict()["sleep_time"] is None
     json.dumps(never.as_dict(), allow_nan=False)  # a cache key must be plain JSON
     for bad in (0.0, -1.0, float("nan"), -math.inf):
         with pytest.raises(ValueError, match="sleep_time must be a number > 0"):

@@ -212,7 +212,6 @@ def test_a_prediction_job_is_computed_once_whichever_process_is_asked(two: list[
     assert again.status_code == 200 and again.json() == body
 
 
-@pytest.mark.skip(reason="needs the database-backed limiter of issue 13")
 def test_a_sessions_limits_hold_across_both_processes(
     pg_schema: str, experiment_file: Path, tmp_path: Path
 ) -> None:
