@@ -47,7 +47,9 @@ def serve_command(db_url: str, experiment: Path, port: int) -> list[str]:
 
 
 def serve_env(env: Mapping[str, str] | None = None) -> dict[str, str]:
-    out = dict(os.environ, VTLAB_ADMIN_TOKEN=ADMIN, VTLAB_PLACEMENT_RATE="1000", VTLAB_PLACEMENT_BURST="1000")
+    # every test client is 127.0.0.1: the per-address limits (issue 13) would refuse the tests' many sessions
+    out = dict(os.environ, VTLAB_ADMIN_TOKEN=ADMIN, VTLAB_PLACEMENT_RATE="1000", VTLAB_PLACEMENT_BURST="1000",
+               VTLAB_SESSIONS_PER_ADDRESS_RATE="1000", VTLAB_SESSIONS_PER_ADDRESS_BURST="1000")
     out.update(env or {})
     return out
 

@@ -123,15 +123,26 @@ def test_pair_members_stay_balanced_under_concurrent_starts_on_both(two: list[Se
         assert abs(counts.get(a, 0) - counts.get(b, 0)) <= 1, counts
 
 
-def test_one_recruiter_id_starting_on_both_at_once_gets_one_session(two: list[Server]) -> None:
+def test_one_recruiter_id_starting_on_both_at_once_gets_one_session(two: list[Server], pg_schema: str) -> None:
     pid = f"twice-{secrets.token_hex(4)}"
 
-    def create(server: Server) -> httpx.Response:
-        return httpx.post(f"{server.base}/api/sessions", json={"params": {"PROLIFIC_PID": pid}}, timeout=60)
+    def create(server: Server, submission: str) -> httpx.Response:
+        params = {"PROLIFIC_PID": pid, "SESSION_ID": submission}
+        return httpx.post(f"{server.base}/api/sessions", json={"params": params}, timeout=60)
 
-    answers = at_once([lambda s=s: create(s) for s in (two[0], two[1], two[0], two[1])])  # type: ignore[misc]
+    # four submissions of one person at once: one session, the other three refused
+    answers = at_once([lambda s=s, k=k: create(s, f"sub{k}")  # type: ignore[misc]
+                       for k, s in enumerate((two[0], two[1], two[0], two[1]))])
     assert sorted(a.status_code for a in answers) == [201, 409, 409, 409], answers
     assert {a.json()["error"]["code"] for a in answers if a.status_code == 409} == {"already_participated"}
+    # the same submission four times at once (issue 13: a return by recruiter id resumes): still one session,
+    # the others resume it (or, having raced its insert, are refused), never a 500
+    pid = f"again-{secrets.token_hex(4)}"
+    answers = at_once([lambda s=s: create(s, "one") for s in (two[0], two[1], two[0], two[1])])  # type: ignore[misc]
+    codes = sorted(a.status_code for a in answers)
+    assert codes.count(201) == 1 and set(codes) <= {200, 201, 409}, answers
+    rows = query(pg_schema, "SELECT count(*) FROM sessions WHERE recruiter_id = :rid", rid=pid)
+    assert rows[0][0] == 1
 
 
 def test_a_retried_attempt_sent_to_both_is_recorded_once(two: list[Server], pg_schema: str) -> None:
