@@ -17,6 +17,8 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel
+from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -102,6 +104,20 @@ def install_error_handlers(app: FastAPI) -> None:
             return error_response(400, "invalid_json", "the request body is not valid JSON", {})
         message, items = _validation_message(errors)
         return error_response(422, "validation_error", message, {"errors": items})
+
+    @app.exception_handler(PoolTimeout)
+    async def _pool(request: Request, exc: PoolTimeout) -> JSONResponse:
+        log.warning("no free database connection for %s %s: %s", request.method, request.url.path, exc)
+        return error_response(503, "database_busy", "the server is busy (no free database connection); retry in a "
+                              "moment", {"retry_after_ms": 1000}, {"Retry-After": "1"})
+
+    @app.exception_handler(DBAPIError)
+    async def _database(request: Request, exc: DBAPIError) -> JSONResponse:
+        if exc.connection_invalidated:  # the connection broke (a database restart): the pool has been renewed
+            log.warning("database connection lost on %s %s: %s", request.method, request.url.path, exc.orig)
+            return error_response(503, "database_unavailable", "the database connection was lost; retry in a moment",
+                                  {"retry_after_ms": 1000}, {"Retry-After": "1"})
+        return await _unexpected(request, exc)
 
     @app.exception_handler(SimulationError)
     async def _simulation(request: Request, exc: SimulationError) -> JSONResponse:

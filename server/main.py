@@ -6,12 +6,13 @@ import secrets
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
+import anyio.to_thread
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
 from server.config import Settings, get_settings
 from server.context import AppContext, Clock, SystemClock
-from server.db import make_engine, read_sessionmaker, write_sessionmaker
+from server.db import is_sqlite, make_engine, read_sessionmaker, write_sessionmaker
 from server.errors import BodyLimit, install_error_handlers
 from server.experiment import Experiment, load_experiment
 from server.limits import limiter_for
@@ -19,6 +20,7 @@ from server.predictions import Predictor
 from server.routes import admin, dashboard, events, export, pages, placements, predictions, results, sessions
 from server.routes import experiment as experiment_routes
 from server.security import SecurityHeaders
+from server.services.predictions import release_leases
 from server.simulator import Simulator
 
 
@@ -38,7 +40,9 @@ def create_app(
     """
     settings = settings or get_settings()
     exp = experiment or load_experiment(settings.experiment, settings.levels_dir)
-    engine = make_engine(settings.database_url)
+    pool = {} if is_sqlite(settings.database_url) else {"pool_size": settings.db_pool_size,
+                                                         "max_overflow": settings.db_max_overflow}
+    engine = make_engine(settings.database_url, **pool)
     token = settings.admin_token.get_secret_value() if settings.admin_token else secrets.token_urlsafe(32)
     owned = simulator is None
     owns_predictor = predictor is None
@@ -57,12 +61,15 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # the sync endpoints run in this pool of threads; each waits in it for the database and the simulation
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.threads
         try:
             yield
         finally:
             if owned:
                 ctx.simulator.close()
             if owns_predictor:
+                release_leases(ctx)  # its unfinished jobs stop with it: any process may restart them at once
                 ctx.predictor.close()
             engine.dispose()
 
@@ -80,4 +87,12 @@ def create_app(
         app.include_router(module.router)
     if settings.static_dir.is_dir():
         app.mount("/static", StaticFiles(directory=settings.static_dir), name="static")
+    return app
+
+
+def app_from_environment() -> FastAPI:
+    """(``vtlab serve --processes N``) The app of one server process, from the ``VTLAB_*`` environment, with
+    its simulation workers started. The database is already migrated by the command."""
+    app = create_app(get_settings())
+    app.state.ctx.simulator.warm_up()
     return app

@@ -3,18 +3,20 @@
 The two transactions are deliberate: the simulation takes tens of milliseconds and must not hold SQLite's
 write lock (or a PostgreSQL row lock) meanwhile. The first takes the rate limits (in the database, shared by
 every server process; a replay and a refused placement cost a token too, so nothing sidesteps them) and checks
-the session, trial and deadline, judged at the moment the request arrived; the attempt number is assigned in
-the second transaction under the session's row lock, and the (session, attempt_id) unique constraint makes a
-retried request a replay instead of a second row. A replay is answered from the stored row, never simulated
-again. A new placement is simulated with the experiment's engine.
+the session, trial and deadline (read by one statement), judged at the moment the request arrived; the attempt
+number is assigned in the second transaction by one UPDATE under the trial's row lock, and the
+(session, attempt_id) unique constraint makes a retried request a replay instead of a second row (also when
+the retry went to another server process). A replay is answered from the stored row, never simulated again.
+A new placement is simulated with the experiment's engine.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -23,9 +25,9 @@ from server import limits
 from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
-from server.models import AttemptRow, SessionRow, TrialRow
+from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.schemas import PlacementIn, PlacementOut
-from server.services.sessions import get_session, log_event, participant_session
+from server.services.sessions import get_session, hash_token, still_active
 from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
 
@@ -34,6 +36,7 @@ from server.simulator import SimulationUnavailable
 class _Checked:
     session_id: int
     trial_id: int
+    trial_index: int
     level_hash: str
     started_at: datetime
     deadline_at: datetime
@@ -60,18 +63,32 @@ def _same(a: AttemptRow, body: PlacementIn) -> bool:
     return a.tool == body.tool and a.x == body.x and a.y == body.y
 
 
-def _current(db: Session, session: SessionRow) -> TrialRow:
-    trial = db.scalar(select(TrialRow).where(TrialRow.session_id == session.id,
-                                             TrialRow.index == session.current_index))
-    assert trial is not None
-    return trial
+def _arrival(db: Session, token: str, attempt_id: str, experiment_id: str) -> tuple[SessionRow, TrialRow, AttemptRow | None]:
+    """The session, its current trial and an attempt already recorded with this id, read by one statement.
+
+    One statement reads one snapshot (also under PostgreSQL's READ COMMITTED), so a retry that races its
+    original, which commits the attempt and perhaps the level's solution, sees both or neither: never the solved
+    level without the attempt that solved it (which would refuse the retry as "already solved").
+    """
+    row = db.execute(
+        select(SessionRow, TrialRow, AttemptRow)
+        .join(TrialRow, (TrialRow.session_id == SessionRow.id) & (TrialRow.index == SessionRow.current_index))
+        .outerjoin(AttemptRow, (AttemptRow.session_id == SessionRow.id) & (AttemptRow.client_attempt_id == attempt_id))
+        .where(SessionRow.token_hash == hash_token(token))
+    ).first()
+    if row is None:
+        get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 404 (a session has trials)
+        raise AssertionError("a session without its current trial")
+    session, trial, prior = row
+    if session.experiment_id != experiment_id:
+        get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 409 other_experiment
+    return session, trial, prior
 
 
-def _check(db: Session, session: SessionRow, body: PlacementIn, received: datetime) -> TrialRow:
+def _check(session: SessionRow, trial: TrialRow, body: PlacementIn, received: datetime) -> TrialRow:
     if session.phase not in ("practice", "trials"):
         raise ApiError(409, "wrong_phase", f"placements are only accepted during the levels (phase is {session.phase!r})",
                        {"phase": session.phase})
-    trial = _current(db, session)
     assert trial.deadline_at is not None
     if body.trial_index != trial.index or body.level_id != trial.level_id:
         raise ApiError(409, "wrong_trial",
@@ -85,33 +102,40 @@ def _check(db: Session, session: SessionRow, body: PlacementIn, received: dateti
     return trial
 
 
-def _admit(ctx: AppContext, db: Session, session: SessionRow, body: PlacementIn,
-           received: datetime) -> PlacementOut | _Checked:
+def _admit(ctx: AppContext, db: Session, session: SessionRow, trial: TrialRow, prior: AttemptRow | None,
+           body: PlacementIn, received: datetime) -> PlacementOut | _Checked:
     """A replay's answer, or what the simulation needs; ApiError when the placement is refused."""
-    prior = _find_attempt(db, session.id, body.attempt_id)
     if prior is not None:
         return _replay(ctx, db, session, prior, body)
-    trial = _check(db, session, body, received)
+    trial = _check(session, trial, body, received)
     if not ctx.simulator.knows(trial.level_hash):
         # the level file was edited after this session started: its attempts would not be comparable
         raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
                        "the researchers must restore it (its content hash is in the trials table)",
                        {"level_hash": trial.level_hash})
     assert trial.started_at is not None and trial.deadline_at is not None
-    return _Checked(session.id, trial.id, trial.level_hash, trial.started_at, trial.deadline_at)
+    return _Checked(session.id, trial.id, trial.index, trial.level_hash, trial.started_at, trial.deadline_at)
 
 
 def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknown") -> PlacementOut:
-    """Handle one placement request end to end (runs in a worker thread)."""
+    """Handle one placement request end to end (runs in a worker thread).
+
+    Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
+    CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the admission is the
+    address's bucket, one statement for the session, its trial and a prior attempt, and the session's bucket
+    (plus the session's last activity, at most once a minute); the write is three (number the attempt, insert
+    it, commit).
+    """
     received = ctx.clock.now()
     refused: ApiError | None = None
     with transaction(ctx.write) as db:
+        # one lock order for every request of a participant: the address's buckets, the session, its buckets
         ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_address(address))
         try:
-            session = participant_session(db, token, experiment_id=ctx.experiment.id, now=received,
-                                          idle=ctx.idle_limit, eager=False, touch=True)
+            session, trial, prior = _arrival(db, token, body.attempt_id, ctx.experiment.id)
+            still_active(session, now=received, idle=ctx.idle_limit, touch=True)
             ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_session(session.id))
-            admitted = _admit(ctx, db, session, body, received)
+            admitted = _admit(ctx, db, session, trial, prior, body, received)
         except ApiError as exc:
             refused = exc  # raised after the commit: a refused placement still spends what it took
     if refused is not None:
@@ -127,23 +151,25 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
     now = ctx.clock.now()
     if not sim.legal:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
-            log_event(db, session, "illegal_placement", now,
-                      {"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason, "attempt_id": body.attempt_id,
-                       "trial_index": body.trial_index, "level_id": body.level_id},
-                      level_time_ms=body.client_time_ms)
+            db.add(EventRow(session_id=checked.session_id, trial_index=checked.trial_index, type="illegal_placement",
+                            level_time_ms=body.client_time_ms, server_time=now,
+                            data={"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason,
+                                  "attempt_id": body.attempt_id, "trial_index": body.trial_index,
+                                  "level_id": body.level_id}))
         raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
     try:
         with transaction(ctx.write) as db:
-            session = get_session(db, token, experiment_id=ctx.experiment.id, lock=True, eager=False)
-            prior = _find_attempt(db, session.id, body.attempt_id)
-            if prior is not None:  # the same request, retried while we simulated, won the race
-                return _replay(ctx, db, session, prior, body, result=sim.result_json)
-            trial = db.get_one(TrialRow, checked.trial_id)
+            # number the attempt (and mark the level solved) in one statement; its row lock on the trial orders
+            # this level's attempts across every server process, and "next" (which updates the trial) waits for it
+            values: dict[str, Any] = {"n_attempts": TrialRow.n_attempts + 1}
+            if sim.outcome == "solved":
+                values["solved_at"] = func.coalesce(TrialRow.solved_at, now)
+            numbered = db.execute(update(TrialRow).where(TrialRow.id == checked.trial_id).values(**values)
+                                  .returning(TrialRow)).scalar_one()
             attempt = AttemptRow(
-                session_id=session.id,
-                trial_id=trial.id,
-                attempt_num=trial.n_attempts,
+                session_id=checked.session_id,
+                trial_id=checked.trial_id,
+                attempt_num=numbered.n_attempts - 1,
                 client_attempt_id=body.attempt_id,
                 tool=body.tool,
                 x=body.x,
@@ -159,19 +185,19 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
                 engine_version=ctx.simulator.engine_version,
                 settings=settings.as_dict(),
             )
-            trial.n_attempts += 1
-            if sim.outcome == "solved" and trial.solved_at is None:
-                trial.solved_at = now
-            trial.attempts.append(attempt)
+            db.add(attempt)
+            # the insert (a retry of this attempt_id that committed first makes it an IntegrityError), then the
+            # level's attempts for the answer
             db.flush()
             out = PlacementOut(
                 attempt=attempt_out(attempt),
                 result=sim.result_json,
-                trial=trial_out(trial, session, ctx.experiment, now, with_level=False),
+                trial=trial_out(numbered, session, ctx.experiment, now, with_level=False),
                 replayed=False,
             )
     except IntegrityError:
-        # a concurrent duplicate committed first (possible on SQLite without row locks): answer as a replay
+        # the same attempt, retried while this one simulated, committed first: answer as a replay (the rollback
+        # undid this request's numbering)
         with transaction(ctx.read) as db:
             session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
             prior = _find_attempt(db, session.id, body.attempt_id)

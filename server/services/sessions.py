@@ -10,11 +10,12 @@ from typing import Any, NoReturn
 
 import numpy as np
 from sqlalchemy import func, select, text, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, selectinload
 
 from server.assignment import choose_members, plan_trials
 from server.context import AppContext
-from server.db import transaction
+from server.db import lock_key, transaction
 from server.errors import ApiError
 from server.experiment import Experiment
 from server.models import EventRow, SessionRow, TrialRow
@@ -47,6 +48,15 @@ def recruiter_of(params: dict[str, str]) -> tuple[str | None, str | None]:
         if rid:
             return recruiter, rid
     return None, None
+
+
+def lock_balancing(db: Session, experiment_id: str) -> None:
+    """Take the experiment's balancing lock until the transaction ends (PostgreSQL; SQLite's ``BEGIN IMMEDIATE``
+    already serialises every write). Session starts and the marking of abandoned sessions of one experiment
+    take it, so the member counts a start balances on are never changed under it; other experiments' starts
+    do not wait."""
+    if db.get_bind().dialect.name == "postgresql":
+        db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": lock_key(f"vtlab.balance:{experiment_id}")})
 
 
 def mark_abandoned(db: Session, experiment_id: str, now: datetime, idle: timedelta) -> int:
@@ -91,6 +101,16 @@ def member_counts(db: Session, experiment: Experiment) -> dict[str, int]:
     return {lid: int(n) for lid, n in rows}
 
 
+def _already_participated(recruiter: str, recruiter_id: str) -> ApiError:
+    return ApiError(
+        409,
+        "already_participated",
+        f"the {recruiter} id {recruiter_id!r} has already taken part in this study; "
+        "each person may take part once. If you think this is a mistake, contact the researchers.",
+        {"recruiter": recruiter, "recruiter_id": recruiter_id},
+    )
+
+
 def create_session(
     db: Session, *, experiment: Experiment, params: dict[str, str], client: dict[str, Any], kind: str, now: datetime,
     idle: timedelta,
@@ -100,14 +120,15 @@ def create_session(
     Refuses MTurk previews and a second run per recruiter id. The same recruiter id (trimmed, case-folded) with
     the same submission (Prolific SESSION_ID, MTurk assignmentId) resumes an active session from any device:
     it gets a new token, and the old one stops working.
+
+    The pair members are chosen from the counts of the sessions committed so far, so marking idle sessions
+    abandoned, the choice and the commit of this session's trials are serialised across every server process
+    (PostgreSQL: the experiment's balancing lock, taken only after the session row is written; SQLite:
+    ``BEGIN IMMEDIATE``).
     """
     if params.get("assignmentId") == MTURK_PREVIEW:
         raise ApiError(409, "mturk_preview", "this is an MTurk preview: accept the HIT to start the task")
     recruiter, recruiter_id = recruiter_of(params)
-    if db.get_bind().dialect.name == "postgresql":
-        # serialise balancing decisions across processes (SQLite already serialises with BEGIN IMMEDIATE)
-        db.execute(text("SELECT pg_advisory_xact_lock(4242)"))
-    mark_abandoned(db, experiment.id, now, idle)
     if recruiter is not None and recruiter_id is not None:
         existing = db.scalar(
             select(SessionRow).where(
@@ -119,11 +140,7 @@ def create_session(
         if existing is not None:
             return _resume_by_recruiter_id(db, existing, recruiter, params, client, now, idle)
     seed = secrets.randbits(63)
-    rng = np.random.default_rng(seed)
-    members = choose_members(experiment.definition, member_counts(db, experiment), rng)
-    planned = plan_trials(experiment.definition, members, rng)
     token = secrets.token_urlsafe(32)  # 256 bits
-    limit_ms = int(round(experiment.definition.time_limit_s * 1000))
     row = SessionRow(
         public_id=secrets.token_hex(8),
         token_hash=hash_token(token),
@@ -143,6 +160,21 @@ def create_session(
         created_at=now,
         last_seen_at=now,
     )
+    db.add(row)
+    try:
+        db.flush()
+    except IntegrityError:
+        # the same recruiter id started a session at the same moment (through another request or process)
+        if recruiter is None or recruiter_id is None:
+            raise
+        raise _already_participated(recruiter, recruiter_id) from None
+    if client:
+        db.add(EventRow(session_id=row.id, type="paradata", server_time=now, data=client))
+    lock_balancing(db, experiment.id)
+    mark_abandoned(db, experiment.id, now, idle)  # under the lock: the counts below see the current statuses
+    rng = np.random.default_rng(seed)
+    members = choose_members(experiment.definition, member_counts(db, experiment), rng)
+    limit_ms = int(round(experiment.definition.time_limit_s * 1000))
     row.trials = [
         TrialRow(
             index=p.index,
@@ -154,12 +186,9 @@ def create_session(
             time_limit_ms=limit_ms,
             n_attempts=0,
         )
-        for p in planned
+        for p in plan_trials(experiment.definition, members, rng)
     ]
-    db.add(row)
     db.flush()
-    if client:
-        db.add(EventRow(session_id=row.id, type="paradata", server_time=now, data=client))
     return token, row, False
 
 
@@ -167,16 +196,10 @@ def _resume_by_recruiter_id(db: Session, existing: SessionRow, recruiter: str, p
                             client: dict[str, Any], now: datetime, idle: timedelta) -> tuple[str, SessionRow, bool]:
     submission = SUBMISSION_PARAM[recruiter]
     same_submission = (existing.params or {}).get(submission, "").strip() == params.get(submission, "").strip()
-    if existing.status == "abandoned":
+    if _abandoned(existing, now, idle):  # idle sessions are marked abandoned only under the balancing lock
         _refuse_abandoned(existing, idle)
     if existing.status != "active" or not same_submission:
-        raise ApiError(
-            409,
-            "already_participated",
-            f"the {recruiter} id {existing.recruiter_id!r} has already taken part in this study; "
-            "each person may take part once. If you think this is a mistake, contact the researchers.",
-            {"recruiter": recruiter, "recruiter_id": existing.recruiter_id},
-        )
+        raise _already_participated(recruiter, existing.recruiter_id or "")
     token = secrets.token_urlsafe(32)
     existing.token_hash = hash_token(token)  # the old device's token stops working
     existing.last_seen_at = now
@@ -189,10 +212,12 @@ def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = Tr
     """The session of this token (``eager``: with its trials and their attempts); 404 when there is none.
 
     ``lock`` takes the session's row lock on PostgreSQL, serialising concurrent requests of one participant.
+    It is ``FOR NO KEY UPDATE``, which lets a placement insert its attempt (whose foreign key takes a key-share
+    lock on the session) meanwhile: the two meet on the trial row instead, always in the same order.
     """
     q = select(SessionRow).where(SessionRow.token_hash == hash_token(token))
     if lock:
-        q = q.with_for_update()
+        q = q.with_for_update(key_share=True)
     if eager:
         q = q.options(selectinload(SessionRow.trials).selectinload(TrialRow.attempts))
     row = db.scalar(q)
@@ -216,6 +241,11 @@ def participant_session(db: Session, token: str, *, experiment_id: str, now: dat
     """The session of this token for a participant's request: 409 ``session_abandoned`` once it has been idle
     too long; ``touch`` (a request that records something) makes ``now`` its last activity (to the minute)."""
     s = get_session(db, token, lock=lock, eager=eager, experiment_id=experiment_id)
+    return still_active(s, now=now, idle=idle, touch=touch)
+
+
+def still_active(s: SessionRow, *, now: datetime, idle: timedelta, touch: bool = False) -> SessionRow:
+    """``s`` (already read, in the caller's transaction) if it may go on; what ``participant_session`` checks."""
     if _abandoned(s, now, idle):  # marked so by the next sweep (mark_abandoned) if not yet
         _refuse_abandoned(s, idle)
     if touch and now - s.last_seen >= TOUCH_EVERY:
@@ -310,7 +340,6 @@ def sweep(ctx: AppContext) -> None:
     if idle is None:
         return
     with transaction(ctx.write) as db:
-        if db.get_bind().dialect.name == "postgresql":
-            db.execute(text("SELECT pg_advisory_xact_lock(4242)"))  # one marker at a time, as in create_session
+        lock_balancing(db, ctx.experiment.id)  # one marker at a time, and never under a session start's counts
         mark_abandoned(db, ctx.experiment.id, now, ctx.idle_limit)
         ctx.limiter.purge(db, now.timestamp())
