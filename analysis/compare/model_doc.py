@@ -27,6 +27,7 @@ from analysis.compare.outcomes import (
     solving_actions,
 )
 from analysis.compare.repeats import human_runs, model_runs, repeat_counts
+from analysis.compare.report import md_table, slug
 from analysis.compare.stats import Comparison, Estimate, compare
 from analysis.fit import first_placements
 from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
@@ -141,7 +142,7 @@ def _pictures(
     pics = []
     for name in ("Full", PUBLISHED["ssup_full"]):
         if name in comparisons:
-            pics.append(plots.scatter(comparisons[name], assets / f"scatter_{_slug(name)}.png"))
+            pics.append(plots.scatter(comparisons[name], assets / f"scatter_{slug(name).lower()}.png"))
     pics.append(plots.cumulative(human, groups, played, assets / "cumulative.png"))
     h_first, h_solving = human_first_and_solving(human_rows)
     if "Full" in model_rows:
@@ -164,16 +165,8 @@ def _pictures(
     return pics
 
 
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()
-
-
 def _est(e: Estimate | None) -> str:
     return "" if e is None else e.fmt()
-
-
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    return ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
 
 
 def _markdown(
@@ -197,7 +190,7 @@ def _markdown(
         "## Parameters",
         "",
     ]
-    lines += _table(["parameter", "value"], [[k, f"{v:g}"] for k, v in shipped["params"].items()])
+    lines += md_table(["parameter", "value"], [[k, f"{v:g}"] for k, v in shipped["params"].items()])
     lines += ["", "Fitted by `" + str(prov.get("command", "?")) + "`", ""]
     lines += [f"- {k}: {v}" for k, v in prov.items() if k not in ("command", "levels")]
     lines += [
@@ -225,7 +218,7 @@ def _markdown(
                 f"{c.auccess:.3f}",
             ]
         )
-    lines += _table(header, rows) + [""]
+    lines += md_table(header, rows) + [""]
     full = doc.comparisons.get("Full")
     if full is not None:
         checks = [
@@ -260,7 +253,7 @@ def _markdown(
             ]
             for i, lv in enumerate(full.levels)
         ]
-        lines += _table(["level", "people attempts", "Full attempts", "people accuracy", "Full accuracy"], body)
+        lines += md_table(["level", "people attempts", "Full attempts", "people accuracy", "Full accuracy"], body)
         lines += [""]
     lines += ["## First placements under the prior", ""]
     lines += [
@@ -273,7 +266,7 @@ def _markdown(
     if doc.prior:
         p, u = total(doc.prior, "prior"), total(doc.prior, "uniform")
         body.append(["all levels", str(sum(s.n for s in doc.prior)), f"{p:.3f}", f"{u:.3f}", f"{p - u:+.3f}"])
-    lines += _table(["level", "first placements", "prior", "uniform", "gain"], body) + [""]
+    lines += md_table(["level", "first placements", "prior", "uniform", "gain"], body) + [""]
     lines += ["## Repeats", ""]
     lines += [
         "Share of later placements (up to the first success) with the same tool within 10 units of an "
@@ -283,7 +276,7 @@ def _markdown(
     body = [
         [name, f"{100 * r / n:.1f} %" if n else "n/a", f"{r} / {n}"] for name, (r, n) in doc.repeats.items()
     ]
-    lines += _table(["who", "repeat rate", "repeats / later placements"], body) + [""]
+    lines += md_table(["who", "repeat rate", "repeats / later placements"], body) + [""]
     if sessions:
         lines += ["## Participants replayed against the model", "", sessions.strip(), ""]
     lines += ["## Pictures", ""]

@@ -75,7 +75,8 @@ def label(variant: str) -> str:
     return v.label if v is not None else variant
 
 
-def _slug(name: str) -> str:
+def slug(name: str) -> str:
+    """A file-name-safe form of a variant or level name."""
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "model"
 
 
@@ -143,7 +144,8 @@ def _level_rows(
     return rows
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return lines
@@ -214,7 +216,7 @@ def build_report(
     if pictures:
         for c in report.comparisons:
             if c.levels:
-                files.append(plots.scatter(c, out / f"scatter_{_slug(c.variant)}.png"))
+                files.append(plots.scatter(c, out / f"scatter_{slug(c.variant)}.png"))
         files.append(plots.cumulative(human, models, all_levels, out / "cumulative.png"))
         files.extend(_heatmaps(report, human_rows, model_rows, all_levels, levels_dirs, heatmap_levels))
     files.append(_markdown(report, human_path, model_paths, reps, seed))
@@ -247,7 +249,7 @@ def _heatmaps(
             level_rows = [r for r in rows if r.Trial == lv]
             if not level_rows and lv not in h_first:
                 continue
-            path = report.out / f"heatmap_{_slug(lv)}_{_slug(variant)}.png"
+            path = report.out / f"heatmap_{slug(lv)}_{slug(variant)}.png"
             paths.append(
                 plots.heatmap(
                     lv,
@@ -290,7 +292,7 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
     ]
     keys = ABLATION_COLUMNS  # the same columns, in the same order, as the ablation CSV
     body = [[label(str(r["variant"]))] + [_fmt(r.get(k)) for k in keys[1:]] for r in rows]
-    lines += _md_table(header, body) + [""]
+    lines += md_table(header, body) + [""]
     lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv).", ""]
     lines += [
         "For orientation, the published results (Allen, Smith & Tenenbaum, workshop version, 20 levels; "
@@ -311,7 +313,7 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
             ]
             for i, lv in enumerate(c.levels)
         ]
-        lines += _md_table(
+        lines += md_table(
             [
                 "level",
                 "people placements",
