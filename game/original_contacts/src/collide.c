@@ -2,6 +2,7 @@
  * circle-polygon, segment-polygon, polygon-polygon; it never collides two segments). */
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 #include "original.h"
 
 /* Python's min(a, b) and max(a, b): the first argument unless the second is strictly smaller/larger */
@@ -32,6 +33,8 @@ uint64_t vt_hash_pair(long a, long b)
 void vt_geom_cache(Geom *g, double px, double py, double angle)
 {
     vt_geom_cache_turned(g, px, py, cos(angle), sin(angle));
+    g->posed = 0;
+    g->version++;
 }
 
 void vt_geom_cache_turned(Geom *g, double px, double py, double rx, double ry)
@@ -77,6 +80,11 @@ void vt_geom_cache_turned(Geom *g, double px, double py, double rx, double ry)
     }
 }
 
+static int same_bits(double a, double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;  /* (not ==: 0.0 and -0.0 transform differently) */
+}
+
 void vt_geom_update(Geom *g, long stamp, Pose *last)
 {
     /* chipmunk-js's cacheData for this step's body pose (a static shape: once); last holds the pose of the
@@ -87,19 +95,26 @@ void vt_geom_update(Geom *g, long stamp, Pose *last)
         vt_geom_cache(g, 0.0, 0.0, 0.0);
         return;
     }
+    Pose here, *pose = last ? last : &here;
     if (!last || last->body != g->body || last->stamp != stamp) {
-        Pose here;
         cpVect p = vt_body_position(g->body);
-        double angle = vt_body_angle(g->body);
-        here.body = g->body; here.stamp = stamp; here.px = p.x; here.py = p.y; here.rx = cos(angle);
-        here.ry = sin(angle);
-        if (!last) {
-            vt_geom_cache_turned(g, here.px, here.py, here.rx, here.ry);
-            return;
-        }
-        *last = here;
+        pose->body = g->body; pose->stamp = stamp; pose->px = p.x; pose->py = p.y;
+        pose->angle = vt_body_angle(g->body);
+        pose->turned = 0;
     }
-    vt_geom_cache_turned(g, last->px, last->py, last->rx, last->ry);
+    /* the same pose bit for bit gives the same transformed data: a body at rest costs nothing */
+    if (g->posed && same_bits(g->pose_x, pose->px) && same_bits(g->pose_y, pose->py)
+        && same_bits(g->pose_angle, pose->angle))
+        return;
+    if (!pose->turned) {
+        pose->rx = cos(pose->angle);
+        pose->ry = sin(pose->angle);
+        pose->turned = 1;
+    }
+    vt_geom_cache_turned(g, pose->px, pose->py, pose->rx, pose->ry);
+    g->posed = 1;
+    g->pose_x = pose->px; g->pose_y = pose->py; g->pose_angle = pose->angle;
+    g->version++;
 }
 
 /* --- the collision functions -------------------------------------------------------------- */
@@ -155,9 +170,13 @@ static int find_msa(const Geom *poly, const Plane *planes, int n, double *value)
     double best = 0.0;
     for (int i = 0; i < n; i++) {
         double v = min_on_axis(poly, planes[i].nx, planes[i].ny) - planes[i].d;
-        if (i == 0 || v > best) { best = v; best_i = i; }
+        if (i == 0 || v > best) {
+            best = v;
+            best_i = i;
+            /* best only grows: apart already (the original stops at a separating axis too) */
+            if (best > 0) { *value = 0.0; return -1; }
+        }
     }
-    if (best > 0) { *value = 0.0; return -1; }
     *value = best;
     return best_i;  /* the first of equal values, as the original's strict '>' */
 }

@@ -109,8 +109,9 @@ void vt_engine_free(Engine *e)
     }
     vt_tree_free(&e->tree);
     vt_tree_free(&e->static_tree);
-    map_free(&e->shapes); map_free(&e->frame_keys); map_free(&e->record_keys);
-    free(e->geoms); free(e->frame); free(e->pool.items); free(e->records); free(e->kept); free(e->pending);
+    map_free(&e->shapes); map_free(&e->frame_keys); map_free(&e->last_frame_keys); map_free(&e->record_keys);
+    free(e->geoms); free(e->frame); free(e->pool.items); free(e->last_frame); free(e->last_pool.items);
+    free(e->records); free(e->kept); free(e->pending);
     free(e->solved); free(e->restore); free(e->rotations); free(e->old); free(e->snaps); free(e->target);
     free(e->raw);
     free(e);
@@ -142,6 +143,28 @@ static void raw_pair(Engine *e, Geom *a, Geom *b)
     e->raw[e->nraw++] = b->hashid;
 }
 
+/* a pair in the same order whose shapes kept their transformed data since the last step has the
+ * same contacts (the collision functions read nothing else): copy them instead of colliding again.
+ * Returns whether it did; on an allocation failure it did not, and the collision fails the same way */
+static int reuse_contacts(Engine *e, uint64_t key, const Geom *a, const Geom *b)
+{
+    int i = map_get(&e->last_frame_keys, key);
+    if (i < 0) return 0;
+    const FrameEntry *last = &e->last_frame[i];
+    if (last->a != a || last->b != b || last->version_a != a->version || last->version_b != b->version) return 0;
+    if (e->pool.count + last->count > e->pool.cap) {
+        int cap = e->pool.cap ? e->pool.cap : 16;
+        while (cap < e->pool.count + last->count) cap *= 2;
+        Contact *items = realloc(e->pool.items, (size_t)cap * sizeof(Contact));
+        if (!items) return 0;
+        e->pool.items = items;
+        e->pool.cap = cap;
+    }
+    memcpy(&e->pool.items[e->pool.count], &e->last_pool.items[last->offset], (size_t)last->count * sizeof(Contact));
+    e->pool.count += last->count;
+    return 1;
+}
+
 /* the original's collideShapes up to its narrow phase, for one pair the tree reports */
 static void on_pair(void *ctx, Geom *a, Geom *b)
 {
@@ -154,13 +177,30 @@ static void on_pair(void *ctx, Geom *a, Geom *b)
     uint64_t key = vt_hash_pair(a->hashid, b->hashid);
     if (map_get(&e->frame_keys, key) >= 0) return;
     int offset = e->pool.count;
-    if (vt_collide(a, b, &e->pool)) { vt_engine_fail(e, "out of memory in the collision functions"); return; }
+    if (!reuse_contacts(e, key, a, b) && vt_collide(a, b, &e->pool)) {
+        vt_engine_fail(e, "out of memory in the collision functions");
+        return;
+    }
     int count = e->pool.count - offset;
     if (!count) return;
     if (GROW(e, e->frame, e->nframe, e->cap_frame, FrameEntry)) return;
     if (map_put(e, &e->frame_keys, key, e->nframe)) return;
     FrameEntry *f = &e->frame[e->nframe++];
-    f->key = key; f->a = a; f->b = b; f->offset = offset; f->count = count; f->kept = -1;
+    f->key = key; f->a = a; f->b = b; f->version_a = a->version; f->version_b = b->version;
+    f->offset = offset; f->count = count; f->kept = -1;
+}
+
+static void swap_frames(Engine *e)
+{
+    /* this step's frame becomes the last one; the new one starts empty */
+    FrameEntry *frame = e->frame; e->frame = e->last_frame; e->last_frame = frame;
+    int cap = e->cap_frame; e->cap_frame = e->cap_last_frame; e->cap_last_frame = cap;
+    e->nlast_frame = e->nframe;
+    e->nframe = 0;
+    Map keys = e->frame_keys; e->frame_keys = e->last_frame_keys; e->last_frame_keys = keys;
+    map_clear(&e->frame_keys);
+    Contacts pool = e->pool; e->pool = e->last_pool; e->last_pool = pool;
+    e->pool.count = 0;
 }
 
 void vt_engine_prepare(Engine *e)
@@ -168,14 +208,12 @@ void vt_engine_prepare(Engine *e)
     /* the original's broad phase, once per step */
     if (e->prepared == e->step) return;
     e->prepared = e->step;
-    Pose last = {NULL, -1, 0.0, 0.0, 0.0, 0.0};
+    Pose last = {NULL, -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0};
     for (int i = 0; i < e->ngeoms; i++) {
         Geom *g = e->geoms[i];
         if (g->body != NULL && g->kind != VT_BOX) vt_geom_update(g, e->step, &last);
     }
-    e->nframe = 0;
-    e->pool.count = 0;
-    map_clear(&e->frame_keys);
+    swap_frames(e);
     if (vt_tree_reindex_query(&e->tree, on_pair, e)) vt_engine_fail(e, "out of memory in the bounding-box tree");
 }
 

@@ -16,7 +16,8 @@ typedef struct Record {  /* a shape pair's contacts of the last step it touched 
     double *biases;
 } Record;
 
-typedef struct { uint64_t key; Geom *a, *b; int offset, count, kept; } FrameEntry;
+/* a pair's contacts this step: pool[offset .. offset + count), from a and b at these versions */
+typedef struct { uint64_t key; Geom *a, *b; unsigned long version_a, version_b; int offset, count, kept; } FrameEntry;
 typedef struct {
     void *body_a, *body_b;
     cpVect n;
@@ -41,6 +42,10 @@ typedef struct Engine {
     int nframe, cap_frame;
     Map frame_keys;
     Contacts pool;           /* every contact of this step's frame */
+    FrameEntry *last_frame;  /* the previous step's, whose contacts a pair that did not move keeps */
+    int nlast_frame, cap_last_frame;
+    Map last_frame_keys;
+    Contacts last_pool;
     Record **records;
     int nrecords, cap_records;
     Map record_keys;

@@ -33,6 +33,11 @@ typedef struct Geom {
     Vec *verts, *tverts;   /* clockwise, in the original's order */
     Plane *planes, *tplanes;
     long stamp;
+    /* the body pose (bit for bit) the transformed data below were computed from, and a counter that
+     * changes whenever they change: a shape whose body did not move keeps them, and so do its contacts */
+    int posed;
+    double pose_x, pose_y, pose_angle;
+    unsigned long version;
     Vec tc, ta, tb, tn;
     double bb_l, bb_b, bb_r, bb_t;
 } Geom;
@@ -42,8 +47,8 @@ typedef struct { Contact *items; int count, cap; } Contacts;
 
 int vt_contacts_push(Contacts *out, double x, double y, double nx, double ny, double dist, uint64_t hash);
 
-/* a body's pose and rotation at one step */
-typedef struct { void *body; long stamp; double px, py, rx, ry; } Pose;
+/* a body's pose at one step, and its rotation once a shape needed it (turned) */
+typedef struct { void *body; long stamp; double px, py, angle, rx, ry; int turned; } Pose;
 
 /* geometry (collide.c) */
 void vt_geom_cache(Geom *g, double px, double py, double angle);
