@@ -180,16 +180,20 @@ static inline int push(Tree *t, int *top, TNode *n)
 
 /* the original's markLeafQuery: pair leaf with every leaf of subtree whose box it meets, depth
  * first, A before B (a stack instead of the original's recursion, visiting the same order) */
+#define MEETS(n) (lo <= (n)->r && (n)->l <= r && b <= (n)->t && (n)->b <= tp)
+
 static int mark_leaf_query(Tree *t, TNode *subtree, TNode *leaf, int left, PairFunc func, void *ctx)
 {
     double lo = leaf->l, b = leaf->b, r = leaf->r, tp = leaf->t;
     int top = 0;
+    /* only nodes whose box meets the leaf's go on the stack (the same visits, in the same order) */
+    if (!MEETS(subtree)) return 0;
     if (push(t, &top, subtree)) return -1;
     while (top) {
         TNode *n = t->stack[--top];
-        if (!(lo <= n->r && n->l <= r && b <= n->t && n->b <= tp)) continue;
         if (!n->is_leaf) {
-            if (push(t, &top, n->B) || push(t, &top, n->A)) return -1;
+            if (MEETS(n->B) && push(t, &top, n->B)) return -1;
+            if (MEETS(n->A) && push(t, &top, n->A)) return -1;
         } else if (left) {
             if (pair_insert(t, leaf, n)) return -1;
         } else {
@@ -199,6 +203,8 @@ static int mark_leaf_query(Tree *t, TNode *subtree, TNode *leaf, int left, PairF
     }
     return 0;
 }
+
+#undef MEETS
 
 static int leaf_mark_subtree(Tree *t, TNode *leaf, TNode *static_root, PairFunc func, void *ctx)
 {
