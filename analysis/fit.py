@@ -2,11 +2,13 @@
 
 Two stages, each a maximum-likelihood fit to what people did on the levels:
 
-1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``): the log-likelihood of every
-   participant's first placement under the object prior, in closed form on a legality grid
-   (``analysis.model.likelihood``): a grid over ranges wide enough to hold the optimum (spreads
-   from 5 to 1,600 units, uniform shares from 0 to 0.6), then L-BFGS-B from the best grid point.
-   Seconds, no simulation.
+1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``, ``prior_contact``, ``sigma_contact``):
+   the log-likelihood of every participant's first placement under the object prior, in closed form
+   on a legality grid (``analysis.model.likelihood``): a grid over the spreads and the uniform share
+   over ranges wide enough to hold the optimum (spreads from 5 to 1,600 units, uniform shares from 0
+   to 0.6) without the contact share, then a grid over the contact share (0-0.4) and its spread
+   (3-60 units) at the best of those, then L-BFGS-B over all five from the best grid point.
+   A minute or two, no simulation.
 2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
    ``collision_elasticity``), with the prior fixed: per level, ``runs`` full-model runs and
    ``samples`` more draws of its first placement, with the same random numbers for every
@@ -56,12 +58,14 @@ from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
 
-PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform")
+PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform", "prior_contact", "sigma_contact")
 FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity")  # stage 2
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "sigma_x": (5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0),
     "sigma_y": (10.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0),
     "prior_uniform": (0.001, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6),
+    "prior_contact": (0.0, 0.05, 0.1, 0.2, 0.4),
+    "sigma_contact": (3.0, 8.0, 15.0, 30.0, 60.0),
 }
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
@@ -164,21 +168,30 @@ def fit_prior(
     firsts: Mapping[str, Sequence[Placement]],
     grid: Mapping[str, Sequence[float]] = PRIOR_GRID,
 ) -> PriorFit:
-    """The prior's spreads and uniform share of highest first-placement likelihood (grid, then L-BFGS-B)."""
+    """The prior's spreads and shares of highest first-placement likelihood (two grids, then L-BFGS-B)."""
 
-    def mean_ll(sx: float, sy: float, w: float) -> float:
-        value = total(score_prior(grids, firsts, sx, sy, w))
+    def mean_ll(point: Mapping[str, float]) -> float:
+        if point["prior_uniform"] + point["prior_contact"] >= 1:
+            return -1e9
+        value = total(score_prior(grids, firsts, *(point[n] for n in PRIOR_PARAMS)))
         return value if np.isfinite(value) else -1e9  # a spread too narrow to reach some placement
 
-    surface = []
-    for sx, sy, w in itertools.product(*(grid[n] for n in PRIOR_PARAMS)):
-        surface.append({"sigma_x": sx, "sigma_y": sy, "prior_uniform": w, "mean_log_lik": mean_ll(sx, sy, w)})
-    start = max(surface, key=lambda r: r["mean_log_lik"])
+    surface: list[dict[str, float]] = []
+
+    def sweep(names: Sequence[str], fixed: Mapping[str, float]) -> dict[str, float]:
+        for values in itertools.product(*(grid[n] for n in names)):
+            point = {**fixed, **dict(zip(names, values, strict=True))}
+            surface.append({**point, "mean_log_lik": mean_ll(point)})
+        return max((r for r in surface if all(r[n] == fixed[n] for n in fixed)), key=lambda r: r["mean_log_lik"])
+
+    contact = ("prior_contact", "sigma_contact")
+    start = sweep(PRIOR_PARAMS[:3], {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0]})
+    start = sweep(contact, {n: start[n] for n in PRIOR_PARAMS[:3]})
     lo = [min(grid[n]) for n in PRIOR_PARAMS]
     hi = [max(grid[n]) for n in PRIOR_PARAMS]
-    lo[0], lo[1] = max(lo[0], 1.0), max(lo[1], 1.0)
-    res = minimize(  # numerical gradients; the objective is smooth in the spreads and the share
-        lambda v: -mean_ll(float(v[0]), float(v[1]), float(v[2])),
+    lo[0], lo[1], lo[4] = max(lo[0], 1.0), max(lo[1], 1.0), max(lo[4], 1.0)
+    res = minimize(  # numerical gradients; the objective is smooth in the spreads and the shares
+        lambda v: -mean_ll(dict(zip(PRIOR_PARAMS, (float(x) for x in v), strict=True))),
         [start[n] for n in PRIOR_PARAMS],
         method="L-BFGS-B",
         bounds=list(zip(lo, hi, strict=True)),
@@ -187,9 +200,10 @@ def fit_prior(
     best = dict(zip(PRIOR_PARAMS, (float(v) for v in res.x), strict=True))
     if not np.all(np.isfinite(res.x)) or -float(res.fun) < start["mean_log_lik"]:  # keep the grid's best
         best = {n: start[n] for n in PRIOR_PARAMS}
-    ll = mean_ll(best["sigma_x"], best["sigma_y"], best["prior_uniform"])
+    best = {n: round(v, 3) for n, v in best.items()}
+    ll = mean_ll(best)
     uniform = total(score_prior(grids, firsts, 1.0, 1.0, 0.0), "uniform")
-    return PriorFit({n: round(v, 3) for n, v in best.items()}, ll, uniform, surface)
+    return PriorFit(best, ll, uniform, surface)
 
 
 # -- stage 2: simulation and act rule ---------------------------------------------------------

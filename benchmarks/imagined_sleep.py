@@ -63,7 +63,14 @@ def prior_placements(level: Level, n: int, seed: int, max_draws: int = 3000) -> 
     (while any turn up in ``max_draws`` draws), the rest the next plain prior samples.
     """
     prior = make_prior(
-        level, "object", MODEL.sigma_x, MODEL.sigma_y, uniform=MODEL.prior_uniform, max_redraws=MODEL.max_redraws
+        level,
+        "object",
+        MODEL.sigma_x,
+        MODEL.sigma_y,
+        uniform=MODEL.prior_uniform,
+        contact=MODEL.prior_contact,
+        sigma_contact=MODEL.sigma_contact,
+        max_redraws=MODEL.max_redraws,
     )
     rng = np.random.default_rng(seed)
 

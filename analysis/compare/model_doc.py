@@ -118,7 +118,15 @@ def build_model_doc(
     params = DEFAULT_PARAMS
     firsts = first_placements([r for r in human_rows if r.Trial in played])
     grids = {lv: legal_grid(levels[lv]) for lv in firsts}
-    prior = score_prior(grids, firsts, params.sigma_x, params.sigma_y, params.prior_uniform)
+    prior = score_prior(
+        grids,
+        firsts,
+        params.sigma_x,
+        params.sigma_y,
+        params.prior_uniform,
+        params.prior_contact,
+        params.sigma_contact,
+    )
     repeats = {"people": repeat_counts(human_runs([r for r in human_rows if r.Trial in played]))}
     repeats.update({name: repeat_counts(model_runs(rows)) for name, rows in model_rows.items()})
     assets = out.parent / out.stem

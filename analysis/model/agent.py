@@ -108,7 +108,14 @@ class ModelState:
         self.simulator = simulator
         kind = self.variant.prior
         self.prior = make_prior(
-            level, kind, params.sigma_x, params.sigma_y, uniform=params.prior_uniform, max_redraws=params.max_redraws
+            level,
+            kind,
+            params.sigma_x,
+            params.sigma_y,
+            uniform=params.prior_uniform,
+            contact=params.prior_contact,
+            sigma_contact=params.sigma_contact,
+            max_redraws=params.max_redraws,
         )
         self.tools = self.prior.tools
         self.memory: Memory | None = None

@@ -1,8 +1,8 @@
 """How well the object prior explains people's first placements, against the uniform density.
 
 The prior draws a tool uniformly and then redraws a click while it is illegal, so its density of a
-legal placement (tool, x, y) is ``1/3 * q(x, y) / Z_tool``: ``q`` the prior's click density
-(``ObjectPrior.density``) and ``Z_tool`` its mass over the tool's legal clicks. The uniform density
+legal placement (tool, x, y) is ``1/3 * q_tool(x, y) / Z_tool``: ``q_tool`` the prior's click density
+of that tool (``ObjectPrior.density``; it depends on the tool through the contact share) and ``Z_tool`` its mass over the tool's legal clicks. The uniform density
 over legal placements is ``1/3 * 1 / A_tool``, ``A_tool`` the legal area. Both masses are sums over
 a grid of cell centres (``cell`` world units; 5 by default, 14,400 cells per tool on a 600 x 600
 scene), each cell judged by the prior's own legality test, so the two densities share one grid.
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.model.prior import Prior, object_boxes, object_density
+from analysis.model.prior import Prior, object_boxes, object_density, tool_boxes
 from game.level import Level
 
 Placement = tuple[str, float, float]  # tool name, x, y
@@ -37,6 +37,7 @@ class LegalGrid:
     legal: np.ndarray  # (n_tools, n) bool
     boxes: np.ndarray  # the movable objects' boxes (analysis.model.prior.object_boxes)
     scene: tuple[float, float]  # width, height
+    tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.prior.tool_boxes)
 
     def area(self, tool: int) -> float:
         return float(self.legal[tool].sum()) * self.cell**2
@@ -52,7 +53,14 @@ def legal_grid(level: Level, cell: float = 5.0) -> LegalGrid:
     if not legal.any(axis=1).all():
         raise ValueError(f"level {level.id}: a tool has no legal click on the {cell:g}-unit grid")
     return LegalGrid(
-        level.id, tuple(prior.tools), float(cell), centres, legal, object_boxes(level), (prior.width, prior.height)
+        level.id,
+        tuple(prior.tools),
+        float(cell),
+        centres,
+        legal,
+        object_boxes(level),
+        (prior.width, prior.height),
+        tool_boxes(level),
     )
 
 
@@ -72,17 +80,39 @@ class PriorScore:
 
 
 def prior_log_likelihoods(
-    grid: LegalGrid, placements: Sequence[Placement], sigma_x: float, sigma_y: float, uniform: float
+    grid: LegalGrid,
+    placements: Sequence[Placement],
+    sigma_x: float,
+    sigma_y: float,
+    uniform: float,
+    contact: float = 0.0,
+    sigma_contact: float = 15.0,
 ) -> np.ndarray:
     """log p(tool, x, y) of each placement under the object prior truncated to legal clicks."""
     sigma = np.array([sigma_x, sigma_y], dtype=float)
-    q_cells = object_density(grid.centres, grid.boxes, sigma, uniform, grid.scene)
-    mass = (grid.legal * q_cells[None, :]).sum(axis=1) * grid.cell**2  # Z per tool
-    tools = [grid.tools.index(t) for t, _, _ in placements]
+    tools = np.array([grid.tools.index(t) for t, _, _ in placements], dtype=int)
     xy = np.array([(x, y) for _, x, y in placements], dtype=float).reshape(-1, 2)
-    q = object_density(xy, grid.boxes, sigma, uniform, grid.scene)
-    with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
-        out = np.log(q) - np.log(mass[tools]) - math.log(len(grid.tools))
+    out = np.empty(len(placements))
+    for t in range(len(grid.tools)):
+        rows = tools == t
+        if not rows.any():
+            continue
+
+        def q(points: np.ndarray, tool: int = t) -> np.ndarray:
+            return object_density(
+                points,
+                grid.boxes,
+                sigma,
+                uniform,
+                grid.scene,
+                contact=contact,
+                sigma_contact=sigma_contact,
+                tool_box=grid.tool_boxes[tool],
+            )
+
+        mass = float((grid.legal[t] * q(grid.centres)).sum()) * grid.cell**2  # Z of this tool
+        with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
+            out[rows] = np.log(q(xy[rows])) - np.log(mass) - math.log(len(grid.tools))
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
 
 
@@ -99,12 +129,14 @@ def score_prior(
     sigma_x: float,
     sigma_y: float,
     uniform: float,
+    contact: float = 0.0,
+    sigma_contact: float = 15.0,
 ) -> list[PriorScore]:
     """Per level (in name order), the prior's and the uniform density's mean log-likelihood."""
     out = []
     for lv in sorted(set(firsts) & set(grids)):
         pts = firsts[lv]
-        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform)
+        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact)
         u = uniform_log_likelihoods(grids[lv], pts)
         out.append(PriorScore(lv, len(pts), float(p.mean()), float(u.mean())))
     return out

@@ -26,7 +26,16 @@ from game.noise import NoiseParams
 from game.settings import ORIGINAL_ENGINE, WorldSettings
 
 FITTED_FILE = Path(__file__).with_name("fitted_params.json")
-FITTED_NAMES = ("act_threshold", "sigma_x", "sigma_y", "prior_uniform", "collision_direction", "collision_elasticity")
+FITTED_NAMES = (
+    "act_threshold",
+    "sigma_x",
+    "sigma_y",
+    "prior_uniform",
+    "prior_contact",
+    "sigma_contact",
+    "collision_direction",
+    "collision_elasticity",
+)
 
 
 def fitted_file() -> dict[str, Any]:
@@ -54,6 +63,8 @@ class ModelParams:
     max_attempts:     real attempts before the run counts as failed.
     sigma_x, sigma_y: spread (world units) of the object-based prior around an object's extent.
     prior_uniform:    share of the object prior's clicks drawn uniformly over the scene.
+    prior_contact, sigma_contact: share of the object prior's clicks that put the tool against an
+                      object (under, on top of, beside it), and their spread (world units).
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
@@ -96,6 +107,8 @@ class ModelParams:
     sigma_x: float = _FITTED["sigma_x"]
     sigma_y: float = _FITTED["sigma_y"]
     prior_uniform: float = _FITTED["prior_uniform"]
+    prior_contact: float = _FITTED["prior_contact"]
+    sigma_contact: float = _FITTED["sigma_contact"]
     collision_direction: float = _FITTED["collision_direction"]
     collision_elasticity: float = _FITTED["collision_elasticity"]
     max_redraws: int = 200
@@ -148,6 +161,7 @@ class ModelParams:
         for name in (
             "sigma_x",
             "sigma_y",
+            "sigma_contact",
             "gp_length_scale",
             "gp_amplitude",
             "noise_imagined",
@@ -174,6 +188,11 @@ class ModelParams:
             raise ValueError(f"model parameter explore_share must be a share in [0, 1], got {self.explore_share!r}")
         if not (isinstance(self.prior_uniform, (int, float)) and 0 <= self.prior_uniform < 1):
             raise ValueError(f"model parameter prior_uniform must be a share in [0, 1), got {self.prior_uniform!r}")
+        if not (isinstance(self.prior_contact, (int, float)) and 0 <= self.prior_contact < 1 - self.prior_uniform):
+            raise ValueError(
+                "model parameter prior_contact must be a share >= 0 with prior_contact + prior_uniform < 1, "
+                f"got {self.prior_contact!r} (prior_uniform {self.prior_uniform!r})"
+            )
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"

@@ -5,14 +5,17 @@ level's movable objects is picked uniformly, and the click is drawn around that 
 ``x = U(left, right) + N(0, sigma_x)`` and ``y = U(bottom, top) + N(0, sigma_y)``, the box being the
 object's initial bounding box. So the prior covers the object itself, the space above and below it
 (drops from high above, supports under its far end) and beside it, the more so the larger the
-object. With probability ``uniform`` the click is drawn uniformly over the scene instead (people's
-first placements are broad: 89 % of them lie more than 60 units from every movable object's centre).
-The uniform prior draws every click uniformly. Illegal samples are redrawn (they cost no
+object. With probability ``contact`` the click instead puts the chosen tool *against* the object:
+touching its underside, its top, or one of its sides (chosen uniformly), anywhere along that side,
+with a spread ``sigma_contact`` -- a support under a bridge's gap, a blocker beside a ball, a weight
+on a lever's end, the tool's own extent taken into account. With probability ``uniform`` the click
+is drawn uniformly over the scene (people's first placements are broad: 89 % of them lie more than
+60 units from every movable object's centre). The uniform prior draws every click uniformly. Illegal samples are redrawn (they cost no
 simulation); after ``max_redraws`` the prior falls back to uniform legal samples, so a level whose
 objects are all boxed in still gets placements.
 
-``ObjectPrior.density`` is the prior's density of clicks (before the legality truncation), which the
-fit and docs/model.md use to score people's first placements against the uniform density.
+``ObjectPrior.density`` is the prior's density of one tool's clicks (before the legality truncation),
+which the fit and docs/model.md use to score people's first placements against the uniform density.
 
 An action is a float triple ``(tool index, x, y)``; the tool index is into ``list(level.tools)``.
 """
@@ -97,11 +100,12 @@ class Prior:
         """``n`` actions as an (n, 3) array, legal or not (cheap: used as EI candidates)."""
         out = np.empty((n, 3))
         out[:, 0] = rng.integers(0, len(self.tools), size=n)
-        out[:, 1:] = self._positions(n, rng)
+        out[:, 1:] = self._positions(out[:, 0].astype(int), rng)
         return out
 
-    def _positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        return self._uniform_positions(n, rng)
+    def _positions(self, tools: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One click per entry of ``tools`` (tool indices), as an (n, 2) array."""
+        return self._uniform_positions(len(tools), rng)
 
     def _uniform_positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return np.column_stack([rng.uniform(0.0, self.width, size=n), rng.uniform(0.0, self.height, size=n)])
@@ -113,7 +117,7 @@ class Prior:
             tool = int(rng.integers(0, len(self.tools)))
         left = self.max_redraws + 1
         while left > 0:  # draws in batches: one numpy call per position was most of a redraw's cost
-            batch = self._positions(min(left, _BATCH), rng)
+            batch = self._positions(np.full(min(left, _BATCH), tool), rng)
             left -= len(batch)
             for x, y in batch:
                 if self.is_legal(tool, float(x), float(y)):
@@ -136,21 +140,39 @@ class UniformPrior(Prior):
 
 
 class ObjectPrior(Prior):
-    """Clicks around the extent of a uniformly chosen movable object, with some uniform mass (SSR's prior)."""
+    """Clicks around the extent of a uniformly chosen movable object, against it, or uniform (SSR's prior)."""
 
     kind = "object"
 
     def __init__(
-        self, level: Level, sigma_x: float, sigma_y: float, *, uniform: float = 0.0, max_redraws: int = 200
+        self,
+        level: Level,
+        sigma_x: float,
+        sigma_y: float,
+        *,
+        uniform: float = 0.0,
+        contact: float = 0.0,
+        sigma_contact: float = 15.0,
+        max_redraws: int = 200,
     ):
         super().__init__(level, max_redraws)
         if not 0.0 <= uniform < 1.0:
             raise ValueError(f"the object prior's uniform weight must be in [0, 1), got {uniform!r}")
+        if not (0.0 <= contact and contact + uniform < 1.0):
+            raise ValueError(
+                f"the object prior's contact weight must be >= 0 with contact + uniform < 1, got {contact!r}"
+            )
+        if not sigma_contact > 0:
+            raise ValueError(f"the object prior's sigma_contact must be > 0, got {sigma_contact!r}")
         self.sigma = np.array([sigma_x, sigma_y], dtype=float)
         self.uniform = float(uniform)
+        self.contact = float(contact)
+        self.sigma_contact = float(sigma_contact)
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
+        self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
 
-    def _positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
+    def _positions(self, tools: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        n = len(tools)
         if len(self.boxes) == 0:  # nothing movable: the object prior has nothing to centre on
             return self._uniform_positions(n, rng)
         box = self.boxes[rng.integers(0, len(self.boxes), size=n)]
@@ -159,20 +181,64 @@ class ObjectPrior(Prior):
             [box[:, 0] + inside[:, 0] * (box[:, 1] - box[:, 0]), box[:, 2] + inside[:, 1] * (box[:, 3] - box[:, 2])]
         )
         out += rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma
+        which = rng.uniform(0.0, 1.0, size=n)
+        if self.contact > 0:
+            touch = which < self.contact
+            out[touch] = _contact_positions(box[touch], self.tool_boxes[tools[touch]], self.sigma_contact, rng)
         if self.uniform > 0:
-            flat = rng.uniform(0.0, 1.0, size=n) < self.uniform
+            flat = (which >= self.contact) & (which < self.contact + self.uniform)
             out[flat] = self._uniform_positions(int(flat.sum()), rng)
         return out
 
-    def density(self, xy: np.ndarray) -> np.ndarray:
-        """The density of the prior's clicks at each (x, y) row (per unit area, over the whole plane)."""
-        return object_density(xy, self.boxes, self.sigma, self.uniform, (self.width, self.height))
+    def density(self, xy: np.ndarray, tool: int = 0) -> np.ndarray:
+        """The density of the prior's clicks of ``tool`` at each (x, y) row (per unit area, over the plane)."""
+        return object_density(
+            xy,
+            self.boxes,
+            self.sigma,
+            self.uniform,
+            (self.width, self.height),
+            contact=self.contact,
+            sigma_contact=self.sigma_contact,
+            tool_box=self.tool_boxes[tool],
+        )
+
+
+def _contact_sides(box: np.ndarray, tool_box: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Where a click puts the tool against each object box: (x range, y of the underside / top contact),
+    (y range, x of the left / right contact); boxes and tool boxes row by row."""
+    left, right, bottom, top = box.T
+    t_left, t_right, t_bottom, t_top = tool_box.T
+    x_lo, x_hi = left - t_right, right - t_left  # the tool overlaps the object horizontally
+    y_lo, y_hi = bottom - t_top, top - t_bottom
+    return x_lo, x_hi, bottom - t_top, top - t_bottom, y_lo, y_hi, left - t_right, right - t_left
+
+
+def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Clicks that put each tool against its object (one of the four sides, uniformly), spread by ``sigma``."""
+    n = len(box)
+    x_lo, x_hi, under, over, y_lo, y_hi, beside_l, beside_r = _contact_sides(box, tool_box)
+    side = rng.integers(0, 4, size=n)
+    along = rng.uniform(0.0, 1.0, size=n)
+    horizontal = side < 2
+    x = np.where(horizontal, x_lo + along * (x_hi - x_lo), np.where(side == 2, beside_l, beside_r))
+    y = np.where(horizontal, np.where(side == 0, under, over), y_lo + along * (y_hi - y_lo))
+    return np.column_stack([x, y]) + rng.normal(0.0, sigma, size=(n, 2))
 
 
 def object_density(
-    xy: np.ndarray, boxes: np.ndarray, sigma: np.ndarray, uniform: float, scene: tuple[float, float]
+    xy: np.ndarray,
+    boxes: np.ndarray,
+    sigma: np.ndarray,
+    uniform: float,
+    scene: tuple[float, float],
+    *,
+    contact: float = 0.0,
+    sigma_contact: float = 15.0,
+    tool_box: np.ndarray | None = None,
 ) -> np.ndarray:
-    """``ObjectPrior``'s click density at each (x, y) row, from the objects' boxes (see the module doc)."""
+    """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` > 0)
+    at each (x, y) row, from the objects' boxes (see the module doc)."""
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
     width, height = scene
     inside = _in_scene(xy, width, height) / (width * height)
@@ -181,7 +247,23 @@ def object_density(
     dens = np.zeros(len(xy))
     for left, right, bottom, top in boxes:
         dens += _smeared_box(xy[:, 0], left, right, sigma[0]) * _smeared_box(xy[:, 1], bottom, top, sigma[1])
-    return np.asarray((1.0 - uniform) * dens / len(boxes) + uniform * inside)
+    out = (1.0 - uniform - contact) * dens / len(boxes) + uniform * inside
+    if contact > 0:
+        if tool_box is None:
+            raise ValueError("the contact share's density depends on the tool: give tool_box")
+        sides = _contact_sides(boxes, np.broadcast_to(np.asarray(tool_box, dtype=float), boxes.shape))
+        touch = np.zeros(len(xy))
+        for x_lo, x_hi, under, over, y_lo, y_hi, beside_l, beside_r in zip(*sides, strict=True):
+            along_x = _smeared_box(xy[:, 0], x_lo, x_hi, sigma_contact)
+            along_y = _smeared_box(xy[:, 1], y_lo, y_hi, sigma_contact)
+            touch += along_x * (_normal(xy[:, 1], under, sigma_contact) + _normal(xy[:, 1], over, sigma_contact))
+            touch += along_y * (_normal(xy[:, 0], beside_l, sigma_contact) + _normal(xy[:, 0], beside_r, sigma_contact))
+        out += contact * touch / (4 * len(boxes))
+    return np.asarray(out)
+
+
+def _normal(v: np.ndarray, mean: float, sigma: float) -> np.ndarray:
+    return np.asarray(np.exp(-0.5 * ((v - mean) / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi)))
 
 
 def _in_scene(xy: np.ndarray, width: float, height: float) -> np.ndarray:
@@ -192,7 +274,7 @@ def _smeared_box(v: np.ndarray, lo: float, hi: float, sigma: float) -> np.ndarra
     """Density of U(lo, hi) + N(0, sigma) at ``v`` (a normal density when the box is a point)."""
     width = hi - lo
     if width < 1e-9:
-        return np.asarray(np.exp(-0.5 * ((v - lo) / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi)))
+        return _normal(v, lo, sigma)
     return np.asarray((ndtr((v - lo) / sigma) - ndtr((v - hi) / sigma)) / width)
 
 
@@ -208,12 +290,37 @@ def object_boxes(level: Level) -> np.ndarray:
     return np.array(boxes, dtype=float).reshape(-1, 4)
 
 
+def tool_boxes(level: Level) -> np.ndarray:
+    """Each tool's bounding box (left, right, bottom, top) relative to its click point, in tool order."""
+    out = []
+    for polys in level.tools.values():
+        pts = np.array([p for poly in polys for p in poly], dtype=float).reshape(-1, 2)
+        out.append((pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()))
+    return np.array(out, dtype=float).reshape(-1, 4)
+
+
 def make_prior(
-    level: Level, kind: str, sigma_x: float, sigma_y: float, *, uniform: float = 0.0, max_redraws: int = 200
+    level: Level,
+    kind: str,
+    sigma_x: float,
+    sigma_y: float,
+    *,
+    uniform: float = 0.0,
+    contact: float = 0.0,
+    sigma_contact: float = 15.0,
+    max_redraws: int = 200,
 ) -> Prior:
     """The prior of a variant: ``"object"`` or ``"uniform"``."""
     if kind == "object":
-        return ObjectPrior(level, sigma_x, sigma_y, uniform=uniform, max_redraws=max_redraws)
+        return ObjectPrior(
+            level,
+            sigma_x,
+            sigma_y,
+            uniform=uniform,
+            contact=contact,
+            sigma_contact=sigma_contact,
+            max_redraws=max_redraws,
+        )
     if kind == "uniform":
         return UniformPrior(level, max_redraws)
     raise ValueError(f"unknown prior {kind!r}; use 'object' or 'uniform'")

@@ -112,6 +112,23 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
     assert planted_score.prior <= fit.log_lik + 1e-9 and far.prior < planted_score.prior - 0.2
 
 
+def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -> None:
+    # samples of a prior whose clicks put the tool against an object in 40 % of cases score higher
+    # under that share than without it, and the prior fit finds a share near it
+    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.4, sigma_contact=8.0)
+    truth = truth.with_(act_threshold=-1.0, n_rollouts=1)
+    state = ModelState(level, "full", truth)
+    pts = state.sample_next(400, np.random.default_rng(9))
+    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    (planted,) = score_prior(grids, firsts, 12.0, 90.0, 0.1, 0.4, 8.0)
+    (without,) = score_prior(grids, firsts, 12.0, 90.0, 0.1, 0.0, 8.0)
+    assert planted.prior > without.prior + 0.1
+    fit = fit_prior(grids, firsts)
+    assert fit.best["prior_contact"] == pytest.approx(0.4, abs=0.12)
+    assert fit.best["sigma_contact"] == pytest.approx(8.0, rel=0.5)
+
+
 def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:
     placements = tuple(first_placements(people)["Shelf"])
     cats = attempt_categories(people)["Shelf"]

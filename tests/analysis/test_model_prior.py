@@ -63,6 +63,52 @@ def test_object_prior_density_matches_its_samples() -> None:
     assert np.allclose(block_counts[busy], block_expected[busy], rtol=0.15)
 
 
+def _separation(tool_box: np.ndarray, xy: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Chebyshev separation of each placed tool's box from ``box``: 0 touching, < 0 overlapping."""
+    left, right, bottom, top = box
+    sep_x = np.maximum(left - (xy[:, 0] + tool_box[1]), (xy[:, 0] + tool_box[0]) - right)
+    sep_y = np.maximum(bottom - (xy[:, 1] + tool_box[3]), (xy[:, 1] + tool_box[2]) - top)
+    return np.asarray(np.maximum(sep_x, sep_y))
+
+
+def test_contact_share_puts_the_tool_against_an_object() -> None:
+    level = push_level(block=False)
+    touching, apart = (ObjectPrior(level, 30.0, 30.0, contact=c, sigma_contact=2.0) for c in (0.9, 0.0))
+    rng = np.random.default_rng(6)
+    for prior, low, high in ((touching, 0.85, 1.0), (apart, 0.0, 0.3)):
+        raw = prior.sample_raw(3000, rng)
+        tools = raw[:, 0].astype(int)
+        sep = np.concatenate([_separation(prior.tool_boxes[t], raw[tools == t, 1:], prior.boxes[0]) for t in range(3)])
+        assert low <= np.mean(np.abs(sep) < 6.0) <= high  # within 3 sigma_contact of touching the ball
+    # under, on top of, left of and right of the ball, about a quarter each
+    raw = touching.sample_raw(4000, rng)
+    left, right, bottom, top = touching.boxes[0]
+    below = np.mean(raw[:, 2] < bottom - 10)
+    assert 0.15 < below < 0.35
+    with pytest.raises(ValueError, match="contact weight"):
+        ObjectPrior(level, 5.0, 5.0, uniform=0.5, contact=0.5)
+
+
+def test_contact_density_matches_its_samples_for_each_tool() -> None:
+    prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1, contact=0.4, sigma_contact=10.0)
+    cell = 10.0
+    centres = np.array([(x, y) for x in np.arange(5, 600, cell) for y in np.arange(5, 600, cell)])
+    rng = np.random.default_rng(8)
+    for tool in range(3):
+        dens = prior.density(centres, tool)
+        assert 0.97 < dens.sum() * cell**2 <= 1.0 + 1e-6
+        xy = prior._positions(np.full(20000, tool), rng)
+        cells = (np.clip(xy[:, 0] // cell, 0, 59) * 60 + np.clip(xy[:, 1] // cell, 0, 59)).astype(int)
+        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
+        counts = np.bincount(cells[inside], minlength=3600).reshape(60, 60)
+        expected = (dens * cell**2 * len(xy)).reshape(60, 60)
+        block_counts = counts.reshape(10, 6, 10, 6).sum(axis=(1, 3))
+        block_expected = expected.reshape(10, 6, 10, 6).sum(axis=(1, 3))
+        busy = block_expected > 200
+        assert busy.sum() >= 10
+        assert np.allclose(block_counts[busy], block_expected[busy], rtol=0.15)
+
+
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
     level = push_level()
     prior = ObjectPrior(level, 20.0, 20.0)
