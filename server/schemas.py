@@ -11,6 +11,7 @@ import math
 import re
 from typing import Annotated, Any, Literal
 
+import orjson
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 LEVEL_ID = r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$"
@@ -201,10 +202,19 @@ class CreatedOut(BaseModel):
 
 
 class PlacementOut(BaseModel):
+    """The answer to a placement (its JSON is written by ``placement_json``; this model documents it)."""
+
     attempt: AttemptOut
     result: dict[str, Any]
     trial: TrialOut
     replayed: bool
+
+
+def placement_json(attempt: AttemptOut, result: bytes, trial: TrialOut, replayed: bool) -> bytes:
+    """``PlacementOut``'s JSON, with ``result`` (the run, thousands of floats) already encoded: the simulation
+    worker's bytes go into the answer as they are, never decoded, validated and encoded again."""
+    return orjson.dumps({"attempt": attempt.model_dump(), "result": orjson.Fragment(result),
+                         "trial": trial.model_dump(), "replayed": replayed})
 
 
 class AttemptResultOut(BaseModel):

@@ -4,7 +4,9 @@ Each worker receives every level of the experiment once (its canonical JSON, key
 task names a level by hash, so a task carries a few numbers, not a level. A placement's legality is checked
 in the worker too (illegal is a status of ``simulate``), which keeps pymunk out of the server's threads.
 Every task also carries the engine settings to run with (a small frozen value): the experiment's engine for
-a new placement, the row's own recorded settings when a stored attempt is re-simulated.
+a new placement, the row's own recorded settings when a stored attempt is re-simulated. The worker answers the
+run's JSON already encoded: the trajectory (thousands of floats) then crosses the process boundary as one
+bytes object, and the server passes it into the answer without decoding or encoding it again.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+import orjson
+
 from game.level import Level, parse_level
 from game.settings import ENGINE_VERSION, WorldSettings
 from game.simulate import Placement, no_action_distance, simulate
@@ -27,14 +31,21 @@ _LEVELS: dict[str, Level] = {}
 
 @dataclass(frozen=True)
 class SimOutcome:
-    """What the server needs from one run: the browser's JSON and the fields of the attempt row."""
+    """What the server needs from one run: the browser's JSON (``result``, encoded: ``Result.to_json()``) and the
+    fields of the attempt row."""
 
     legal: bool
     reason: str | None
     outcome: str
     success_time: float | None
     reward: float | None
-    result_json: dict[str, Any]
+    result: bytes
+
+    @property
+    def result_json(self) -> dict[str, Any]:
+        """The browser's JSON decoded (for the answers that are pydantic models, not the placement's)."""
+        decoded: dict[str, Any] = orjson.loads(self.result)
+        return decoded
 
 
 def _init_worker(levels: dict[str, str], baseline: WorldSettings | None = None) -> None:
@@ -62,7 +73,7 @@ def run_placement(level_hash: str, tool: str, x: float, y: float, settings: Worl
         outcome=result.outcome.value,
         success_time=result.success_time,
         reward=result.reward,
-        result_json=result.to_json(),
+        result=orjson.dumps(result.to_json()),
     )
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Path, Request
+from fastapi import APIRouter, Path, Request, Response
 
 from server.deps import CtxDep, client_address
 from server.errors import ErrorOut
@@ -16,7 +16,9 @@ router = APIRouter(prefix="/api/sessions", tags=["participant"])
     404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}, 429: {"model": ErrorOut},
     503: {"model": ErrorOut}})
 def create_placement(body: PlacementIn, ctx: CtxDep, request: Request,
-                     token: str = Path(max_length=200)) -> PlacementOut:
+                     token: str = Path(max_length=200)) -> Response:
     # a plain def: FastAPI runs it in a worker thread, which then waits on the process pool,
-    # so neither the database nor the simulation ever blocks the event loop
-    return place(ctx, token, body, client_address(request))
+    # so neither the database nor the simulation ever blocks the event loop. The answer is written here, not by
+    # FastAPI from PlacementOut (which documents it): validating and encoding the run's thousands of floats
+    # again cost more of the server's CPU than the rest of the request
+    return Response(place(ctx, token, body, client_address(request)).json(), media_type="application/json")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
+import orjson
 from sqlalchemy import func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
@@ -26,10 +27,23 @@ from server.context import AppContext
 from server.db import transaction
 from server.errors import ApiError
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
-from server.schemas import PlacementIn, PlacementOut
+from server.schemas import AttemptOut, PlacementIn, TrialOut, placement_json
 from server.services.sessions import get_session, hash_token, still_active
 from server.services.views import attempt_out, trial_out
 from server.simulator import SimulationUnavailable
+
+
+@dataclass(frozen=True)
+class Placed:
+    """The answer to a placement, its run still encoded (``json()`` writes ``PlacementOut``'s JSON)."""
+
+    attempt: AttemptOut
+    result: bytes  # the run's JSON, as the simulation worker encoded it
+    trial: TrialOut
+    replayed: bool
+
+    def json(self) -> bytes:
+        return placement_json(self.attempt, self.result, self.trial, self.replayed)
 
 
 @dataclass(frozen=True)
@@ -103,7 +117,7 @@ def _check(session: SessionRow, trial: TrialRow, body: PlacementIn, received: da
 
 
 def _admit(ctx: AppContext, db: Session, session: SessionRow, trial: TrialRow, prior: AttemptRow | None,
-           body: PlacementIn, received: datetime) -> PlacementOut | _Checked:
+           body: PlacementIn, received: datetime) -> Placed | _Checked:
     """A replay's answer, or what the simulation needs; ApiError when the placement is refused."""
     if prior is not None:
         return _replay(ctx, db, session, prior, body)
@@ -117,7 +131,7 @@ def _admit(ctx: AppContext, db: Session, session: SessionRow, trial: TrialRow, p
     return _Checked(session.id, trial.id, trial.index, trial.level_hash, trial.started_at, trial.deadline_at)
 
 
-def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknown") -> PlacementOut:
+def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknown") -> Placed:
     """Handle one placement request end to end (runs in a worker thread).
 
     Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
@@ -140,7 +154,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
             refused = exc  # raised after the commit: a refused placement still spends what it took
     if refused is not None:
         raise refused
-    if isinstance(admitted, PlacementOut):
+    if isinstance(admitted, Placed):
         return admitted
     checked = admitted
     settings = ctx.experiment.settings
@@ -189,9 +203,9 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
             # the insert (a retry of this attempt_id that committed first makes it an IntegrityError), then the
             # level's attempts for the answer
             db.flush()
-            out = PlacementOut(
+            out = Placed(
                 attempt=attempt_out(attempt),
-                result=sim.result_json,
+                result=sim.result,
                 trial=trial_out(numbered, session, ctx.experiment, now, with_level=False),
                 replayed=False,
             )
@@ -203,7 +217,7 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
             prior = _find_attempt(db, session.id, body.attempt_id)
             if prior is None:
                 raise
-            return _replay(ctx, db, session, prior, body, result=sim.result_json)
+            return _replay(ctx, db, session, prior, body, result=sim.result)
     return out
 
 
@@ -215,8 +229,8 @@ def stored_result(attempt: AttemptRow) -> dict[str, object]:
 
 
 def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow, body: PlacementIn,
-            result: dict[str, object] | None = None) -> PlacementOut:
-    """The first answer to an attempt id again, from its row (``result``: the simulation just run, if any).
+            result: bytes | None = None) -> Placed:
+    """The first answer to an attempt id again, from its row (``result``: the simulation just run, encoded).
 
     An attempt id belongs to one placement on one trial: the same id sent for another trial or another
     placement is refused."""
@@ -225,6 +239,6 @@ def _replay(ctx: AppContext, db: Session, session: SessionRow, prior: AttemptRow
         raise ApiError(409, "attempt_id_reused", "this attempt_id was already used for a different placement; "
                        "generate a new id for every placement",
                        {"attempt_num": prior.attempt_num, "trial_index": trial.index})
-    return PlacementOut(attempt=attempt_out(prior), result=result if result is not None else stored_result(prior),
-                        trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False),
-                        replayed=True)
+    return Placed(attempt=attempt_out(prior),
+                  result=result if result is not None else orjson.dumps(stored_result(prior)),
+                  trial=trial_out(trial, session, ctx.experiment, ctx.clock.now(), with_level=False), replayed=True)
