@@ -3,7 +3,9 @@
 A limit is a token bucket: ``burst`` tokens at most, refilled at ``rate`` per second; a request takes ``cost``
 tokens (one placement, n events, n bytes) or is refused with how long to wait. Each bucket is one row of
 ``rate_limits``, keyed by the limit's name and whom it limits (a session or a client address), and is taken
-with one atomic ``INSERT ... ON CONFLICT DO UPDATE ... WHERE enough RETURNING``: PostgreSQL serialises
+with one atomic ``INSERT ... ON CONFLICT DO UPDATE ... WHERE enough RETURNING`` (one SQL text for both databases,
+built once: every request takes a bucket or two, and building the statement anew each time cost more CPU than
+running it): PostgreSQL serialises
 concurrent takes of one row on its row lock, SQLite on its single writer, so two processes can never both
 spend the last token. Taking happens in the caller's write transaction: if the request fails afterwards,
 the rollback gives the tokens back (unless the caller commits the refusal on purpose). Callers take a client
@@ -20,8 +22,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, cast
 
-from sqlalchemy import CursorResult, Table, case, delete, literal, select
-from sqlalchemy.dialects import postgresql, sqlite
+from sqlalchemy import CursorResult, Table, delete, text
 from sqlalchemy.orm import Session
 
 from server.config import Settings
@@ -30,6 +31,19 @@ from server.models import RateLimitRow
 
 _TABLE = cast(Table, RateLimitRow.__table__)
 STALE_S = 24 * 3600.0  # a bucket untouched this long is full again (if it refills in less), so its row can go
+
+# what the row's bucket holds at :now: refilled at :rate since it was last refilled, at most :burst (a clock
+# behind the row's, another process's, refills nothing)
+_AVAILABLE = ("CASE WHEN r.tokens + CASE WHEN r.refilled_at < :now THEN :now - r.refilled_at ELSE 0.0 END * :rate"
+              " > :burst THEN :burst"
+              " ELSE r.tokens + CASE WHEN r.refilled_at < :now THEN :now - r.refilled_at ELSE 0.0 END * :rate END")
+_TAKE = text(
+    "INSERT INTO rate_limits AS r (key, tokens, refilled_at) VALUES (:key, :burst - :cost, :now)"
+    f" ON CONFLICT (key) DO UPDATE SET tokens = {_AVAILABLE} - :cost,"
+    " refilled_at = CASE WHEN r.refilled_at < :now THEN :now ELSE r.refilled_at END"
+    f" WHERE {_AVAILABLE} >= :cost RETURNING tokens"
+)
+_LEFT = text(f"SELECT {_AVAILABLE} FROM rate_limits AS r WHERE r.key = :key")
 
 
 @dataclass(frozen=True)
@@ -59,24 +73,11 @@ class Limiter:
         row_key = f"{name}:{key}"[:200]
         if cost > b.burst:
             return (cost - b.burst) / b.rate
-        t = _TABLE
-        elapsed = case((t.c.refilled_at < now, literal(now) - t.c.refilled_at), else_=0.0)
-        refilled = t.c.tokens + elapsed * b.rate
-        available = case((refilled > b.burst, b.burst), else_=refilled)
-        insert = (postgresql.insert if db.get_bind().dialect.name == "postgresql" else sqlite.insert)(t)
-        stmt = (
-            insert.values(key=row_key, tokens=b.burst - cost, refilled_at=now)
-            .on_conflict_do_update(
-                index_elements=[t.c.key],
-                set_={"tokens": available - cost,
-                      "refilled_at": case((t.c.refilled_at < now, now), else_=t.c.refilled_at)},
-                where=available >= cost,
-            )
-            .returning(t.c.tokens)
-        )
-        if db.execute(stmt).first() is not None:
+        params = {"key": row_key, "now": float(now), "cost": float(cost), "rate": float(b.rate),
+                  "burst": float(b.burst)}
+        if db.execute(_TAKE, params).first() is not None:
             return 0.0
-        left = db.execute(select(available).where(t.c.key == row_key)).scalar_one()
+        left = db.execute(_LEFT, params).scalar_one()
         return max(0.0, (cost - float(left)) / b.rate)
 
     def enforce(self, db: Session, now: float, takes: Iterable[tuple[str, str, float]]) -> None:
