@@ -8,16 +8,21 @@ number is assigned in the second transaction by one UPDATE under the trial's row
 (session, attempt_id) unique constraint makes a retried request a replay instead of a second row (also when
 the retry went to another server process). A replay is answered from the stored row, never simulated again.
 A new placement is simulated with the experiment's engine.
+
+A new placement's statements are built once and select only the columns the request needs (SQLAlchemy Core, not
+the ORM): each statement built anew, and each row turned into objects, cost far more of the server's CPU than
+the database took to run it. The rarer paths (a replay, a refusal, an illegal placement) use the ORM.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any
+from functools import cache
+from typing import Any, cast
 
 import orjson
-from sqlalchemy import func, select, update
+from sqlalchemy import Table, bindparam, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -28,9 +33,39 @@ from server.db import transaction
 from server.errors import ApiError
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.schemas import AttemptOut, PlacementIn, TrialOut, placement_json
-from server.services.sessions import get_session, hash_token, still_active
-from server.services.views import attempt_out, trial_out
+from server.services.sessions import due_for_touch, get_session, hash_token, is_abandoned, refuse_abandoned
+from server.services.views import attempt_out, trial_out, trial_view
 from server.simulator import SimulationUnavailable
+
+_S = cast(Table, SessionRow.__table__)
+_T = cast(Table, TrialRow.__table__)
+_A = cast(Table, AttemptRow.__table__)
+
+# the session, its current trial and an attempt already recorded with this id (see _arrival)
+_ARRIVAL = (
+    select(_S.c.id, _S.c.experiment_id, _S.c.status, _S.c.phase, _S.c.n_trials, _S.c.created_at, _S.c.last_seen_at,
+           _T.c.id, _T.c.index, _T.c.level_id, _T.c.level_hash, _T.c.started_at, _T.c.deadline_at, _T.c.solved_at,
+           _A.c.id)
+    .select_from(
+        _S.join(_T, (_T.c.session_id == _S.c.id) & (_T.c.index == _S.c.current_index))
+        .outerjoin(_A, (_A.c.session_id == _S.c.id) & (_A.c.client_attempt_id == bindparam("attempt_id")))
+    )
+    .where(_S.c.token_hash == bindparam("token_hash"))
+)
+_TOUCH = update(_S).where(_S.c.id == bindparam("session")).values(last_seen_at=bindparam("now"))
+# number the attempt: its row lock on the trial orders the level's attempts across every server process
+_NUMBER = (
+    update(_T).where(_T.c.id == bindparam("trial")).values(n_attempts=_T.c.n_attempts + 1)
+    .returning(_T.c.n_attempts, _T.c.index, _T.c.practice, _T.c.trial_order, _T.c.level_id, _T.c.time_limit_ms,
+               _T.c.started_at, _T.c.deadline_at, _T.c.solved_at)
+)
+_NUMBER_SOLVED = _NUMBER.values(solved_at=func.coalesce(_T.c.solved_at, bindparam("solved_at_now")))
+_INSERT = insert(_A)
+_ATTEMPTS = (
+    select(_A.c.attempt_num, _A.c.tool, _A.c.x, _A.c.y, _A.c.client_time_ms, _A.c.outcome, _A.c.success_time,
+           _A.c.server_time, _A.c.remaining_ms)
+    .where(_A.c.trial_id == bindparam("trial")).order_by(_A.c.attempt_num)
+)
 
 
 @dataclass(frozen=True)
@@ -47,13 +82,61 @@ class Placed:
 
 
 @dataclass(frozen=True)
+class _Arrival:
+    """What the admission reads (``_ARRIVAL``'s columns, in order)."""
+
+    session_id: int
+    experiment_id: str
+    status: str
+    phase: str
+    n_trials: int
+    created_at: datetime
+    last_seen_at: datetime | None
+    trial_id: int
+    trial_index: int
+    level_id: str
+    level_hash: str
+    started_at: datetime | None
+    deadline_at: datetime | None
+    solved_at: datetime | None
+    prior_id: int | None  # an attempt already recorded with this attempt id
+
+    @property
+    def last_seen(self) -> datetime:
+        return self.last_seen_at or self.created_at
+
+
+@dataclass(frozen=True)
+class _Numbered:
+    """The trial as the numbering left it (``_NUMBER``'s columns, in order); a ``TrialFields``."""
+
+    n_attempts: int
+    index: int
+    practice: bool
+    trial_order: int | None
+    level_id: str
+    time_limit_ms: int
+    started_at: datetime | None
+    deadline_at: datetime | None
+    solved_at: datetime | None
+
+
+@dataclass(frozen=True)
 class _Checked:
     session_id: int
+    n_trials: int
     trial_id: int
     trial_index: int
     level_hash: str
     started_at: datetime
     deadline_at: datetime
+
+
+@cache
+def _settings_json(settings: WorldSettings) -> dict[str, Any]:
+    """What an attempt row records of its engine settings, made once per engine (``as_dict`` walks every field,
+    which each placement paid for); the row's JSON column only encodes it, never changes it."""
+    return settings.as_dict()
 
 
 def _find_attempt(db: Session, session_id: int, attempt_id: str) -> AttemptRow | None:
@@ -77,58 +160,51 @@ def _same(a: AttemptRow, body: PlacementIn) -> bool:
     return a.tool == body.tool and a.x == body.x and a.y == body.y
 
 
-def _arrival(db: Session, token: str, attempt_id: str, experiment_id: str) -> tuple[SessionRow, TrialRow, AttemptRow | None]:
+def _arrival(db: Session, token: str, attempt_id: str, experiment_id: str) -> _Arrival:
     """The session, its current trial and an attempt already recorded with this id, read by one statement.
 
     One statement reads one snapshot (also under PostgreSQL's READ COMMITTED), so a retry that races its
     original, which commits the attempt and perhaps the level's solution, sees both or neither: never the solved
     level without the attempt that solved it (which would refuse the retry as "already solved").
     """
-    row = db.execute(
-        select(SessionRow, TrialRow, AttemptRow)
-        .join(TrialRow, (TrialRow.session_id == SessionRow.id) & (TrialRow.index == SessionRow.current_index))
-        .outerjoin(AttemptRow, (AttemptRow.session_id == SessionRow.id) & (AttemptRow.client_attempt_id == attempt_id))
-        .where(SessionRow.token_hash == hash_token(token))
-    ).first()
+    row = db.execute(_ARRIVAL, {"token_hash": hash_token(token), "attempt_id": attempt_id}).first()
     if row is None:
         get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 404 (a session has trials)
         raise AssertionError("a session without its current trial")
-    session, trial, prior = row
-    if session.experiment_id != experiment_id:
+    arrival = _Arrival(*tuple(row))
+    if arrival.experiment_id != experiment_id:
         get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 409 other_experiment
-    return session, trial, prior
+    return arrival
 
 
-def _check(session: SessionRow, trial: TrialRow, body: PlacementIn, received: datetime) -> TrialRow:
-    if session.phase not in ("practice", "trials"):
-        raise ApiError(409, "wrong_phase", f"placements are only accepted during the levels (phase is {session.phase!r})",
-                       {"phase": session.phase})
-    assert trial.deadline_at is not None
-    if body.trial_index != trial.index or body.level_id != trial.level_id:
+def _check(a: _Arrival, body: PlacementIn, received: datetime) -> None:
+    if a.phase not in ("practice", "trials"):
+        raise ApiError(409, "wrong_phase", f"placements are only accepted during the levels (phase is {a.phase!r})",
+                       {"phase": a.phase})
+    assert a.deadline_at is not None
+    if body.trial_index != a.trial_index or body.level_id != a.level_id:
         raise ApiError(409, "wrong_trial",
                        f"trial {body.trial_index} ({body.level_id}) is not the current trial "
-                       f"({trial.index}, {trial.level_id})",
-                       {"current_index": trial.index, "current_level": trial.level_id})
-    if trial.solved_at is not None:
+                       f"({a.trial_index}, {a.level_id})",
+                       {"current_index": a.trial_index, "current_level": a.level_id})
+    if a.solved_at is not None:
         raise ApiError(409, "already_solved", "this level is already solved: move on to the next one")
-    if received >= trial.deadline_at:
+    if received >= a.deadline_at:
         raise ApiError(409, "time_up", "the time for this level is up: move on to the next one", {"remaining_ms": 0})
-    return trial
 
 
-def _admit(ctx: AppContext, db: Session, session: SessionRow, trial: TrialRow, prior: AttemptRow | None,
-           body: PlacementIn, received: datetime) -> Placed | _Checked:
+def _admit(ctx: AppContext, db: Session, a: _Arrival, body: PlacementIn, received: datetime) -> Placed | _Checked:
     """A replay's answer, or what the simulation needs; ApiError when the placement is refused."""
-    if prior is not None:
-        return _replay(ctx, db, session, prior, body)
-    trial = _check(session, trial, body, received)
-    if not ctx.simulator.knows(trial.level_hash):
+    if a.prior_id is not None:
+        return _replay(ctx, db, db.get_one(SessionRow, a.session_id), db.get_one(AttemptRow, a.prior_id), body)
+    _check(a, body, received)
+    if not ctx.simulator.knows(a.level_hash):
         # the level file was edited after this session started: its attempts would not be comparable
-        raise ApiError(409, "level_changed", f"level {trial.level_id!r} has changed since this session started; "
+        raise ApiError(409, "level_changed", f"level {a.level_id!r} has changed since this session started; "
                        "the researchers must restore it (its content hash is in the trials table)",
-                       {"level_hash": trial.level_hash})
-    assert trial.started_at is not None and trial.deadline_at is not None
-    return _Checked(session.id, trial.id, trial.index, trial.level_hash, trial.started_at, trial.deadline_at)
+                       {"level_hash": a.level_hash})
+    assert a.started_at is not None and a.deadline_at is not None
+    return _Checked(a.session_id, a.n_trials, a.trial_id, a.trial_index, a.level_hash, a.started_at, a.deadline_at)
 
 
 def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknown") -> Placed:
@@ -137,8 +213,8 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
     Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
     CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the admission is the
     address's bucket, one statement for the session, its trial and a prior attempt, and the session's bucket
-    (plus the session's last activity, at most once a minute); the write is three (number the attempt, insert
-    it, commit).
+    (plus the session's last activity, at most once a minute); the write is four (number the attempt, insert
+    it, read the level's attempts for the answer, commit).
     """
     received = ctx.clock.now()
     refused: ApiError | None = None
@@ -146,10 +222,13 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
         # one lock order for every request of a participant: the address's buckets, the session, its buckets
         ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_address(address))
         try:
-            session, trial, prior = _arrival(db, token, body.attempt_id, ctx.experiment.id)
-            still_active(session, now=received, idle=ctx.idle_limit, touch=True)
-            ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_session(session.id))
-            admitted = _admit(ctx, db, session, trial, prior, body, received)
+            arrival = _arrival(db, token, body.attempt_id, ctx.experiment.id)
+            if is_abandoned(arrival.status, arrival.last_seen, received, ctx.idle_limit):
+                refuse_abandoned(ctx.idle_limit)
+            if due_for_touch(arrival.last_seen, received):
+                db.execute(_TOUCH, {"session": arrival.session_id, "now": received})
+            ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_session(arrival.session_id))
+            admitted = _admit(ctx, db, arrival, body, received)
         except ApiError as exc:
             refused = exc  # raised after the commit: a refused placement still spends what it took
     if refused is not None:
@@ -171,44 +250,37 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
                                   "attempt_id": body.attempt_id, "trial_index": body.trial_index,
                                   "level_id": body.level_id}))
         raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
+    remaining = max(0, int((checked.deadline_at - received).total_seconds() * 1000))
     try:
         with transaction(ctx.write) as db:
-            # number the attempt (and mark the level solved) in one statement; its row lock on the trial orders
-            # this level's attempts across every server process, and "next" (which updates the trial) waits for it
-            values: dict[str, Any] = {"n_attempts": TrialRow.n_attempts + 1}
+            # number the attempt (and mark the level solved) in one statement; "next" (which updates the trial)
+            # waits for its row lock
             if sim.outcome == "solved":
-                values["solved_at"] = func.coalesce(TrialRow.solved_at, now)
-            numbered = db.execute(update(TrialRow).where(TrialRow.id == checked.trial_id).values(**values)
-                                  .returning(TrialRow)).scalar_one()
-            attempt = AttemptRow(
-                session_id=checked.session_id,
-                trial_id=checked.trial_id,
-                attempt_num=numbered.n_attempts - 1,
-                client_attempt_id=body.attempt_id,
-                tool=body.tool,
-                x=body.x,
-                y=body.y,
-                client_time_ms=body.client_time_ms,
-                server_time=received,
-                elapsed_ms=int((received - checked.started_at).total_seconds() * 1000),
-                remaining_ms=max(0, int((checked.deadline_at - received).total_seconds() * 1000)),
-                outcome=sim.outcome,
-                success_time=sim.success_time,
-                reward=sim.reward,
-                level_hash=checked.level_hash,
-                engine_version=ctx.simulator.engine_version,
-                settings=settings.as_dict(),
-            )
-            db.add(attempt)
-            # the insert (a retry of this attempt_id that committed first makes it an IntegrityError), then the
-            # level's attempts for the answer
-            db.flush()
-            out = Placed(
-                attempt=attempt_out(attempt),
-                result=sim.result,
-                trial=trial_out(numbered, session, ctx.experiment, now, with_level=False),
-                replayed=False,
-            )
+                numbering = db.execute(_NUMBER_SOLVED, {"trial": checked.trial_id, "solved_at_now": now})
+            else:
+                numbering = db.execute(_NUMBER, {"trial": checked.trial_id})
+            numbered = _Numbered(*numbering.one())
+            attempt = AttemptOut(attempt_num=numbered.n_attempts - 1, tool=body.tool, x=body.x, y=body.y,
+                                 client_time_ms=body.client_time_ms, outcome=sim.outcome,
+                                 success_time=sim.success_time, server_time=received.isoformat(),
+                                 remaining_ms=remaining)
+            # a retry of this attempt_id that committed first makes the insert an IntegrityError
+            db.execute(_INSERT, {
+                "session_id": checked.session_id, "trial_id": checked.trial_id, "attempt_num": attempt.attempt_num,
+                "client_attempt_id": body.attempt_id, "tool": body.tool, "x": body.x, "y": body.y,
+                "client_time_ms": body.client_time_ms, "server_time": received,
+                "elapsed_ms": int((received - checked.started_at).total_seconds() * 1000),
+                "remaining_ms": remaining, "outcome": sim.outcome, "success_time": sim.success_time,
+                "reward": sim.reward, "level_hash": checked.level_hash,
+                "engine_version": ctx.simulator.engine_version, "settings": _settings_json(settings),
+            })
+            attempts = [AttemptOut(attempt_num=r.attempt_num, tool=r.tool, x=r.x, y=r.y,
+                                   client_time_ms=r.client_time_ms, outcome=r.outcome, success_time=r.success_time,
+                                   server_time=r.server_time.isoformat(), remaining_ms=r.remaining_ms)
+                        for r in db.execute(_ATTEMPTS, {"trial": checked.trial_id})]
+            out = Placed(attempt=attempt, result=sim.result,
+                         trial=trial_view(numbered, checked.n_trials, attempts, ctx.experiment, now, with_level=False),
+                         replayed=False)
     except IntegrityError:
         # the same attempt, retried while this one simulated, committed first: answer as a replay (the rollback
         # undid this request's numbering)

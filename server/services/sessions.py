@@ -75,10 +75,15 @@ def mark_abandoned(db: Session, experiment_id: str, now: datetime, idle: timedel
 
 
 def _abandoned(session: SessionRow, now: datetime, idle: timedelta) -> bool:
-    return session.status == "abandoned" or (session.status == "active" and session.last_seen <= now - idle)
+    return is_abandoned(session.status, session.last_seen, now, idle)
 
 
-def _refuse_abandoned(session: SessionRow, idle: timedelta) -> NoReturn:
+def is_abandoned(status: str, last_seen: datetime, now: datetime, idle: timedelta) -> bool:
+    """Whether a session of this status and last activity is abandoned at ``now`` (marked so or not yet)."""
+    return status == "abandoned" or (status == "active" and last_seen <= now - idle)
+
+
+def refuse_abandoned(idle: timedelta) -> NoReturn:
     minutes = idle.total_seconds() / 60
     raise ApiError(409, "session_abandoned",
                    f"this session was closed after {minutes:g} minutes without activity, so it cannot continue; "
@@ -197,7 +202,7 @@ def _resume_by_recruiter_id(db: Session, existing: SessionRow, recruiter: str, p
     submission = SUBMISSION_PARAM[recruiter]
     same_submission = (existing.params or {}).get(submission, "").strip() == params.get(submission, "").strip()
     if _abandoned(existing, now, idle):  # idle sessions are marked abandoned only under the balancing lock
-        _refuse_abandoned(existing, idle)
+        refuse_abandoned(idle)
     if existing.status != "active" or not same_submission:
         raise _already_participated(recruiter, existing.recruiter_id or "")
     token = secrets.token_urlsafe(32)
@@ -247,10 +252,15 @@ def participant_session(db: Session, token: str, *, experiment_id: str, now: dat
 def still_active(s: SessionRow, *, now: datetime, idle: timedelta, touch: bool = False) -> SessionRow:
     """``s`` (already read, in the caller's transaction) if it may go on; what ``participant_session`` checks."""
     if _abandoned(s, now, idle):  # marked so by the next sweep (mark_abandoned) if not yet
-        _refuse_abandoned(s, idle)
-    if touch and now - s.last_seen >= TOUCH_EVERY:
+        refuse_abandoned(idle)
+    if touch and due_for_touch(s.last_seen, now):
         s.last_seen_at = now
     return s
+
+
+def due_for_touch(last_seen: datetime, now: datetime) -> bool:
+    """Whether a request that records something at ``now`` must write the session's last activity."""
+    return now - last_seen >= TOUCH_EVERY
 
 
 def resume(db: Session, session: SessionRow, client: dict[str, Any] | None, now: datetime,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
+from typing import Protocol
 from urllib.parse import quote, urlsplit
 
 from server.experiment import Experiment
@@ -17,11 +18,32 @@ from server.schemas import (
 )
 
 
+class TrialFields(Protocol):
+    """What the participant is told of a trial: a ``TrialRow``, or the columns a statement returned."""
+
+    @property
+    def index(self) -> int: ...
+    @property
+    def practice(self) -> bool: ...
+    @property
+    def trial_order(self) -> int | None: ...
+    @property
+    def level_id(self) -> str: ...
+    @property
+    def time_limit_ms(self) -> int: ...
+    @property
+    def started_at(self) -> datetime | None: ...
+    @property
+    def deadline_at(self) -> datetime | None: ...
+    @property
+    def solved_at(self) -> datetime | None: ...
+
+
 def iso(t: datetime | None) -> str | None:
     return None if t is None else t.isoformat()
 
 
-def remaining_ms(trial: TrialRow, now: datetime) -> int:
+def remaining_ms(trial: TrialFields, now: datetime) -> int:
     """Time left on the server's clock (the full limit before the level has started)."""
     if trial.deadline_at is None:
         return trial.time_limit_ms
@@ -45,6 +67,13 @@ def attempt_out(a: AttemptRow) -> AttemptOut:
 def trial_out(
     trial: TrialRow, session: SessionRow, experiment: Experiment, now: datetime, *, with_level: bool = True
 ) -> TrialOut:
+    return trial_view(trial, session.n_trials, [attempt_out(a) for a in trial.attempts], experiment, now,
+                      with_level=with_level)
+
+
+def trial_view(trial: TrialFields, n_trials: int, attempts: list[AttemptOut], experiment: Experiment, now: datetime,
+               *, with_level: bool = True) -> TrialOut:
+    """A trial as the participant sees it, from its fields, its session's number of trials and its attempts."""
     left = remaining_ms(trial, now)
     solved = trial.solved_at is not None
     level = experiment.levels.get(trial.level_id)
@@ -52,7 +81,7 @@ def trial_out(
         index=trial.index,
         practice=trial.practice,
         trial_order=trial.trial_order,
-        n_trials=session.n_trials,
+        n_trials=n_trials,
         level_id=trial.level_id,
         level=level.public_dict() if (with_level and level is not None) else None,
         time_limit_ms=trial.time_limit_ms,
@@ -60,7 +89,7 @@ def trial_out(
         remaining_ms=left,
         solved=solved,
         can_advance=solved or (trial.deadline_at is not None and left == 0),
-        attempts=[attempt_out(a) for a in trial.attempts],
+        attempts=attempts,
     )
 
 
