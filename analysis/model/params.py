@@ -93,7 +93,7 @@ class ModelParams:
                       participant's placement; the imagined rollouts run ``imagined_settings``.
     imagine_original_contacts: whether imagined rollouts also use the original engine's contacts.
                       Off by default: imagination is noisy by design, Chipmunk 7's own contacts give a
-                      rollout at 1.8 times the speed (280 against 155 per second per core on
+                      rollout at 1.4 times the speed (288 against 200 per second per core on
                       benchmarks/levels/TenBodies.json), and the shipped parameters were fitted so.
     ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
                       imagined prior samples per tool to initialise it, probability of a prior
