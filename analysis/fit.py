@@ -179,10 +179,13 @@ def fit_prior(
     surface: list[dict[str, float]] = []
 
     def sweep(names: Sequence[str], fixed: Mapping[str, float]) -> dict[str, float]:
+        """Every grid combination of ``names`` with the others ``fixed``; returns the best row."""
+        rows = []
         for values in itertools.product(*(grid[n] for n in names)):
             point = {**fixed, **dict(zip(names, values, strict=True))}
-            surface.append({**point, "mean_log_lik": mean_ll(point)})
-        return max((r for r in surface if all(r[n] == fixed[n] for n in fixed)), key=lambda r: r["mean_log_lik"])
+            rows.append({**point, "mean_log_lik": mean_ll(point)})
+        surface.extend(rows)
+        return max(rows, key=lambda r: r["mean_log_lik"])
 
     contact = ("prior_contact", "sigma_contact")
     start = sweep(PRIOR_PARAMS[:3], {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0]})

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from analysis.model.params import ModelParams  # noqa: E402
-from analysis.model.prior import make_prior  # noqa: E402
+from analysis.model.prior import model_prior  # noqa: E402
 from game import Placement, simulate  # noqa: E402
 from game.level import Level, load_level  # noqa: E402
 from game.settings import WorldSettings  # noqa: E402
@@ -62,16 +62,7 @@ def prior_placements(level: Level, n: int, seed: int, max_draws: int = 3000) -> 
     does to successes; so the first half are prior samples whose noiseless run solves the level
     (while any turn up in ``max_draws`` draws), the rest the next plain prior samples.
     """
-    prior = make_prior(
-        level,
-        "object",
-        MODEL.sigma_x,
-        MODEL.sigma_y,
-        uniform=MODEL.prior_uniform,
-        contact=MODEL.prior_contact,
-        sigma_contact=MODEL.sigma_contact,
-        max_redraws=MODEL.max_redraws,
-    )
+    prior = model_prior(level, "object", MODEL)
     rng = np.random.default_rng(seed)
 
     def draw() -> Placement:

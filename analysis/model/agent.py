@@ -32,7 +32,7 @@ import numpy as np
 from analysis.model.memory import GPMemory, bounded_reward, real_value
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.policy import PolicyMemory
-from analysis.model.prior import Prior, make_prior
+from analysis.model.prior import Prior, model_prior
 from analysis.model.variants import Variant, get_variant
 from game.level import Level
 from game.simulate import Placement, Result, simulate
@@ -106,17 +106,7 @@ class ModelState:
         self.variant = get_variant(variant)
         self.params = params.validate()
         self.simulator = simulator
-        kind = self.variant.prior
-        self.prior = make_prior(
-            level,
-            kind,
-            params.sigma_x,
-            params.sigma_y,
-            uniform=params.prior_uniform,
-            contact=params.prior_contact,
-            sigma_contact=params.sigma_contact,
-            max_redraws=params.max_redraws,
-        )
+        self.prior = model_prior(level, self.variant.prior, self.params)
         self.tools = self.prior.tools
         self.memory: Memory | None = None
         if self.variant.policy:

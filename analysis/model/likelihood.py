@@ -93,26 +93,29 @@ def prior_log_likelihoods(
     tools = np.array([grid.tools.index(t) for t, _, _ in placements], dtype=int)
     xy = np.array([(x, y) for _, x, y in placements], dtype=float).reshape(-1, 2)
     out = np.empty(len(placements))
+
+    def q(points: np.ndarray, tool: int) -> np.ndarray:
+        return object_density(
+            points,
+            grid.boxes,
+            sigma,
+            uniform,
+            grid.scene,
+            contact=contact,
+            sigma_contact=sigma_contact,
+            tool_box=grid.tool_boxes[tool],
+        )
+
+    # only the contact share depends on the tool: without it, one density of the cells serves all tools
+    shared = None if contact > 0 else q(grid.centres, 0)
     for t in range(len(grid.tools)):
         rows = tools == t
         if not rows.any():
             continue
-
-        def q(points: np.ndarray, tool: int = t) -> np.ndarray:
-            return object_density(
-                points,
-                grid.boxes,
-                sigma,
-                uniform,
-                grid.scene,
-                contact=contact,
-                sigma_contact=sigma_contact,
-                tool_box=grid.tool_boxes[tool],
-            )
-
-        mass = float((grid.legal[t] * q(grid.centres)).sum()) * grid.cell**2  # Z of this tool
+        cells = q(grid.centres, t) if shared is None else shared
+        mass = float((grid.legal[t] * cells).sum()) * grid.cell**2  # Z of this tool
         with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
-            out[rows] = np.log(q(xy[rows])) - np.log(mass) - math.log(len(grid.tools))
+            out[rows] = np.log(q(xy[rows], t)) - np.log(mass) - math.log(len(grid.tools))
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
 
 

@@ -26,6 +26,7 @@ import numpy as np
 import pymunk
 from scipy.special import ndtr
 
+from analysis.model.params import ModelParams
 from game.legality import check_placement
 from game.level import Level
 from game.settings import CHIPMUNK7_CONTACTS  # geometry only: legality and boxes need no contacts
@@ -204,25 +205,25 @@ class ObjectPrior(Prior):
         )
 
 
-def _contact_sides(box: np.ndarray, tool_box: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Where a click puts the tool against each object box: (x range, y of the underside / top contact),
-    (y range, x of the left / right contact); boxes and tool boxes row by row."""
+def _contact_rectangle(box: np.ndarray, tool_box: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(x_lo, x_hi, y_lo, y_hi) of the clicks whose tool box meets each object box (boxes row by row).
+
+    The tool touches its object exactly when the click lies on this rectangle's edge: its bottom and
+    top edges put the tool under and on top of the object, its left and right edges beside it."""
     left, right, bottom, top = box.T
     t_left, t_right, t_bottom, t_top = tool_box.T
-    x_lo, x_hi = left - t_right, right - t_left  # the tool overlaps the object horizontally
-    y_lo, y_hi = bottom - t_top, top - t_bottom
-    return x_lo, x_hi, bottom - t_top, top - t_bottom, y_lo, y_hi, left - t_right, right - t_left
+    return left - t_right, right - t_left, bottom - t_top, top - t_bottom
 
 
 def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
     """Clicks that put each tool against its object (one of the four sides, uniformly), spread by ``sigma``."""
     n = len(box)
-    x_lo, x_hi, under, over, y_lo, y_hi, beside_l, beside_r = _contact_sides(box, tool_box)
+    x_lo, x_hi, y_lo, y_hi = _contact_rectangle(box, tool_box)
     side = rng.integers(0, 4, size=n)
     along = rng.uniform(0.0, 1.0, size=n)
     horizontal = side < 2
-    x = np.where(horizontal, x_lo + along * (x_hi - x_lo), np.where(side == 2, beside_l, beside_r))
-    y = np.where(horizontal, np.where(side == 0, under, over), y_lo + along * (y_hi - y_lo))
+    x = np.where(horizontal, x_lo + along * (x_hi - x_lo), np.where(side == 2, x_lo, x_hi))
+    y = np.where(horizontal, np.where(side == 0, y_lo, y_hi), y_lo + along * (y_hi - y_lo))
     return np.column_stack([x, y]) + rng.normal(0.0, sigma, size=(n, 2))
 
 
@@ -251,13 +252,13 @@ def object_density(
     if contact > 0:
         if tool_box is None:
             raise ValueError("the contact share's density depends on the tool: give tool_box")
-        sides = _contact_sides(boxes, np.broadcast_to(np.asarray(tool_box, dtype=float), boxes.shape))
+        rectangles = _contact_rectangle(boxes, np.broadcast_to(np.asarray(tool_box, dtype=float), boxes.shape))
         touch = np.zeros(len(xy))
-        for x_lo, x_hi, under, over, y_lo, y_hi, beside_l, beside_r in zip(*sides, strict=True):
+        for x_lo, x_hi, y_lo, y_hi in zip(*rectangles, strict=True):
             along_x = _smeared_box(xy[:, 0], x_lo, x_hi, sigma_contact)
             along_y = _smeared_box(xy[:, 1], y_lo, y_hi, sigma_contact)
-            touch += along_x * (_normal(xy[:, 1], under, sigma_contact) + _normal(xy[:, 1], over, sigma_contact))
-            touch += along_y * (_normal(xy[:, 0], beside_l, sigma_contact) + _normal(xy[:, 0], beside_r, sigma_contact))
+            touch += along_x * (_normal(xy[:, 1], y_lo, sigma_contact) + _normal(xy[:, 1], y_hi, sigma_contact))
+            touch += along_y * (_normal(xy[:, 0], x_lo, sigma_contact) + _normal(xy[:, 0], x_hi, sigma_contact))
         out += contact * touch / (4 * len(boxes))
     return np.asarray(out)
 
@@ -297,6 +298,20 @@ def tool_boxes(level: Level) -> np.ndarray:
         pts = np.array([p for poly in polys for p in poly], dtype=float).reshape(-1, 2)
         out.append((pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()))
     return np.array(out, dtype=float).reshape(-1, 4)
+
+
+def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:
+    """The prior of a model with these parameters (``kind``: its variant's prior, "object" or "uniform")."""
+    return make_prior(
+        level,
+        kind,
+        params.sigma_x,
+        params.sigma_y,
+        uniform=params.prior_uniform,
+        contact=params.prior_contact,
+        sigma_contact=params.sigma_contact,
+        max_redraws=params.max_redraws,
+    )
 
 
 def make_prior(

@@ -42,25 +42,30 @@ def test_uniform_share_of_the_object_prior() -> None:
         ObjectPrior(push_level(), 5.0, 5.0, uniform=1.0)
 
 
-def test_object_prior_density_matches_its_samples() -> None:
-    prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1)
-    cell = 10.0
-    centres = np.array([(x, y) for x in np.arange(5, 600, cell) for y in np.arange(5, 600, cell)])
-    dens = prior.density(centres)
-    mass = dens.sum() * cell**2
+CELL = 10.0  # the density tests' grid: 60 x 60 cells over the 600 x 600 scene
+CENTRES = np.array([(x, y) for x in np.arange(5, 600, CELL) for y in np.arange(5, 600, CELL)])
+
+
+def _assert_density_matches_samples(dens: np.ndarray, xy: np.ndarray) -> None:
+    """The density at CENTRES integrates to about 1 over the scene and predicts where ``xy`` fell."""
     # all of the uniform share and nearly all of the objects' share lie inside the scene
-    assert 0.97 < mass <= 1.0 + 1e-6
-    xy = prior.sample_raw(20000, np.random.default_rng(4))[:, 1:]
-    cells = (np.clip(xy[:, 0] // cell, 0, 59) * 60 + np.clip(xy[:, 1] // cell, 0, 59)).astype(int)
+    assert 0.97 < dens.sum() * CELL**2 <= 1.0 + 1e-6
+    cells = (np.clip(xy[:, 0] // CELL, 0, 59) * 60 + np.clip(xy[:, 1] // CELL, 0, 59)).astype(int)
     inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
     counts = np.bincount(cells[inside], minlength=3600).reshape(60, 60)
-    expected = (dens * cell**2 * len(xy)).reshape(60, 60)
+    expected = (dens * CELL**2 * len(xy)).reshape(60, 60)
     # compare on 60 x 60-unit blocks: sampling noise is a few per cent there
     block_counts = counts.reshape(10, 6, 10, 6).sum(axis=(1, 3))
     block_expected = expected.reshape(10, 6, 10, 6).sum(axis=(1, 3))
     busy = block_expected > 200
     assert busy.sum() >= 10
     assert np.allclose(block_counts[busy], block_expected[busy], rtol=0.15)
+
+
+def test_object_prior_density_matches_its_samples() -> None:
+    prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1)
+    xy = prior.sample_raw(20000, np.random.default_rng(4))[:, 1:]
+    _assert_density_matches_samples(prior.density(CENTRES), xy)
 
 
 def _separation(tool_box: np.ndarray, xy: np.ndarray, box: np.ndarray) -> np.ndarray:
@@ -91,22 +96,9 @@ def test_contact_share_puts_the_tool_against_an_object() -> None:
 
 def test_contact_density_matches_its_samples_for_each_tool() -> None:
     prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1, contact=0.4, sigma_contact=10.0)
-    cell = 10.0
-    centres = np.array([(x, y) for x in np.arange(5, 600, cell) for y in np.arange(5, 600, cell)])
     rng = np.random.default_rng(8)
     for tool in range(3):
-        dens = prior.density(centres, tool)
-        assert 0.97 < dens.sum() * cell**2 <= 1.0 + 1e-6
-        xy = prior._positions(np.full(20000, tool), rng)
-        cells = (np.clip(xy[:, 0] // cell, 0, 59) * 60 + np.clip(xy[:, 1] // cell, 0, 59)).astype(int)
-        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
-        counts = np.bincount(cells[inside], minlength=3600).reshape(60, 60)
-        expected = (dens * cell**2 * len(xy)).reshape(60, 60)
-        block_counts = counts.reshape(10, 6, 10, 6).sum(axis=(1, 3))
-        block_expected = expected.reshape(10, 6, 10, 6).sum(axis=(1, 3))
-        busy = block_expected > 200
-        assert busy.sum() >= 10
-        assert np.allclose(block_counts[busy], block_expected[busy], rtol=0.15)
+        _assert_density_matches_samples(prior.density(CENTRES, tool), prior._positions(np.full(20000, tool), rng))
 
 
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
