@@ -83,6 +83,7 @@ class GPMemory:
         )
         self._kernels: list[Kernel] = [start for _ in range(n_tools)]
         self._models: dict[int, GaussianProcessRegressor] = {}
+        self._point_means: dict[int, np.ndarray] = {}  # posterior mean at each remembered point, per tool
         self._fitted_size = [0] * n_tools  # points each tool had at its last hyper-parameter fit
         self._real_points: list[list[tuple[float, float]]] = [[] for _ in range(n_tools)]
         self._residuals: list[list[float]] = [[] for _ in range(n_tools)]
@@ -101,6 +102,7 @@ class GPMemory:
         other._noise = [list(s) for s in self._noise]
         other._kernels = list(self._kernels)
         other._models = dict(self._models)  # fitted models are replaced on change, never mutated
+        other._point_means = dict(self._point_means)  # likewise
         other._fitted_size = list(self._fitted_size)
         other._real_points = [list(p) for p in self._real_points]
         other._residuals = [list(r) for r in self._residuals]
@@ -117,6 +119,7 @@ class GPMemory:
         self._rewards[t].append(float(reward))
         self._noise[t].append(self.params.noise_real if real else self.params.noise_imagined)
         self._models.pop(t, None)
+        self._point_means.pop(t, None)
 
     def refit(self) -> None:
         """Re-optimise each tool's kernel hyper-parameters on its points (maximum marginal likelihood)."""
@@ -131,6 +134,7 @@ class GPMemory:
                 gp = self._gp(t, self._kernels[t], optimise=True)
             self._kernels[t] = gp.kernel_
             self._models[t] = gp
+            self._point_means.pop(t, None)
             self._fitted_size[t] = n
             self.n_fits += 1
 
@@ -192,7 +196,7 @@ class GPMemory:
         remembered = np.array(
             [(t, x, y) for t in range(self.n_tools) for x, y in self._points[t]], dtype=float
         ).reshape(-1, 3)
-        mean, _ = self.predict(remembered)
+        mean = np.concatenate([self.point_means(t) for t in range(self.n_tools)])
         best = remembered[np.argsort(-mean, kind="stable")[:top]]
         out = best[rng.integers(0, len(best), size=n)].copy()
         spread = np.array([0.5 * float(self._kernels[int(t)].k2.length_scale) for t in out[:, 0]])
@@ -224,15 +228,22 @@ class GPMemory:
             out[rows] = near @ weights
         return out
 
+    def point_means(self, t: int) -> np.ndarray:
+        """The posterior mean at each remembered point of tool ``t`` (computed once per memory state)."""
+        means = self._point_means.get(t)
+        if means is None:
+            gp = self._model(t)
+            if gp is None:
+                means = np.empty(0)
+            else:
+                with _SKLEARN_LOCK:
+                    means = np.asarray(gp.predict(np.asarray(self._points[t])))
+            self._point_means[t] = means
+        return means
+
     def incumbent(self) -> float:
         """The best posterior mean at a remembered point (0, doing nothing, when empty)."""
-        best = 0.0
-        for t in range(self.n_tools):
-            gp = self._model(t)
-            if gp is not None:
-                with _SKLEARN_LOCK:
-                    best = max(best, float(np.max(gp.predict(np.asarray(self._points[t])))))
-        return best
+        return max([0.0] + [float(m.max()) for t in range(self.n_tools) if len(m := self.point_means(t))])
 
     def expected_improvement(self, actions: np.ndarray) -> np.ndarray:
         """EI of each action over the incumbent, with exploration margin ``ei_xi``."""
