@@ -10,7 +10,15 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    (3-60 units) at the best of those, then L-BFGS-B over all five from the best grid point.
    A minute or two, no simulation.
 2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
-   ``collision_elasticity``), with the prior fixed: per level, ``runs`` full-model runs and
+   ``collision_elasticity``), the prior held at stage 1's values; with ``--grid prior_contact=...``
+   and ``--grid sigma_contact=...`` the contact share and its spread are searched here too, under
+   the full model (imagination decides which of the prior's clicks become first placements, so
+   the share that explains first placements best under the prior alone need not be the one that
+   does once the model simulates). Not by default: at the affordable budget (6 runs and 10 more
+   first placements per level) two points that differ only in ``sigma_contact`` 15.0 against
+   15.09 scored 390 nats apart -- a tiny change of parameters sends the chaotic rollouts elsewhere,
+   so common random numbers do not cancel the noise -- while the contact shares 0.05-0.6 spanned
+   700 nats, not separable from it (2026-12-18). Per level, ``runs`` full-model runs and
    ``samples`` more draws of its first placement, with the same random numbers for every
    parameter set (common random numbers, so differences between sets are not seed noise). The
    objective is the log-likelihood of the people's data under the model:
@@ -59,7 +67,8 @@ from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, Placemen
 from game.level import Level
 
 PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform", "prior_contact", "sigma_contact")
-FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity")  # stage 2
+# stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
+FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "sigma_x": (5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0),
     "sigma_y": (10.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0),
@@ -71,7 +80,7 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
     "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
     "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
-}
+}  # prior_contact and sigma_contact: stage 1's values unless given a --grid (see the module doc)
 OBJECTIVES = ("both", "first")
 UNSOLVED = 11  # the attempts category of "not solved within 10"
 Point = tuple[float, ...]  # values of FIT_PARAMS, in that order
@@ -269,9 +278,17 @@ class Fitter:
     def params(self, point: Point) -> ModelParams:
         return self.base.with_(**dict(zip(FIT_PARAMS, point, strict=True)))
 
+    def valid(self, point: Point) -> bool:
+        """Whether a point is a parameter set at all (e.g. the prior's shares must sum below 1)."""
+        try:
+            self.params(point)
+        except ValueError:
+            return False
+        return True
+
     def evaluate(self, points: Sequence[Point]) -> list[float]:
-        """Total objective of each point (new points are computed, in parallel)."""
-        todo = [p for p in dict.fromkeys(points) if p not in self.surface]
+        """Total objective of each point (new points are computed, in parallel; an invalid one is -inf)."""
+        todo = [p for p in dict.fromkeys(points) if p not in self.surface and self.valid(p)]
         tasks = [
             EvalTask(
                 self.levels[lv],
@@ -290,7 +307,7 @@ class Fitter:
             values = iter(run_tasks(evaluate_level, tasks, workers=self.workers, progress=update))
         for p in todo:
             self.surface[p] = {lv: next(values) for lv in self.levels}
-        return [self._total(p) for p in points]
+        return [self._total(p) if p in self.surface else -math.inf for p in points]
 
     def _total(self, point: Point) -> float:
         return float(sum(f.objective(self.objective) for f in self.surface[point].values()))

@@ -4,6 +4,7 @@ placements, is reproducible, writes its outputs, and ships its result with prove
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -142,8 +143,14 @@ def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt
     calls = []
     fitter.params = lambda point: calls.append(point) or Fitter.params(fitter, point)  # type: ignore[method-assign]
     again = fitter.full_grid({"act_threshold": (0.3, 0.9, 1.0)})
-    assert len(calls) == 1 and len(again.surface) == 3  # only the new point was computed
+    assert len(set(calls)) == 1 and calls[0][0] == 1.0  # parameters of the new point only
+    assert len(again.surface) == 3  # only the new point was computed
     assert {p: again.surface[p] for p in first.surface} == first.surface
+    # a contact share that leaves the uniform share no room is no parameter set: -inf, never run
+    result = fitter.full_grid({"prior_contact": (0.1, 1.0)})
+    assert result.best["prior_contact"] == 0.1 and len(result.surface) == len(again.surface) + 1
+    bad = tuple(1.0 if n == "prior_contact" else getattr(BASE, n) for n in FIT_PARAMS)
+    assert fitter.evaluate([bad]) == [-math.inf] and bad not in fitter.surface
 
 
 def test_outputs_cli_and_shipping(
@@ -159,7 +166,8 @@ def test_outputs_cli_and_shipping(
     argv = ["model", "fit", "--human", str(human), "--levels", str(levels), "--runs", "2", "--samples", "4"]
     argv += ["--rounds", "1", "--workers", "1", "--no-progress", "--out", str(out), "--seed", "3", "--ship"]
     argv += ["--grid", "act_threshold=0.5,0.9", "--grid", "collision_direction=0.2"]
-    argv += ["--grid", "collision_elasticity=0.2", "--param", "n_rollouts=1", "--param", "n_proposals=1"]
+    argv += ["--grid", "collision_elasticity=0.2", "--grid", "prior_contact=0.1", "--grid", "sigma_contact=15"]
+    argv += ["--param", "n_rollouts=1", "--param", "n_proposals=1"]
     argv += ["--param", "max_time=4", "--param", "act_threshold=0.5"]  # the sweep is then exactly 0.5, 0.9
     assert vtlab_main(argv) == 0  # through the real command line: vtlab model fit
     printed = capsys.readouterr().out
