@@ -59,7 +59,9 @@ class RunState:
         self._held: set[tuple[pymunk.Shape, pymunk.Shape]] = set()
         self._narrow: OriginalContacts | None = None
         if original_narrow_phase:
-            self._narrow = OriginalContacts(world, level, substep)
+            # position noise moves the bodies after build_world (game.simulate._build)
+            perturbed = noise.position > 0 and rng is not None
+            self._narrow = OriginalContacts(world, level, substep, perturbed=perturbed)
             self._narrow.install([(SOLID, SOLID), (PLACED, SOLID)])
         if self.late:
             space.on_collision(SOLID, SOLID, pre_solve=guard(self._late_pre_solve))

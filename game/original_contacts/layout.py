@@ -1,7 +1,7 @@
 """The guard between the compiled original contacts and pymunk: checked once, at import.
 
 The C code (``src/``) reads and writes Chipmunk's arbiter and contact structs directly and calls
-three Chipmunk functions through pymunk's library. pymunk ships no headers, so the C code declares
+five Chipmunk functions through pymunk's library. pymunk ships no headers, so the C code declares
 the structs itself (``src/chipmunk_abi.h``); this module compares each declared field and size with
 the layout pymunk's own cffi module was built with, and that pymunk is the version the reference
 tests were run against. Any difference raises ``ChipmunkLayoutError`` naming it: a pymunk change
@@ -60,10 +60,11 @@ def check(native_layout: list[tuple[str, int, dict[str, int]]]) -> None:
             "game/original_contacts/src/chipmunk_abi.h and PYMUNK_VERSION and re-run tests/game/test_original_engine.py")
 
 
-def function_addresses() -> tuple[int, int, int, int, int, int]:
+def function_addresses() -> tuple[int, int, int, int, int, int, int]:
     """Arguments of ``_native.bind``: pymunk's Chipmunk functions the C code calls, and two enum values."""
     def address(name: str) -> int:
         return int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
 
     return (address("cpBodyGetPosition"), address("cpBodyGetAngle"), address("cpSpaceGetUserData"),
-            address("cpSpaceStep"), int(lib.CP_ARBITER_STATE_FIRST_COLLISION), int(lib.CP_ARBITER_STATE_NORMAL))
+            address("cpSpaceStep"), address("cpPolyShapeSetRadius"), int(lib.CP_ARBITER_STATE_FIRST_COLLISION),
+            int(lib.CP_ARBITER_STATE_NORMAL))

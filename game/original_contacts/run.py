@@ -10,7 +10,7 @@ from pymunk._chipmunk import ffi, lib
 from game.errors import SimulationError
 from game.level import Level
 from game.original_contacts import _native
-from game.original_contacts.shapes import shape_specs
+from game.original_contacts.shapes import add_shapes
 from game.world import World
 
 SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 150.0, 31  # cell size (world units) and table size: a small
@@ -26,24 +26,19 @@ class OriginalContacts:
     pre-solve; ``__call__`` is the same pre-solve for a Python callback that decides first (the late
     contacts at the start). ``check()`` raises ``SimulationError`` once the engine has failed."""
 
-    def __init__(self, world: World, level: Level | None = None, substep: float = 0.01):
+    def __init__(self, world: World, level: Level | None = None, substep: float = 0.01, perturbed: bool = False):
         space = world.space
         self.space = space
+        # pairs exactly touching in the original can be a rounding error apart in vtlab's geometry: the
+        # engine gives every solid polygon a hair of radius (margin) so that Chipmunk 7 looks at them too
         self.engine = _native.Engine(dt=substep, slop=space.collision_slop,
                                      bias_coef=1 - space.collision_bias ** substep,  # as both engines compute it
-                                     persistence=int(space.collision_persistence))
-        for spec, positioned in shape_specs(level, world):  # in the original's order, which decides the late pairs
-            self.engine.add(spec, positioned)
+                                     persistence=int(space.collision_persistence), margin=DETECTION_MARGIN)
+        add_shapes(self.engine, level, world, perturbed)  # in the original's order, which decides the late pairs
         # Chipmunk 7's tree caches pairs and misses some that the original reports (a ball resting
         # on a lever at the start); its spatial hash tests every overlapping pair every step, and
         # its order no longer matters, as the arbiters are put into the original's order
         space.use_spatial_hash(SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS)
-        # and pairs exactly touching in the original can be a rounding error apart in vtlab's
-        # geometry: a hair of radius on every solid polygon makes Chipmunk 7 look at them too
-        for shapes in world.shapes.values():
-            for shape in shapes:
-                if isinstance(shape, pymunk.Poly) and not shape.sensor:
-                    lib.cpPolyShapeSetRadius(shape._shape, DETECTION_MARGIN)  # (what unsafe_set_radius calls)
         # the C callbacks find the engine through the space; the space keeps the engine alive
         lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.engine.address))
         space._vtlab_original_contacts = self  # type: ignore[attr-defined]

@@ -3,19 +3,23 @@
 The original numbers every shape it creates from 0 (its hash id, which also seeds the contact
 hashes), keeps polygon vertices clockwise in the file's order (container walls in the order its
 loader builds their corners) and indexes some shapes at the origin before their body is placed.
-``shape_specs`` gives the compiled engine exactly that, once per run.
+``shape_specs`` describes exactly that; ``add_shapes`` gives it to a run's compiled engine, the level's
+own shapes parsed once per level.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import Any
 
 import pymunk
-from pymunk._chipmunk import ffi
+from pymunk._chipmunk import ffi, lib
 
 from game import geometry
 from game.level import Ball, Compound, Container, Level, Poly
+from game.original_contacts import _native
 from game.world import TOOL_NAME, World
 
 CIRCLE, SEGMENT, POLY = 0, 1, 2
@@ -139,6 +143,41 @@ def _polygon(level: Level | None, name: str, index: int, shape: pymunk.Poly,
     return verts, planes
 
 
+def _specs_of(level: Level | None, world: World, name: str, shapes: list[pymunk.Shape],
+              hashid: int) -> list[tuple[Spec, bool]]:
+    """(spec, positioned) of one object's shapes, numbered from ``hashid``."""
+    out: list[tuple[Spec, bool]] = []
+    static = world.space.static_body
+    zero = (0.0, 0.0)
+    polys = _original_polygons(level, world, name)
+    positioned_object = isinstance(level.objects.get(name) if level else None, (Ball, Poly))
+    poly_index = 0
+    for index, s in enumerate(shapes):
+        body = None if s.body is None or s.body is static else s.body
+        body_address = None if body is None else _address(body._body)
+        spec: Spec
+        if isinstance(s, pymunk.Circle):
+            spec = (CIRCLE, hashid, body_address, _address(s._shape), s.sensor, s.radius,
+                    (s.offset.x, s.offset.y), zero, zero, zero, [], [])
+        elif isinstance(s, pymunk.Segment):
+            a, b = (s.a.x, s.a.y), (s.b.x, s.b.y)
+            spec = (SEGMENT, hashid, body_address, _address(s._shape), s.sensor, s.radius,
+                    zero, a, b, segment_normal(a, b), [], [])
+        elif isinstance(s, pymunk.Poly):
+            wp = None
+            if not s.sensor:
+                wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
+                poly_index += 1
+            verts, planes = _polygon(level, name, index, s, wp)
+            spec = (POLY, hashid, body_address, _address(s._shape), s.sensor, 0.0, zero, zero, zero, zero,
+                    verts, planes)
+        else:  # pragma: no cover - build_world makes only these three
+            raise TypeError(f"{name}: unsupported shape {type(s).__name__}")
+        out.append((spec, body is None or positioned_object))
+        hashid += 1  # chipmunk-js numbers every shape it creates from 0 (sensors too)
+    return out
+
+
 def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
     """(spec, positioned) per shape (sensors too) in the original's creation order, which is its hash id.
 
@@ -146,34 +185,80 @@ def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
     otherwise at the origin, as the original adds the shapes of a compound, container, segment or the
     tool before it positions their body (see game.late_contacts); the first step re-indexes them."""
     out: list[tuple[Spec, bool]] = []
-    hashid = -1
-    static = world.space.static_body
-    zero = (0.0, 0.0)
     for name, shapes in world.shapes.items():
-        polys = _original_polygons(level, world, name)
-        poly_index = 0
-        for index, s in enumerate(shapes):
-            hashid += 1  # chipmunk-js numbers every shape it creates from 0 (sensors too)
-            body = None if s.body is None or s.body is static else s.body
-            body_address = None if body is None else _address(body._body)
-            spec: Spec
-            if isinstance(s, pymunk.Circle):
-                spec = (CIRCLE, hashid, body_address, _address(s._shape), s.sensor, s.radius,
-                        (s.offset.x, s.offset.y), zero, zero, zero, [], [])
-            elif isinstance(s, pymunk.Segment):
-                a, b = (s.a.x, s.a.y), (s.b.x, s.b.y)
-                spec = (SEGMENT, hashid, body_address, _address(s._shape), s.sensor, s.radius,
-                        zero, a, b, segment_normal(a, b), [], [])
-            elif isinstance(s, pymunk.Poly):
-                wp = None
-                if not s.sensor:
-                    wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
-                    poly_index += 1
-                verts, planes = _polygon(level, name, index, s, wp)
-                spec = (POLY, hashid, body_address, _address(s._shape), s.sensor, 0.0, zero, zero, zero, zero,
-                        verts, planes)
-            else:  # pragma: no cover - build_world makes only these three
-                raise TypeError(f"{name}: unsupported shape {type(s).__name__}")
-            positioned = body is None or isinstance(level.objects.get(name) if level else None, (Ball, Poly))
-            out.append((spec, positioned))
+        out += _specs_of(level, world, name, shapes, len(out))
     return out
+
+
+@dataclass(frozen=True)
+class _LevelShapes:
+    """A level's own shapes (all but the tool's) parsed once for the compiled engine."""
+
+    poses: tuple[Vec, ...]  # the positions of the level's dynamic bodies they were matched at
+    objects: _native.Shapes  # the level's objects' shapes (hash ids from 0)
+    forbidden: _native.Shapes  # the forbidden regions' (hash ids from 0; a run's tool comes before them)
+
+
+# level content hash -> its shapes; a level's objects come out of build_world the same every run
+_LEVEL_SHAPES: dict[str, _LevelShapes] = {}
+_MAX_LEVELS = 2_000
+
+
+def _addresses(world: World, names: Iterable[str]) -> list[int]:
+    """[body address or 0 (static), shape address, ...] of these objects' shapes, in order."""
+    static = world.space.static_body
+    out: list[int] = []
+    for name in names:
+        for s in world.shapes[name]:
+            body = s.body
+            out.append(0 if body is None or body is static else _address(body._body))
+            out.append(_address(s._shape))
+    return out
+
+
+def _level_poses(level: Level, world: World) -> tuple[Vec, ...]:
+    out = []
+    for name in level.objects:
+        body = world.bodies.get(name)
+        if body is not None:
+            p = lib.cpBodyGetPosition(body._body)
+            out.append((p.x, p.y))
+    return tuple(out)
+
+
+def _level_shapes(level: Level, world: World, poses: tuple[Vec, ...]) -> _LevelShapes:
+    objects: list[tuple[Spec, bool]] = []
+    for name in level.objects:
+        objects += _specs_of(level, world, name, world.shapes[name], len(objects))
+    forbidden: list[tuple[Spec, bool]] = []
+    for name in level.forbidden:
+        forbidden += _specs_of(level, world, name, world.shapes[name], len(forbidden))
+    return _LevelShapes(poses, _native.Shapes(objects), _native.Shapes(forbidden))
+
+
+def add_shapes(engine: _native.Engine, level: Level | None, world: World, perturbed: bool = False) -> None:
+    """Give ``engine`` every shape of ``world`` as ``shape_specs`` describes it, in the same order.
+
+    The level's own shapes are the same in every run of the level (only their addresses differ), so they
+    are parsed once per level and copied; the tool's are made afresh. ``perturbed``: position noise has
+    moved the level's bodies since build_world, so their polygons are matched afresh (and not cached)."""
+    if level is None:
+        for spec, positioned in shape_specs(level, world):
+            engine.add(spec, positioned)
+        return
+    poses = _level_poses(level, world)
+    cached = _LEVEL_SHAPES.get(level.content_hash)
+    if cached is None or cached.poses != poses:
+        cached = _level_shapes(level, world, poses)
+        if not perturbed:
+            if len(_LEVEL_SHAPES) >= _MAX_LEVELS:
+                _LEVEL_SHAPES.clear()
+            _LEVEL_SHAPES[level.content_hash] = cached
+    engine.add_shapes(cached.objects, _addresses(world, level.objects), 0)
+    first = len(cached.objects)
+    tool = world.shapes.get(TOOL_NAME)
+    if tool is not None:
+        for spec, positioned in _specs_of(level, world, TOOL_NAME, tool, first):
+            engine.add(spec, positioned)
+        first += len(tool)
+    engine.add_shapes(cached.forbidden, _addresses(world, level.forbidden), first)

@@ -3,6 +3,7 @@ Chipmunk 7."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -10,8 +11,8 @@ import pymunk
 import pytest
 from pymunk._chipmunk import ffi
 
-from game import NoiseParams, Placement, parse_level, simulate
-from game.original_contacts import OriginalContacts, _native
+from game import NoiseParams, Placement, load_level, no_action_distance, parse_level, simulate
+from game.original_contacts import OriginalContacts, _native, run, shapes
 from game.original_contacts.shapes import CIRCLE, POLY, SEGMENT, clockwise_polygon, segment_normal
 from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE
 from game.world import World
@@ -174,3 +175,36 @@ def test_a_sleeping_body_on_four_contacts_can_be_woken() -> None:
                           env={"PYTHONPATH": str(root), "PATH": ""}, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["True", "9.95"]  # woken, and still resting on the pedestal
+
+
+def _poses(result: Any) -> Any:
+    return (result.outcome, result.success_time, result.trajectory.times, result.trajectory.poses)
+
+
+@pytest.mark.parametrize("name", ["Shafts_A", "Unbox", "Chaining"])  # forbidden regions, a container, both
+def test_a_levels_cached_shapes_run_as_the_shapes_made_afresh(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The level's shapes are parsed for the engine once per level and copied into every run
+    (game.original_contacts.shapes.add_shapes): bit for bit what adding every shape's spec gives,
+    and a run with position noise (whose polygons are matched afresh) leaves the cache alone."""
+    level = load_level(Path(__file__).resolve().parents[2] / "levels" / f"{name}.json")
+    tool = next(iter(level.tools))
+    noise = NoiseParams(collision_direction=0.2, collision_elasticity=0.2)
+
+    def runs() -> list[Any]:
+        return [_poses(simulate(level, Placement(tool, x, 560), noise=noise, rng=np.random.default_rng(7),
+                                check_legality=False)) for x in (100, 300, 500)]
+
+    no_action_distance(level)  # (its noiseless run would fill the cache)
+    monkeypatch.setattr(shapes, "_LEVEL_SHAPES", {})
+    simulate(level, Placement(tool, 300, 560), noise=NoiseParams(position=5.0), rng=np.random.default_rng(1),
+             check_legality=False)
+    assert shapes._LEVEL_SHAPES == {}
+    cached = runs()
+    assert list(shapes._LEVEL_SHAPES) == [level.content_hash]
+
+    def every_spec(engine: _native.Engine, level: Any, world: World, perturbed: bool = False) -> None:
+        for spec, positioned in shapes.shape_specs(level, world):
+            engine.add(spec, positioned)
+
+    monkeypatch.setattr(run, "add_shapes", every_spec)
+    assert runs() == cached

@@ -45,11 +45,13 @@ struct cpArbiter {
 typedef cpVect (*cpBodyGetPositionFn)(void *body);
 typedef double (*cpBodyGetAngleFn)(void *body);
 typedef void *(*cpSpaceGetUserDataFn)(void *space);
+typedef void (*cpPolyShapeSetRadiusFn)(void *shape, double radius);
 
 /* bound once, from pymunk's library (module.c) */
 extern cpBodyGetPositionFn vt_body_position;
 extern cpBodyGetAngleFn vt_body_angle;
 extern cpSpaceGetUserDataFn vt_space_user_data;
+extern cpPolyShapeSetRadiusFn vt_poly_set_radius;
 extern int vt_state_first_collision, vt_state_normal;
 
 #endif

@@ -23,6 +23,38 @@ int vt_contacts_push(Contacts *out, double x, double y, double nx, double ny, do
     return 0;
 }
 
+Geom *vt_geom_copy(const Geom *g)
+{
+    /* a geom as its prototype left it, with arrays of its own (NULL when out of memory) */
+    Geom *copy = malloc(sizeof(Geom));
+    if (!copy) return NULL;
+    *copy = *g;
+    copy->verts = copy->tverts = NULL;
+    copy->planes = copy->tplanes = NULL;
+    if (g->kind == VT_POLY) {
+        size_t nv = (size_t)g->nverts;
+        copy->verts = malloc(nv * sizeof(Vec));
+        copy->tverts = malloc(nv * sizeof(Vec));
+        copy->planes = malloc(nv * sizeof(Plane));
+        copy->tplanes = malloc(nv * sizeof(Plane));
+        if (!copy->verts || !copy->tverts || !copy->planes || !copy->tplanes) {
+            vt_geom_free(copy);
+            return NULL;
+        }
+        memcpy(copy->verts, g->verts, nv * sizeof(Vec));
+        memcpy(copy->tverts, g->tverts, nv * sizeof(Vec));
+        memcpy(copy->planes, g->planes, nv * sizeof(Plane));
+        memcpy(copy->tplanes, g->tplanes, nv * sizeof(Plane));
+    }
+    return copy;
+}
+
+void vt_geom_free(Geom *g)
+{
+    if (!g) return;
+    free(g->verts); free(g->tverts); free(g->planes); free(g->tplanes); free(g);
+}
+
 uint64_t vt_hash_pair(long a, long b)
 {
     /* chipmunk-js's order-free "a b" key; never 0 (0 is the circles' contact hash) */

@@ -82,7 +82,7 @@ static void map_free(Map *m) { free(m->keys); free(m->values); m->keys = NULL; m
 
 /* --- the run ------------------------------------------------------------------------------- */
 
-Engine *vt_engine_new(double dt, double slop, double bias_coef, long persistence)
+Engine *vt_engine_new(double dt, double slop, double bias_coef, long persistence, double margin)
 {
     Engine *e = calloc(1, sizeof(Engine));
     if (!e) return NULL;
@@ -92,6 +92,7 @@ Engine *vt_engine_new(double dt, double slop, double bias_coef, long persistence
     e->slop = slop;
     e->bias_coef = bias_coef;
     e->persistence = persistence;
+    e->margin = margin;
     e->prepared = -1;
     return e;
 }
@@ -99,10 +100,7 @@ Engine *vt_engine_new(double dt, double slop, double bias_coef, long persistence
 void vt_engine_free(Engine *e)
 {
     if (!e) return;
-    for (int i = 0; i < e->ngeoms; i++) {
-        Geom *g = e->geoms[i];
-        free(g->verts); free(g->tverts); free(g->planes); free(g->tplanes); free(g);
-    }
+    for (int i = 0; i < e->ngeoms; i++) vt_geom_free(e->geoms[i]);
     for (int i = 0; i < e->nrecords; i++) {
         Record *r = e->records[i];
         free(r->arr); free(r->hashes); free(r->biases); free(r);
@@ -128,6 +126,10 @@ int vt_engine_add_geom(Engine *e, Geom *g, int positioned)
         if (positioned) vt_geom_update(g, 0, NULL);
         else vt_geom_cache(g, 0.0, 0.0, 0.0);  /* indexed at the origin; the first step re-caches it */
         if (!g->sensor && map_put(e, &e->shapes, (uint64_t)(uintptr_t)g->shape, e->ngeoms - 1)) return -1;
+        /* Chipmunk 7 looks at a pair only if its shapes' boxes overlap: pairs exactly touching in the original
+         * can be a rounding error apart here, so every solid polygon gets a hair of radius (its box and mass
+         * stay as they are: Chipmunk only sets the radius) */
+        if (g->kind == VT_POLY && !g->sensor && e->margin > 0.0) vt_poly_set_radius(g->shape, e->margin);
     }
     if (vt_tree_insert(g->body == NULL ? &e->static_tree : &e->tree, g)) {
         vt_engine_fail(e, "out of memory in the bounding-box tree");

@@ -37,6 +37,7 @@ typedef struct Engine {
     Map shapes;              /* cpShape address -> index in geoms (solid shapes only) */
     double dt, slop, bias_coef;
     long persistence;
+    double margin;           /* the radius Chipmunk 7 gives every solid polygon (0: left alone) */
     long step, prepared;
     FrameEntry *frame;
     int nframe, cap_frame;
@@ -70,7 +71,7 @@ typedef struct Engine {
     char error[200];         /* set once; the run must then fail */
 } Engine;
 
-Engine *vt_engine_new(double dt, double slop, double bias_coef, long persistence);
+Engine *vt_engine_new(double dt, double slop, double bias_coef, long persistence, double margin);
 void vt_engine_free(Engine *e);
 int vt_engine_add_geom(Engine *e, Geom *g, int positioned);
 void vt_engine_fail(Engine *e, const char *message);

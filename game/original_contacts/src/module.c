@@ -7,6 +7,7 @@
 cpBodyGetPositionFn vt_body_position = NULL;
 cpBodyGetAngleFn vt_body_angle = NULL;
 cpSpaceGetUserDataFn vt_space_user_data = NULL;
+cpPolyShapeSetRadiusFn vt_poly_set_radius = NULL;
 typedef void (*cpSpaceStepFn)(void *space, double dt);
 static cpSpaceStepFn vt_space_step = NULL;
 int vt_state_first_collision = -1, vt_state_normal = -1;
@@ -73,13 +74,13 @@ static Geom *geom_from(PyObject *args)
     }
     return g;
 fail:
-    free(g->verts); free(g->tverts); free(g->planes); free(g->tplanes); free(g);
+    vt_geom_free(g);
     return NULL;
 }
 
 static int ensure_bound(void)
 {
-    if (vt_body_position && vt_body_angle && vt_space_user_data) return 0;
+    if (vt_body_position && vt_body_angle && vt_space_user_data && vt_poly_set_radius) return 0;
     PyErr_SetString(PyExc_RuntimeError, "game.original_contacts._native.bind() was not called");
     return -1;
 }
@@ -90,16 +91,82 @@ static PyObject *engine_error(Engine *e)
     return PyUnicode_FromString(e->error);
 }
 
+/* --- Shapes: a level's shapes parsed once, added to every run's engine ---------------------- */
+
+typedef struct { PyObject_HEAD Geom **geoms; char *positioned; int n; } ShapesObject;
+
+static void Shapes_clear(ShapesObject *self)
+{
+    for (int i = 0; i < self->n; i++) vt_geom_free(self->geoms[i]);
+    free(self->geoms);
+    free(self->positioned);
+    self->geoms = NULL;
+    self->positioned = NULL;
+    self->n = 0;
+}
+
+static int Shapes_init(ShapesObject *self, PyObject *args, PyObject *kwds)
+{
+    static char *names[] = {"specs", NULL};
+    PyObject *specs;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O", names, &specs)) return -1;
+    PyObject *items = PySequence_Fast(specs, "Shapes(specs) needs a sequence of (spec, positioned)");
+    if (!items) return -1;
+    Shapes_clear(self);
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(items);
+    self->geoms = calloc((size_t)(n ? n : 1), sizeof(Geom *));
+    self->positioned = calloc((size_t)(n ? n : 1), 1);
+    if (!self->geoms || !self->positioned) { Py_DECREF(items); PyErr_NoMemory(); return -1; }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *spec;
+        int positioned;
+        if (!PyArg_ParseTuple(PySequence_Fast_GET_ITEM(items, i), "O!p", &PyTuple_Type, &spec, &positioned)) break;
+        Geom *g = geom_from(spec);
+        if (!g) break;
+        self->geoms[self->n] = g;
+        self->positioned[self->n++] = (char)positioned;
+    }
+    Py_DECREF(items);
+    return PyErr_Occurred() ? -1 : 0;
+}
+
+static void Shapes_dealloc(ShapesObject *self)
+{
+    Shapes_clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static Py_ssize_t Shapes_len(ShapesObject *self)
+{
+    return self->n;
+}
+
+static PySequenceMethods Shapes_sequence = {.sq_length = (lenfunc)Shapes_len};
+
+static PyTypeObject ShapesType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "game.original_contacts._native.Shapes",
+    .tp_basicsize = sizeof(ShapesObject),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "Shapes(specs): shapes as Engine.add takes them, [(spec, positioned)], parsed once; "
+              "Engine.add_shapes gives a run's engine copies of them with that run's addresses.",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Shapes_init,
+    .tp_dealloc = (destructor)Shapes_dealloc,
+    .tp_as_sequence = &Shapes_sequence,
+};
+
 /* --- Engine ------------------------------------------------------------------------------ */
 
 static int Engine_init(EngineObject *self, PyObject *args, PyObject *kwds)
 {
-    static char *names[] = {"dt", "slop", "bias_coef", "persistence", NULL};
-    double dt, slop, bias_coef;
+    static char *names[] = {"dt", "slop", "bias_coef", "persistence", "margin", NULL};
+    double dt, slop, bias_coef, margin = 0.0;
     long persistence;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "dddl", names, &dt, &slop, &bias_coef, &persistence)) return -1;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "dddl|d", names, &dt, &slop, &bias_coef, &persistence, &margin))
+        return -1;
     if (self->engine) { PyErr_SetString(PyExc_RuntimeError, "Engine initialised twice"); return -1; }
-    self->engine = vt_engine_new(dt, slop, bias_coef, persistence);
+    self->engine = vt_engine_new(dt, slop, bias_coef, persistence, margin);
     if (!self->engine) { PyErr_NoMemory(); return -1; }
     return 0;
 }
@@ -122,6 +189,46 @@ static PyObject *Engine_add(EngineObject *self, PyObject *args)
         PyErr_Format(PyExc_MemoryError, "%s", self->engine->error);
         return NULL;
     }
+    Py_RETURN_NONE;
+}
+
+static PyObject *Engine_add_shapes(EngineObject *self, PyObject *args)
+{
+    ShapesObject *shapes;
+    PyObject *addresses;
+    long first;
+    if (!PyArg_ParseTuple(args, "O!Ol", &ShapesType, &shapes, &addresses, &first)) return NULL;
+    if (ensure_bound()) return NULL;
+    PyObject *items = PySequence_Fast(addresses, "add_shapes needs a sequence of addresses");
+    if (!items) return NULL;
+    if (PySequence_Fast_GET_SIZE(items) != 2 * (Py_ssize_t)shapes->n) {
+        PyErr_Format(PyExc_ValueError, "add_shapes: %d shapes need %d addresses (body or 0, shape), got %zd",
+                     shapes->n, 2 * shapes->n, PySequence_Fast_GET_SIZE(items));
+        Py_DECREF(items);
+        return NULL;
+    }
+    PyObject **address = PySequence_Fast_ITEMS(items);
+    for (int i = 0; i < shapes->n; i++) {
+        const Geom *proto = shapes->geoms[i];
+        void *body = PyLong_AsVoidPtr(address[2 * i]), *shape = PyLong_AsVoidPtr(address[2 * i + 1]);
+        if (PyErr_Occurred()) break;
+        if ((body == NULL) != (proto->body == NULL) || !shape) {
+            PyErr_Format(PyExc_ValueError, "add_shapes: shape %d needs %s body and a shape address", i,
+                         proto->body == NULL ? "no (0)" : "a");
+            break;
+        }
+        Geom *g = vt_geom_copy(proto);
+        if (!g) { PyErr_NoMemory(); break; }
+        g->body = body;
+        g->shape = shape;
+        g->hashid = proto->hashid + first;
+        if (vt_engine_add_geom(self->engine, g, shapes->positioned[i])) {
+            PyErr_Format(PyExc_MemoryError, "%s", self->engine->error);
+            break;
+        }
+    }
+    Py_DECREF(items);
+    if (PyErr_Occurred()) return NULL;
     Py_RETURN_NONE;
 }
 
@@ -263,6 +370,9 @@ static PyMethodDef Engine_methods[] = {
     {"add", (PyCFunction)Engine_add, METH_VARARGS,
      "add(spec, positioned): a shape (kind, hashid, body, shape, sensor, r, c, a, b, n, verts, planes), in the "
      "original's creation order; positioned: indexed at its body's pose, else at the origin"},
+    {"add_shapes", (PyCFunction)Engine_add_shapes, METH_VARARGS,
+     "add_shapes(shapes, addresses, first): copies of a Shapes' shapes, their hash ids counted from first, with "
+     "this run's addresses [body or 0 (static), shape, ...]; as add() of each spec in turn"},
     {"add_box", (PyCFunction)Engine_add_box, METH_VARARGS, "add_box(hashid, static, l, b, r, t): a bare box (tests)"},
     {"set_box", (PyCFunction)Engine_set_box, METH_VARARGS, "set_box(hashid, l, b, r, t): move a bare box (tests)"},
     {"tree_query", (PyCFunction)Engine_tree_query, METH_NOARGS,
@@ -303,14 +413,18 @@ static PyTypeObject EngineType = {
 static PyObject *bind(PyObject *self, PyObject *args)
 {
     (void)self;
-    PyObject *pos, *angle, *user_data, *step;
+    PyObject *pos, *angle, *user_data, *step, *radius;
     int first, normal;
-    if (!PyArg_ParseTuple(args, "OOOOii", &pos, &angle, &user_data, &step, &first, &normal)) return NULL;
+    if (!PyArg_ParseTuple(args, "OOOOOii", &pos, &angle, &user_data, &step, &radius, &first, &normal)) return NULL;
     void *p = PyLong_AsVoidPtr(pos), *a = PyLong_AsVoidPtr(angle), *u = PyLong_AsVoidPtr(user_data);
-    void *st = PyLong_AsVoidPtr(step);
+    void *st = PyLong_AsVoidPtr(step), *r = PyLong_AsVoidPtr(radius);
     if (PyErr_Occurred()) return NULL;
-    if (!p || !a || !u || !st) { PyErr_SetString(PyExc_ValueError, "bind() needs four function addresses"); return NULL; }
+    if (!p || !a || !u || !st || !r) {
+        PyErr_SetString(PyExc_ValueError, "bind() needs five function addresses");
+        return NULL;
+    }
     vt_space_step = (cpSpaceStepFn)st;
+    vt_poly_set_radius = (cpPolyShapeSetRadiusFn)r;
     vt_body_position = (cpBodyGetPositionFn)p;
     vt_body_angle = (cpBodyGetAngleFn)a;
     vt_space_user_data = (cpSpaceGetUserDataFn)u;
@@ -382,8 +496,7 @@ static PyObject *collide(PyObject *self, PyObject *args)
     }
     free(contacts.items);
     Geom *gs[2] = {a, b};
-    for (int i = 0; i < 2; i++)
-        if (gs[i]) { free(gs[i]->verts); free(gs[i]->tverts); free(gs[i]->planes); free(gs[i]->tplanes); free(gs[i]); }
+    for (int i = 0; i < 2; i++) vt_geom_free(gs[i]);
     return out;
 }
 
@@ -406,8 +519,8 @@ static PyObject *step_space(PyObject *self, PyObject *args)
 
 static PyMethodDef module_methods[] = {
     {"bind", bind, METH_VARARGS,
-     "bind(cpBodyGetPosition, cpBodyGetAngle, cpSpaceGetUserData, cpSpaceStep, FIRST_COLLISION, NORMAL): pymunk's "
-     "functions and two of its enum values"},
+     "bind(cpBodyGetPosition, cpBodyGetAngle, cpSpaceGetUserData, cpSpaceStep, cpPolyShapeSetRadius, "
+     "FIRST_COLLISION, NORMAL): pymunk's functions and two of its enum values"},
     {"step_space", step_space, METH_VARARGS, "step_space(space address, dt, n): n Chipmunk steps of dt"},
     {"layout", layout, METH_NOARGS, "[(struct, size, {field: offset})] of the Chipmunk structs this module touches"},
     {"collide", collide, METH_VARARGS, "collide(spec_a, spec_b): chipmunk-js's contacts of two shapes as given"},
@@ -422,11 +535,13 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__native(void)
 {
-    if (PyType_Ready(&EngineType) < 0) return NULL;
+    if (PyType_Ready(&EngineType) < 0 || PyType_Ready(&ShapesType) < 0) return NULL;
     PyObject *m = PyModule_Create(&module);
     if (!m) return NULL;
     Py_INCREF(&EngineType);
+    Py_INCREF(&ShapesType);
     if (PyModule_AddObject(m, "Engine", (PyObject *)&EngineType) < 0
+        || PyModule_AddObject(m, "Shapes", (PyObject *)&ShapesType) < 0
         || PyModule_AddObject(m, "COLLISION_PRE_SOLVE", PyLong_FromVoidPtr((void *)vt_collision_pre_solve)) < 0
         || PyModule_AddObject(m, "HOOK_PRE_SOLVE", PyLong_FromVoidPtr((void *)vt_hook_pre_solve)) < 0
         || PyModule_AddObject(m, "HOOK_POST_SOLVE", PyLong_FromVoidPtr((void *)vt_hook_post_solve)) < 0) {

@@ -51,6 +51,8 @@ int vt_contacts_push(Contacts *out, double x, double y, double nx, double ny, do
 typedef struct { void *body; long stamp; double px, py, angle, rx, ry; int turned; } Pose;
 
 /* geometry (collide.c) */
+Geom *vt_geom_copy(const Geom *g);
+void vt_geom_free(Geom *g);
 void vt_geom_cache(Geom *g, double px, double py, double angle);
 void vt_geom_cache_turned(Geom *g, double px, double py, double rx, double ry);
 void vt_geom_update(Geom *g, long stamp, Pose *last);
