@@ -63,7 +63,10 @@ class RunState:
             perturbed = noise.position > 0 and rng is not None
             self._narrow = OriginalContacts(world, level, substep, perturbed=perturbed)
             self._narrow.install([(SOLID, SOLID), (PLACED, SOLID)])
-        if self.late:
+            if self.late:  # kept by the compiled pre-solve, which calls Python only when a held pair begins
+                begins = guard(self._held_begins) if self.touch or self.rng is not None else None
+                self._narrow.hold_late({world.bodies[n]: shapes for n, shapes in self.late.items()}, begins)
+        elif self.late:
             space.on_collision(SOLID, SOLID, pre_solve=guard(self._late_pre_solve))
 
     def _guarded(self, callback: Callback) -> Callback:
@@ -112,20 +115,27 @@ class RunState:
 
     def _solid_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
-        if (a, b) in self._held or (b, a) in self._held:
+        if self._narrow is not None:
+            if self._narrow.release_held(a, b):
+                return  # never began as far as the original is concerned
+        elif (a, b) in self._held or (b, a) in self._held:
             self._held.discard((a, b))
             self._held.discard((b, a))
-            return  # never began as far as the original is concerned
+            return
         if a in self.world.owner and b in self.world.owner:
             self.tracker.left(self.world.owner[a], self.world.owner[b], self.centre_inside)
 
     # --- the original's late contacts (game.late_contacts) --------------------------------
+    # With the original's narrow phase the compiled pre-solve keeps them (OriginalContacts.hold_late);
+    # with Chipmunk 7's contacts, the Python pre-solve below.
     def _unmoved(self, name: str) -> bool:
         body = self.world.bodies[name]
         p0, a0 = self._start[name]
         return body.position == p0 and body.angle == a0
 
     def _is_late(self, arb: pymunk.Arbiter) -> bool:
+        if self._narrow is not None:
+            return self._narrow.is_late(arb)
         a, b = arb.shapes
         for dyn, other in ((a, b), (b, a)):
             name = self.world.owner.get(dyn)
@@ -143,19 +153,22 @@ class RunState:
             self._held.discard((a, b))
             arb.process_collision = True
             self._contact_begins(arb)
-        if self._narrow is not None:
-            self._narrow(arb, space, data)
+
+    def _held_begins(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self._contact_begins(arb)
 
     def settle_late_contacts(self) -> None:
-        """Forget bodies that have moved; drop the pre-solve callback once none is left."""
+        """After a frame: forget bodies that have moved; drop the pre-solve callback once none is left."""
         if not self.late:
+            return
+        if self._narrow is not None:
+            if not self._narrow.settle_late():
+                self.late = {}
             return
         for name in [n for n in self.late if not self._unmoved(n)]:
             del self.late[name]
         if not self.late and not self._held:
             self.world.space.on_collision(SOLID, SOLID, pre_solve=pymunk.empty_callback)
-            if self._narrow is not None:
-                self._narrow.install([(SOLID, SOLID)])
 
 
 def set_normal(arb: pymunk.Arbiter, normal: pymunk.Vec2d) -> None:

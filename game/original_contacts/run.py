@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import pymunk
@@ -19,12 +20,16 @@ SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 150.0, 31  # cell size (world units) and
 DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the engine
 
 
+def _address(cdata: Any) -> int:
+    return int(ffi.cast("uintptr_t", cdata))
+
+
 class OriginalContacts:
     """chipmunk-js's arbiters for one world's space (see the package docstring).
 
     ``install(handler_types)`` points the collision handlers of those type pairs at the compiled
-    pre-solve; ``__call__`` is the same pre-solve for a Python callback that decides first (the late
-    contacts at the start). ``check()`` raises ``SimulationError`` once the engine has failed."""
+    pre-solve, which also keeps the original's late contacts (``hold_late``); ``__call__`` is the same
+    pre-solve for a Python callback. ``check()`` raises ``SimulationError`` once the engine has failed."""
 
     def __init__(self, world: World, level: Level | None = None, substep: float = 0.01, perturbed: bool = False):
         space = world.space
@@ -59,6 +64,32 @@ class OriginalContacts:
 
     def __call__(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         self.engine.pre_solve(int(ffi.cast("uintptr_t", arb._arbiter)))
+
+    def hold_late(self, late: dict[pymunk.Body, set[pymunk.Shape]],
+                  begins: Callable[[pymunk.Arbiter, pymunk.Space, Any], None] | None = None) -> None:
+        """The original's late contacts (game.late_contacts), kept by the compiled pre-solve: while a body has
+        not moved from its pose now, its pairs with those static shapes are ignored and held; a held pair
+        begins (``begins(arbiter, space, None)``, as a pymunk callback) when the pre-solve first lets it through."""
+        for body, statics in late.items():
+            self.engine.add_late(_address(body._body), [_address(s._shape) for s in statics])
+        if begins is not None:
+            space = self.space
+
+            def held_begins(address: int) -> None:
+                begins(pymunk.Arbiter(ffi.cast("cpArbiter *", address), space), space, None)
+            self.engine.late_begins = held_begins
+
+    def is_late(self, arb: pymunk.Arbiter) -> bool:
+        """Whether this arbiter's pair is a late contact now."""
+        return self.engine.is_late(_address(arb._arbiter))
+
+    def release_held(self, a: pymunk.Shape, b: pymunk.Shape) -> bool:
+        """Forget a held pair that separates without having begun; whether it was held."""
+        return self.engine.release_held(_address(a._shape), _address(b._shape))
+
+    def settle_late(self) -> int:
+        """After a frame: forget the late bodies that have moved; how many are still late."""
+        return self.engine.settle_late()
 
     def rotate_next(self, arb: pymunk.Arbiter, angle: float) -> None:
         """Rotate the normal of this arbiter's contacts by ``angle`` this step (collision noise)."""

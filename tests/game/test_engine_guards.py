@@ -3,11 +3,14 @@ checked against (game.original_contacts.layout)."""
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 import pymunk
 import pytest
 
 import game.original_contacts.run as original_run
-from game import Placement, parse_level, simulate
+from game import NoiseParams, Placement, parse_level, simulate
 from game.errors import SimulationError
 from game.goals import SpecificInGoalTracker
 from game.original_contacts import _native
@@ -62,3 +65,27 @@ def test_an_error_inside_the_compiled_contacts_fails_the_run(monkeypatch: pytest
     monkeypatch.setattr(original_run.OriginalContacts, "__init__", failing)
     with pytest.raises(SimulationError, match="the original contacts failed: the contact buffer overflowed"):
         simulate(level, KNOCK, settings=ORIGINAL_ENGINE)
+
+
+def test_an_error_in_a_late_contacts_begin_inside_the_compiled_pre_solve_fails_the_run(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled pre-solve calls Python when a late contact (game.late_contacts) begins; an error there
+    (beyond the run's own guard) fails the run with it."""
+    data = table_level()
+    data["objects"]["Ball"]["position"] = [230, 215]  # on the table: a late contact, which begins after one step
+    level = parse_level(data)
+    noise = NoiseParams(collision_direction=0.1)
+    assert simulate(level, KNOCK, noise=noise, rng=np.random.default_rng(0)).legal
+    held = original_run.OriginalContacts.hold_late
+
+    def broken(self: original_run.OriginalContacts, *args: Any, **kwargs: Any) -> None:
+        held(self, *args, **kwargs)
+        assert self.engine.late_begins is not None
+
+        def begins(address: int) -> None:
+            raise ZeroDivisionError("in the begin callback")
+        self.engine.late_begins = begins
+
+    monkeypatch.setattr(original_run.OriginalContacts, "hold_late", broken)
+    with pytest.raises(SimulationError, match=r"the late contacts' begin callback raised ZeroDivisionError"):
+        simulate(level, KNOCK, noise=noise, rng=np.random.default_rng(0))

@@ -111,6 +111,8 @@ void vt_engine_free(Engine *e)
     free(e->geoms); free(e->frame); free(e->pool.items); free(e->last_frame); free(e->last_pool.items);
     free(e->records); free(e->kept); free(e->pending);
     free(e->solved); free(e->restore); free(e->rotations); free(e->old); free(e->snaps); free(e->target);
+    for (int i = 0; i < e->nlate; i++) free(e->late[i].statics);
+    free(e->late); free(e->held);
     free(e->raw);
     free(e);
 }
@@ -263,9 +265,113 @@ static int take_rotation(Engine *e, struct cpArbiter *arb, double *angle)
     return 0;
 }
 
+/* --- the original's late contacts (game/late_contacts.py) ------------------------------------ */
+
+int vt_engine_add_late(Engine *e, void *body, void **statics, int nstatics)
+{
+    /* the body's pose now is its start: it is late for these shapes while it keeps it bit for bit */
+    if (GROW(e, e->late, e->nlate, e->cap_late, LateBody)) return -1;
+    void **copy = malloc((size_t)(nstatics ? nstatics : 1) * sizeof(void *));
+    if (!copy) { vt_engine_fail(e, "out of memory"); return -1; }
+    memcpy(copy, statics, (size_t)nstatics * sizeof(void *));
+    LateBody *l = &e->late[e->nlate++];
+    l->body = body;
+    l->p0 = vt_body_position(body);
+    l->a0 = vt_body_angle(body);
+    l->statics = copy;
+    l->nstatics = nstatics;
+    return 0;
+}
+
+static int unmoved(const LateBody *l)
+{
+    cpVect p = vt_body_position(l->body);
+    return p.x == l->p0.x && p.y == l->p0.y && vt_body_angle(l->body) == l->a0;
+}
+
+static int late_for(const Engine *e, void *body, void *other)
+{
+    for (int i = 0; i < e->nlate; i++) {
+        const LateBody *l = &e->late[i];
+        if (l->body != body) continue;
+        for (int j = 0; j < l->nstatics; j++)
+            if (l->statics[j] == other) return unmoved(l);
+        return 0;
+    }
+    return 0;
+}
+
+int vt_engine_is_late(Engine *e, const struct cpArbiter *arb)
+{
+    return late_for(e, arb->body_a, arb->b) || late_for(e, arb->body_b, arb->a);
+}
+
+static int find_held(const Engine *e, void *a, void *b)
+{
+    for (int i = 0; i < e->nheld; i++)
+        if (e->held[i].a == a && e->held[i].b == b) return i;
+    return -1;
+}
+
+static void drop_held(Engine *e, int i)
+{
+    memmove(&e->held[i], &e->held[i + 1], (size_t)(e->nheld - i - 1) * sizeof(ShapePair));
+    e->nheld--;
+}
+
+int vt_engine_release_held(Engine *e, void *a, void *b)
+{
+    /* a pair that separates without having begun: forget it (in either order) */
+    int i = find_held(e, a, b), j = find_held(e, b, a);
+    if (i < 0 && j < 0) return 0;
+    if (i >= 0) drop_held(e, i);
+    j = find_held(e, b, a);
+    if (j >= 0) drop_held(e, j);
+    return 1;
+}
+
+int vt_engine_settle_late(Engine *e)
+{
+    /* after a frame: a body that has moved is never late again; returns the bodies still late */
+    int kept = 0;
+    for (int i = 0; i < e->nlate; i++) {
+        if (unmoved(&e->late[i])) e->late[kept++] = e->late[i];
+        else free(e->late[i].statics);
+    }
+    e->nlate = kept;
+    return kept;
+}
+
+/* whether the original ignores this arbiter this step as a late contact; a held pair that is no longer late
+ * begins here */
+static int held_late(Engine *e, struct cpArbiter *arb)
+{
+    void *a = arb->swapped ? arb->b : arb->a, *b = arb->swapped ? arb->a : arb->b;  /* pymunk's order */
+    if (vt_engine_is_late(e, arb)) {
+        arb->processCollision = 0;
+        if (find_held(e, a, b) < 0) {
+            if (GROW(e, e->held, e->nheld, e->cap_held, ShapePair)) return 1;
+            e->held[e->nheld].a = a;
+            e->held[e->nheld++].b = b;
+        }
+        return 1;
+    }
+    int i = find_held(e, a, b);
+    if (i >= 0) {
+        drop_held(e, i);
+        arb->processCollision = 1;
+        if (e->late_begins) e->late_begins(e->late_begins_ctx, arb);
+    }
+    return 0;
+}
+
+/* --- the pre-solve ------------------------------------------------------------------------------ */
+
 void vt_engine_pre_solve(Engine *e, struct cpArbiter *arb)
 {
     if (e->error[0]) return;
+    if ((e->nlate || e->nheld) && held_late(e, arb)) return;
+    if (e->error[0]) return;  /* (the begin callback failed) */
     int ia = map_get(&e->shapes, (uint64_t)(uintptr_t)arb->a), ib = map_get(&e->shapes, (uint64_t)(uintptr_t)arb->b);
     if (ia < 0 || ib < 0) return;
     Geom *ga = e->geoms[ia], *gb = e->geoms[ib];

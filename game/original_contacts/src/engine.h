@@ -29,6 +29,10 @@ typedef struct {
 typedef struct { struct cpArbiter *arb; Snapshot snap; } Restore;
 typedef struct { struct cpArbiter *arb; double angle; } Rotation;
 typedef struct { uint64_t hash; double jn, jt; } OldImpulse;
+/* a body that starts at rest and does not touch these static shapes until it first moves (game/late_contacts.py) */
+typedef struct { void *body; cpVect p0; double a0; void **statics; int nstatics; } LateBody;
+typedef struct { void *a, *b; } ShapePair;
+typedef void (*LateBeginFunc)(void *ctx, struct cpArbiter *arb);
 
 typedef struct Engine {
     Geom **geoms;
@@ -65,6 +69,12 @@ typedef struct Engine {
     Snapshot *snaps;
     int *target;
     int cap_perm;
+    LateBody *late;          /* the original's late contacts: ignored while their body has not moved */
+    int nlate, cap_late;
+    ShapePair *held;         /* pairs ignored so far, in pymunk's shape order: they begin when first solved */
+    int nheld, cap_held;
+    LateBeginFunc late_begins;  /* called when a held pair begins (goal contacts, collision noise) */
+    void *late_begins_ctx;
     int record_raw;          /* tests: keep the raw pairs the tree reports */
     long *raw;
     int nraw, cap_raw;
@@ -79,6 +89,10 @@ void vt_engine_prepare(Engine *e);
 void vt_engine_pre_solve(Engine *e, struct cpArbiter *arb);
 int vt_engine_rotate_next(Engine *e, struct cpArbiter *arb, double angle);
 int vt_engine_tree_query(Engine *e);
+int vt_engine_add_late(Engine *e, void *body, void **statics, int nstatics);
+int vt_engine_is_late(Engine *e, const struct cpArbiter *arb);
+int vt_engine_release_held(Engine *e, void *a, void *b);
+int vt_engine_settle_late(Engine *e);
 
 /* installed into Chipmunk by address (module.c); each finds its engine in the space's user data */
 void vt_collision_pre_solve(struct cpArbiter *arb, void *space, void *data);

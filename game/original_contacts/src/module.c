@@ -12,7 +12,7 @@ typedef void (*cpSpaceStepFn)(void *space, double dt);
 static cpSpaceStepFn vt_space_step = NULL;
 int vt_state_first_collision = -1, vt_state_normal = -1;
 
-typedef struct { PyObject_HEAD Engine *engine; } EngineObject;
+typedef struct { PyObject_HEAD Engine *engine; PyObject *late_begins; } EngineObject;
 
 static int read_vec(PyObject *o, Vec *v)
 {
@@ -171,8 +171,23 @@ static int Engine_init(EngineObject *self, PyObject *args, PyObject *kwds)
     return 0;
 }
 
+static int Engine_traverse(EngineObject *self, visitproc visit, void *arg)
+{
+    Py_VISIT(self->late_begins);  /* (a run's callback refers back to the run, which holds this engine) */
+    return 0;
+}
+
+static int Engine_clear(EngineObject *self)
+{
+    if (self->engine) self->engine->late_begins = NULL;
+    Py_CLEAR(self->late_begins);
+    return 0;
+}
+
 static void Engine_dealloc(EngineObject *self)
 {
+    PyObject_GC_UnTrack(self);
+    Engine_clear(self);
     vt_engine_free(self->engine);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
@@ -329,6 +344,104 @@ static PyObject *Engine_pre_solve(EngineObject *self, PyObject *arg)
     Py_RETURN_NONE;
 }
 
+static void *arbiter_from(PyObject *arg)
+{
+    void *arb = PyLong_AsVoidPtr(arg);
+    if (!arb && !PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "NULL arbiter");
+    return arb;
+}
+
+static PyObject *Engine_add_late(EngineObject *self, PyObject *args)
+{
+    PyObject *body, *statics;
+    if (!PyArg_ParseTuple(args, "OO", &body, &statics)) return NULL;
+    if (ensure_bound()) return NULL;
+    void *b = PyLong_AsVoidPtr(body);
+    if (!b) { if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "NULL body"); return NULL; }
+    PyObject *items = PySequence_Fast(statics, "add_late needs a sequence of shape addresses");
+    if (!items) return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(items);
+    void **shapes = malloc((size_t)(n ? n : 1) * sizeof(void *));
+    if (!shapes) { Py_DECREF(items); return PyErr_NoMemory(); }
+    for (Py_ssize_t i = 0; i < n && !PyErr_Occurred(); i++) shapes[i] = PyLong_AsVoidPtr(PySequence_Fast_GET_ITEM(items, i));
+    Py_DECREF(items);
+    int failed = PyErr_Occurred() ? 1 : vt_engine_add_late(self->engine, b, shapes, (int)n);
+    free(shapes);
+    if (failed) {
+        if (!PyErr_Occurred()) PyErr_Format(PyExc_MemoryError, "%s", self->engine->error);
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *Engine_is_late(EngineObject *self, PyObject *arg)
+{
+    struct cpArbiter *arb = arbiter_from(arg);
+    if (!arb) return NULL;
+    if (ensure_bound()) return NULL;
+    return PyBool_FromLong(vt_engine_is_late(self->engine, arb));
+}
+
+static PyObject *Engine_release_held(EngineObject *self, PyObject *args)
+{
+    PyObject *a, *b;
+    if (!PyArg_ParseTuple(args, "OO", &a, &b)) return NULL;
+    void *sa = PyLong_AsVoidPtr(a), *sb = PyLong_AsVoidPtr(b);
+    if (PyErr_Occurred()) return NULL;
+    return PyBool_FromLong(vt_engine_release_held(self->engine, sa, sb));
+}
+
+static PyObject *Engine_settle_late(EngineObject *self, PyObject *unused)
+{
+    (void)unused;
+    if (ensure_bound()) return NULL;
+    return PyLong_FromLong(vt_engine_settle_late(self->engine));
+}
+
+/* a held pair begins: the run's Python callback (taken with the GIL, as the steps run without it) */
+static void late_begins(void *ctx, struct cpArbiter *arb)
+{
+    EngineObject *self = ctx;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    PyObject *result = PyObject_CallFunction(self->late_begins, "N", PyLong_FromVoidPtr(arb));
+    if (!result) {
+        PyObject *type, *value, *traceback;
+        PyErr_Fetch(&type, &value, &traceback);
+        PyObject *text = value ? PyObject_Repr(value) : NULL;
+        const char *message = text ? PyUnicode_AsUTF8(text) : NULL;
+        char error[200];
+        snprintf(error, sizeof error, "the late contacts' begin callback raised %s", message ? message : "an error");
+        vt_engine_fail(self->engine, error);
+        Py_XDECREF(text); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
+        PyErr_Clear();
+    }
+    Py_XDECREF(result);
+    PyGILState_Release(gil);
+}
+
+static PyObject *Engine_get_late_begins(EngineObject *self, void *closure)
+{
+    (void)closure;
+    PyObject *f = self->late_begins ? self->late_begins : Py_None;
+    Py_INCREF(f);
+    return f;
+}
+
+static int Engine_set_late_begins(EngineObject *self, PyObject *value, void *closure)
+{
+    (void)closure;
+    if (value != NULL && value != Py_None && !PyCallable_Check(value)) {
+        PyErr_SetString(PyExc_TypeError, "late_begins must be callable or None");
+        return -1;
+    }
+    PyObject *f = value == Py_None ? NULL : value;
+    Py_XINCREF(f);
+    Py_XSETREF(self->late_begins, f);
+    self->engine->late_begins = f ? late_begins : NULL;
+    self->engine->late_begins_ctx = self;
+    return 0;
+}
+
 static PyObject *Engine_rotate_next(EngineObject *self, PyObject *args)
 {
     PyObject *address;
@@ -384,6 +497,14 @@ static PyMethodDef Engine_methods[] = {
     {"pre_solve", (PyCFunction)Engine_pre_solve, METH_O, "pre_solve(arbiter address): the collision pre-solve"},
     {"rotate_next", (PyCFunction)Engine_rotate_next, METH_VARARGS,
      "rotate_next(arbiter address, angle): rotate that arbiter's normal this step (collision noise)"},
+    {"add_late", (PyCFunction)Engine_add_late, METH_VARARGS,
+     "add_late(body, [static shape]): the original does not touch these shapes with this body until it first moves "
+     "(its pose now is its start); while late, the pre-solve ignores such a pair and holds it"},
+    {"is_late", (PyCFunction)Engine_is_late, METH_O, "is_late(arbiter address): whether its pair is late now"},
+    {"release_held", (PyCFunction)Engine_release_held, METH_VARARGS,
+     "release_held(shape a, shape b): forget a held pair (either order) that separates; whether it was held"},
+    {"settle_late", (PyCFunction)Engine_settle_late, METH_NOARGS,
+     "after a frame: forget the late bodies that have moved; the number still late"},
     {"fail", (PyCFunction)Engine_fail, METH_O, "fail(message): mark the run as failed (its first error is kept)"},
     {NULL, NULL, 0, NULL},
 };
@@ -392,6 +513,8 @@ static PyGetSetDef Engine_getset[] = {
     {"address", (getter)Engine_get_address, NULL, "the engine's address (the space's user data)", NULL},
     {"error", (getter)Engine_get_error, NULL, "the first error of the run, or None", NULL},
     {"step", (getter)Engine_get_step, NULL, "steps completed", NULL},
+    {"late_begins", (getter)Engine_get_late_begins, (setter)Engine_set_late_begins,
+     "called with the arbiter's address when a held late pair begins (None: nothing to call)", NULL},
     {NULL, NULL, NULL, NULL, NULL},
 };
 
@@ -399,7 +522,9 @@ static PyTypeObject EngineType = {
     PyVarObject_HEAD_INIT(NULL, 0)
     .tp_name = "game.original_contacts._native.Engine",
     .tp_basicsize = sizeof(EngineObject),
-    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Engine_traverse,
+    .tp_clear = (inquiry)Engine_clear,
     .tp_doc = "The original engine's broad and narrow phase for one run (see engine.c).",
     .tp_new = PyType_GenericNew,
     .tp_init = (initproc)Engine_init,
@@ -454,7 +579,8 @@ static PyObject *layout(PyObject *self, PyObject *unused)
     PyObject *arb[] = {
         FIELD(cpArbiter, e), FIELD(cpArbiter, u), FIELD(cpArbiter, surface_vr), FIELD(cpArbiter, a),
         FIELD(cpArbiter, b), FIELD(cpArbiter, body_a), FIELD(cpArbiter, body_b), FIELD(cpArbiter, count),
-        FIELD(cpArbiter, contacts), FIELD(cpArbiter, n), FIELD(cpArbiter, state), FIELD(cpArbiter, processCollision),
+        FIELD(cpArbiter, contacts), FIELD(cpArbiter, n), FIELD(cpArbiter, swapped), FIELD(cpArbiter, state),
+        FIELD(cpArbiter, processCollision),
     };
     PyObject *con[] = {
         FIELD(cpContact, r1), FIELD(cpContact, r2), FIELD(cpContact, nMass), FIELD(cpContact, tMass),
