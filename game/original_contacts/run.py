@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -48,9 +49,10 @@ class OriginalContacts:
         lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.engine.address))
         space._vtlab_original_contacts = self  # type: ignore[attr-defined]
         # the hooks run once per step on a body of their own, which never sleeps (a constraint on a
-        # sleeping body is not stepped) and touches nothing: zero stiffness and damping
+        # sleeping body is not stepped) and touches nothing: a rotary limit without limits, whose
+        # impulse is zero and which Chipmunk's solver skips at once in each of its iterations
         self.hook_body = pymunk.Body(1.0, 1.0)
-        self.hook = pymunk.DampedRotarySpring(space.static_body, self.hook_body, 0.0, 0.0, 0.0)
+        self.hook = pymunk.RotaryLimitJoint(space.static_body, self.hook_body, -math.inf, math.inf)
         space.add(self.hook_body, self.hook)
         handle = self.hook._constraint
         lib.cpConstraintSetPreSolveFunc(handle, ffi.cast("cpConstraintPreSolveFunc", _native.HOOK_PRE_SOLVE))
