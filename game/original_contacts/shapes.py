@@ -94,8 +94,14 @@ def _ordered_local(shape: pymunk.Poly, world_poly: list[Vec] | None) -> list[Vec
     if world_poly is None or len(world_poly) != len(local):
         return local[::-1]
     out = []
-    for wx, wy in world_poly:
-        out.append(min(local, key=lambda v: (v[0] + ox - wx) ** 2 + (v[1] + oy - wy) ** 2))
+    for wx, wy in world_poly:  # the nearest local vertex, the first of equals (min with a key, unrolled: a tool's
+        best = local[0]        # polygons are matched in every run)
+        best_d = (best[0] + ox - wx) ** 2 + (best[1] + oy - wy) ** 2
+        for v in local:
+            d = (v[0] + ox - wx) ** 2 + (v[1] + oy - wy) ** 2
+            if d < best_d:
+                best, best_d = v, d
+        out.append(best)
     return out
 
 
