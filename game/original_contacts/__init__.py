@@ -11,11 +11,13 @@ reports them. ``OriginalContacts`` gives Chipmunk 7's solver exactly that, from 
 * ``src/collide.c``: its collision functions (circle-circle, circle-segment, circle-polygon,
   segment-polygon, polygon-polygon; chipmunk-js never collides two segments);
 * ``src/engine.c``: the contact rewriting: a collision pre-solve points each arbiter at the
-  original's contacts (or ignores it for the step), and a zero-strength constraint's hooks write the
-  original's position bias and put the arbiters' solver data into the original's order and back.
+  original's contacts (or ignores it for the step, as it does a late contact at the start of a run:
+  game.late_contacts), and a zero-strength constraint's hooks write the original's position bias and
+  put the arbiters' solver data into the original's order and back.
 
-Python builds the shapes' data once per run (``shapes.py``); nothing in Python runs per step or per
-arbiter. ``layout.py`` checks at import that pymunk's structs are the ones the C code was written
+Python builds the shapes' data once per level (``shapes.py``: a run copies them, the tool's are made
+afresh); nothing in Python runs per step or per arbiter (but for a late contact that begins in a run
+with goal contacts or collision noise). ``layout.py`` checks at import that pymunk's structs are the ones the C code was written
 against. See docs/fidelity.md.
 """
 
