@@ -59,9 +59,7 @@ class RunState:
         self._held: set[tuple[pymunk.Shape, pymunk.Shape]] = set()
         self._narrow: OriginalContacts | None = None
         if original_narrow_phase:
-            # position noise moves the bodies after build_world (game.simulate._build)
-            perturbed = noise.position > 0 and rng is not None
-            self._narrow = OriginalContacts(world, level, substep, perturbed=perturbed)
+            self._narrow = OriginalContacts(world, level, substep)
             self._narrow.install([(SOLID, SOLID), (PLACED, SOLID)])
             if self.late:  # kept by the compiled pre-solve, which calls Python only when a held pair begins
                 begins = guard(self._held_begins) if self.touch or self.rng is not None else None

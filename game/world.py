@@ -56,12 +56,17 @@ class World:
     # spatial index depends on this order (see game.late_contacts)
     inserted: list[tuple[str, pymunk.Shape]] = field(default_factory=list)
     tool_polys: list[list[tuple[float, float]]] = field(default_factory=list)  # placed, world coordinates
+    # where each dynamic body was built (its angle is 0 there); position noise moves bodies later, but their
+    # shapes' local vertices stay those of this pose (game.original_contacts.shapes matches vertices here)
+    start_positions: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def add(self, name: str, body: pymunk.Body | None, shapes: list[pymunk.Shape]) -> None:
         if body is not None:
             self.space.add(body, *shapes)
             self.bodies[name] = body
             self.dynamic.append(name)
+            p = body.position
+            self.start_positions[name] = (p.x, p.y)
         else:
             self.space.add(*shapes)
         self.shapes[name] = shapes

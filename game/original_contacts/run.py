@@ -32,7 +32,7 @@ class OriginalContacts:
     pre-solve, which also keeps the original's late contacts (``hold_late``); ``__call__`` is the same
     pre-solve for a Python callback. ``check()`` raises ``SimulationError`` once the engine has failed."""
 
-    def __init__(self, world: World, level: Level | None = None, substep: float = 0.01, perturbed: bool = False):
+    def __init__(self, world: World, level: Level | None = None, substep: float = 0.01):
         space = world.space
         self.space = space
         # pairs exactly touching in the original can be a rounding error apart in vtlab's geometry: the
@@ -40,7 +40,7 @@ class OriginalContacts:
         self.engine = _native.Engine(dt=substep, slop=space.collision_slop,
                                      bias_coef=1 - space.collision_bias ** substep,  # as both engines compute it
                                      persistence=int(space.collision_persistence), margin=DETECTION_MARGIN)
-        add_shapes(self.engine, level, world, perturbed)  # in the original's order, which decides the late pairs
+        add_shapes(self.engine, level, world)  # in the original's order, which decides the late pairs
         # Chipmunk 7's tree caches pairs and misses some that the original reports (a ball resting
         # on a lever at the start); its spatial hash tests every overlapping pair every step, and
         # its order no longer matters, as the arbiters are put into the original's order

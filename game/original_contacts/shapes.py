@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import pymunk
-from pymunk._chipmunk import ffi, lib
+from pymunk._chipmunk import ffi
 
 from game import geometry
 from game.level import Ball, Compound, Container, Level, Poly
@@ -85,12 +85,15 @@ def original_wall_order(points: list[tuple[float, float]], r: float) -> list[lis
     return walls
 
 
-def _ordered_local(shape: pymunk.Poly, world_poly: list[Vec] | None) -> list[Vec]:
+def _ordered_local(shape: pymunk.Poly, world_poly: list[Vec] | None, origin: Vec) -> list[Vec]:
     """The shape's local vertices (Chipmunk 7 keeps them counter-clockwise from its own start) put
-    in the original's clockwise order, matched through the world-coordinate polygon."""
+    in the original's clockwise order, matched through the world-coordinate polygon.
+
+    origin: where build_world put the shape's body ((0, 0) for a static shape), the pose at which
+    ``world_poly`` is the shape: matched at a body moved by position noise, a vertex could be nearest to
+    two of the polygon's corners and be taken twice."""
     local = [(v.x, v.y) for v in shape.get_vertices()]
-    body = shape.body
-    ox, oy = (0.0, 0.0) if body is None or body.body_type == pymunk.Body.STATIC else body.position
+    ox, oy = origin
     if world_poly is None or len(world_poly) != len(local):
         return local[::-1]
     out = []
@@ -125,23 +128,23 @@ def segment_normal(a: Vec, b: Vec) -> Vec:
     return (-(dy * inv), dx * inv)  # vperp(vnormalize(b - a))
 
 
-# (level content hash, object, shape index) -> (body position, vertices, planes) of the last run built; a
-# level's objects come out of build_world the same every run (only the tool and position noise differ)
+# (level content hash, object, shape index) -> (body's built position, vertices, planes) of the last run built;
+# a level's objects come out of build_world the same every run (only the tool differs; position noise moves
+# bodies later, which changes neither their local vertices nor their order)
 _POLYGONS: dict[tuple[str, str, int], tuple[Vec, list[Vec], list[tuple[float, float, float]]]] = {}
 _MAX_POLYGONS = 20_000
 
 
-def _polygon(level: Level | None, name: str, index: int, shape: pymunk.Poly,
-             world_poly: list[Vec] | None) -> tuple[list[Vec], list[tuple[float, float, float]]]:
-    """The original's clockwise vertices and planes of a polygon shape, from a cache for the level's objects."""
-    body = shape.body
-    at = (0.0, 0.0) if body is None or body.body_type == pymunk.Body.STATIC else (body.position.x, body.position.y)
+def _polygon(level: Level | None, name: str, index: int, shape: pymunk.Poly, world_poly: list[Vec] | None,
+             at: Vec) -> tuple[list[Vec], list[tuple[float, float, float]]]:
+    """The original's clockwise vertices and planes of a polygon shape (its body built at ``at``), from a
+    cache for the level's objects."""
     key = None if level is None or name == TOOL_NAME else (level.content_hash, name, index)
     if key is not None:
         hit = _POLYGONS.get(key)
-        if hit is not None and hit[0] == at:  # (a body moved by position noise is matched afresh)
+        if hit is not None and hit[0] == at:
             return hit[1], hit[2]
-    verts, planes = clockwise_polygon(_ordered_local(shape, world_poly))
+    verts, planes = clockwise_polygon(_ordered_local(shape, world_poly, at))
     if key is not None:
         if len(_POLYGONS) >= _MAX_POLYGONS:
             _POLYGONS.clear()
@@ -174,7 +177,8 @@ def _specs_of(level: Level | None, world: World, name: str, shapes: list[pymunk.
             if not s.sensor:
                 wp = polys[poly_index] if polys is not None and poly_index < len(polys) else None
                 poly_index += 1
-            verts, planes = _polygon(level, name, index, s, wp)
+            at = zero if body is None else world.start_positions[name]  # a static shape's are world coordinates
+            verts, planes = _polygon(level, name, index, s, wp, at)
             spec = (POLY, hashid, body_address, _address(s._shape), s.sensor, 0.0, zero, zero, zero, zero,
                     verts, planes)
         else:  # pragma: no cover - build_world makes only these three
@@ -200,7 +204,7 @@ def shape_specs(level: Level | None, world: World) -> list[tuple[Spec, bool]]:
 class _LevelShapes:
     """A level's own shapes (all but the tool's) parsed once for the compiled engine."""
 
-    poses: tuple[Vec, ...]  # the positions of the level's dynamic bodies they were matched at
+    poses: tuple[Vec, ...]  # where build_world put the level's dynamic bodies, at which they were matched
     objects: _native.Shapes  # the level's objects' shapes (hash ids from 0)
     forbidden: _native.Shapes  # the forbidden regions' (hash ids from 0; a run's tool comes before them)
 
@@ -223,13 +227,7 @@ def _addresses(world: World, names: Iterable[str]) -> list[int]:
 
 
 def _level_poses(level: Level, world: World) -> tuple[Vec, ...]:
-    out = []
-    for name in level.objects:
-        body = world.bodies.get(name)
-        if body is not None:
-            p = lib.cpBodyGetPosition(body._body)
-            out.append((p.x, p.y))
-    return tuple(out)
+    return tuple(world.start_positions[name] for name in level.objects if name in world.start_positions)
 
 
 def _level_shapes(level: Level, world: World, poses: tuple[Vec, ...]) -> _LevelShapes:
@@ -242,12 +240,13 @@ def _level_shapes(level: Level, world: World, poses: tuple[Vec, ...]) -> _LevelS
     return _LevelShapes(poses, _native.Shapes(objects), _native.Shapes(forbidden))
 
 
-def add_shapes(engine: _native.Engine, level: Level | None, world: World, perturbed: bool = False) -> None:
+def add_shapes(engine: _native.Engine, level: Level | None, world: World) -> None:
     """Give ``engine`` every shape of ``world`` as ``shape_specs`` describes it, in the same order.
 
     The level's own shapes are the same in every run of the level (only their addresses differ), so they
-    are parsed once per level and copied; the tool's are made afresh. ``perturbed``: position noise has
-    moved the level's bodies since build_world, so their polygons are matched afresh (and not cached)."""
+    are parsed once per level and copied; the tool's are made afresh. They hold local vertices only (each
+    polygon's in the order matched where build_world put its body), so a run whose bodies position noise
+    has moved (translated, never rotated: game.noise.perturb_positions) uses the same copy."""
     if level is None:
         for spec, positioned in shape_specs(level, world):
             engine.add(spec, positioned)
@@ -256,10 +255,9 @@ def add_shapes(engine: _native.Engine, level: Level | None, world: World, pertur
     cached = _LEVEL_SHAPES.get(level.content_hash)
     if cached is None or cached.poses != poses:
         cached = _level_shapes(level, world, poses)
-        if not perturbed:
-            if len(_LEVEL_SHAPES) >= _MAX_LEVELS:
-                _LEVEL_SHAPES.clear()
-            _LEVEL_SHAPES[level.content_hash] = cached
+        if len(_LEVEL_SHAPES) >= _MAX_LEVELS:
+            _LEVEL_SHAPES.clear()
+        _LEVEL_SHAPES[level.content_hash] = cached
     engine.add_shapes(cached.objects, _addresses(world, level.objects), 0)
     first = len(cached.objects)
     tool = world.shapes.get(TOOL_NAME)

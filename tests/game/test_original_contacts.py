@@ -184,25 +184,26 @@ def _poses(result: Any) -> Any:
 @pytest.mark.parametrize("name", ["Shafts_A", "Unbox", "Chaining"])  # forbidden regions, a container, both
 def test_a_levels_cached_shapes_run_as_the_shapes_made_afresh(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The level's shapes are parsed for the engine once per level and copied into every run
-    (game.original_contacts.shapes.add_shapes): bit for bit what adding every shape's spec gives,
-    and a run with position noise (whose polygons are matched afresh) leaves the cache alone."""
+    (game.original_contacts.shapes.add_shapes): bit for bit what adding every shape's spec gives, also for
+    runs with position noise, whose bodies are matched where build_world put them and share the cache."""
     level = load_level(Path(__file__).resolve().parents[2] / "levels" / f"{name}.json")
     tool = next(iter(level.tools))
     noise = NoiseParams(collision_direction=0.2, collision_elasticity=0.2)
 
+    moved = NoiseParams(collision_direction=0.2, position=5.0)
+
     def runs() -> list[Any]:
-        return [_poses(simulate(level, Placement(tool, x, 560), noise=noise, rng=np.random.default_rng(7),
-                                check_legality=False)) for x in (100, 300, 500)]
+        return [_poses(simulate(level, Placement(tool, x, 560), noise=n, rng=np.random.default_rng(7),
+                                check_legality=False)) for x in (100, 300, 500) for n in (noise, moved)]
 
     no_action_distance(level)  # (its noiseless run would fill the cache)
     monkeypatch.setattr(shapes, "_LEVEL_SHAPES", {})
-    simulate(level, Placement(tool, 300, 560), noise=NoiseParams(position=5.0), rng=np.random.default_rng(1),
-             check_legality=False)
-    assert shapes._LEVEL_SHAPES == {}
+    simulate(level, Placement(tool, 300, 560), noise=moved, rng=np.random.default_rng(1), check_legality=False)
+    assert list(shapes._LEVEL_SHAPES) == [level.content_hash]
     cached = runs()
     assert list(shapes._LEVEL_SHAPES) == [level.content_hash]
 
-    def every_spec(engine: _native.Engine, level: Any, world: World, perturbed: bool = False) -> None:
+    def every_spec(engine: _native.Engine, level: Any, world: World) -> None:
         for spec, positioned in shapes.shape_specs(level, world):
             engine.add(spec, positioned)
 
