@@ -11,11 +11,12 @@ import pymunk
 import pytest
 from pymunk._chipmunk import ffi
 
-from game import NoiseParams, Placement, load_level, no_action_distance, parse_level, simulate
+from game import NoiseParams, Outcome, Placement, load_level, no_action_distance, parse_level, simulate
+from game.noise import perturb_positions
 from game.original_contacts import OriginalContacts, _native, run, shapes
 from game.original_contacts.shapes import CIRCLE, POLY, SEGMENT, clockwise_polygon, segment_normal
 from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE
-from game.world import World
+from game.world import World, build_world
 from tests.game.helpers import table_level
 
 Vec = tuple[float, float]
@@ -139,7 +140,7 @@ def test_the_original_contacts_take_collision_noise() -> None:
 WAKE_A_SLEEPING_BOX = """
 import pymunk
 from game.original_contacts import OriginalContacts
-from game.world import World
+from game.world import World, build_world
 space = pymunk.Space()
 space.gravity = (0, -200)
 space.sleep_time_threshold = 0.3
@@ -209,3 +210,38 @@ def test_a_levels_cached_shapes_run_as_the_shapes_made_afresh(name: str, monkeyp
 
     monkeypatch.setattr(run, "add_shapes", every_spec)
     assert runs() == cached
+
+
+# Falling_A, on which most runs with position noise 5 crashed before the fix: (tool, x, y, seed)
+MOVED_RUNS = [("obj3", 549.0, 462.5, 7930), ("obj2", 500.0, 126.7, 15849), ("obj1", 554.9, 294.9, 102958),
+              ("obj1", 209.0, 139.0, 134634)]
+
+
+def test_position_noise_keeps_each_polygons_vertex_order(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Position noise only translates bodies (game.noise.perturb_positions), so each polygon keeps the local
+    vertices, in the original's order, of where build_world put its body. Matched where the noise had moved
+    the body instead, one vertex could be taken for two corners, and setting the engine up divided by a
+    zero-length edge."""
+    level = load_level(Path(__file__).resolve().parents[2] / "levels" / "Falling_A.json")
+    tool, x, y, seed = MOVED_RUNS[0]
+    built = build_world(level, ORIGINAL_ENGINE, tool=(tool, x, y))
+    moved = build_world(level, ORIGINAL_ENGINE, tool=(tool, x, y))
+    perturb_positions(moved, 5.0, np.random.default_rng(seed))
+    assert all(moved.bodies[n].position != built.bodies[n].position for n in moved.dynamic)
+    assert all(moved.bodies[n].angle == 0 for n in moved.dynamic)
+
+    def vertices(world: World) -> list[Any]:
+        monkeypatch.setattr(shapes, "_POLYGONS", {})  # (matched afresh)
+        return [spec[10] for spec, _ in shapes.shape_specs(level, world)]
+
+    assert vertices(moved) == vertices(built)
+
+
+def test_position_noise_runs_the_original_engine_where_it_crashed(monkeypatch: pytest.MonkeyPatch) -> None:
+    level = load_level(Path(__file__).resolve().parents[2] / "levels" / "Falling_A.json")
+    monkeypatch.setattr(shapes, "_LEVEL_SHAPES", {})
+    monkeypatch.setattr(shapes, "_POLYGONS", {})
+    for tool, x, y, seed in MOVED_RUNS:
+        result = simulate(level, Placement(tool, x, y), settings=ORIGINAL_ENGINE, noise=NoiseParams(position=5.0),
+                          rng=np.random.default_rng(seed), check_legality=False, record_every=0)
+        assert result.outcome in (Outcome.SOLVED, Outcome.NOT_SOLVED)
