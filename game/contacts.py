@@ -32,7 +32,9 @@ class RunState:
 
     pymunk prints and ignores an exception raised in a callback; every callback here is guarded
     instead: the first exception is kept, and ``check()`` (called after every frame) raises it as a
-    ``SimulationError``, so a run whose callbacks failed never produces an outcome."""
+    ``SimulationError``, so a run whose callbacks failed never produces an outcome. An exception while
+    setting the run up (the original contacts' shapes, the late contacts) is raised as a
+    ``SimulationError`` at once."""
 
     def __init__(self, level: Level, world: World, noise: NoiseParams, rng: np.random.Generator | None,
                  late_contacts: bool = True, original_narrow_phase: bool = True, substep: float = 0.01):
@@ -43,6 +45,15 @@ class RunState:
         self.noise = noise
         self.rng = rng if noise.collision else None
         self.error: BaseException | None = None
+        try:
+            self._set_up(late_contacts, original_narrow_phase, substep)
+        except Exception as exc:  # a bug or a shape the engine cannot take: the run fails, with the cause chained
+            raise SimulationError(f"level {level.id!r}: the engine could not be set up for this run ({exc!r}); "
+                                  "nothing was simulated") from exc
+
+    def _set_up(self, late_contacts: bool, original_narrow_phase: bool, substep: float) -> None:
+        """Install the run's collision callbacks, late contacts and (``original_narrow_phase``) original contacts."""
+        level, world = self.level, self.world
         space = world.space
         guard = self._guarded
         if self.tracker.uses_regions:

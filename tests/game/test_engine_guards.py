@@ -9,7 +9,9 @@ import numpy as np
 import pymunk
 import pytest
 
+import game.contacts as run_contacts
 import game.original_contacts.run as original_run
+import game.original_contacts.shapes as original_shapes
 from game import NoiseParams, Placement, parse_level, simulate
 from game.errors import SimulationError
 from game.goals import SpecificInGoalTracker
@@ -89,3 +91,24 @@ def test_an_error_in_a_late_contacts_begin_inside_the_compiled_pre_solve_fails_t
     monkeypatch.setattr(original_run.OriginalContacts, "hold_late", broken)
     with pytest.raises(SimulationError, match=r"the late contacts' begin callback raised ZeroDivisionError"):
         simulate(level, KNOCK, noise=noise, rng=np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(("settings", "module", "function", "error"), [
+    (ORIGINAL_ENGINE, original_shapes, "clockwise_polygon", ZeroDivisionError("float division by zero")),
+    (CHIPMUNK7_CONTACTS, run_contacts, "missing_static_pairs", IndexError("list index out of range")),
+], ids=["original_engine_shapes", "chipmunk7_contacts_late_contacts"])
+def test_an_exception_while_setting_a_run_up_fails_the_run(settings: WorldSettings, module: Any, function: str,
+                                                           error: Exception, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An error setting up a run's engine (as position noise once made clockwise_polygon divide by zero) is a
+    SimulationError naming the level and the cause, never a bare ZeroDivisionError or IndexError."""
+    level = parse_level(table_level())
+    assert simulate(level, KNOCK, settings=settings).solved
+
+    def broken(*args: Any, **kwargs: Any) -> Any:
+        raise error
+
+    monkeypatch.setattr(module, function, broken)  # (the tool's polygons are matched afresh in every run)
+    with pytest.raises(SimulationError, match=rf"level 'TestTable': the engine could not be set up for this run "
+                                              rf"\({type(error).__name__}\(") as raised:
+        simulate(level, KNOCK, settings=settings)
+    assert raised.value.__cause__ is error
