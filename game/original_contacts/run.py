@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Any
 
 import pymunk
@@ -10,7 +12,7 @@ from pymunk._chipmunk import ffi, lib
 from game.errors import SimulationError
 from game.level import Level
 from game.original_contacts import _native
-from game.original_contacts.shapes import shape_specs
+from game.original_contacts.shapes import add_shapes
 from game.world import World
 
 SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 150.0, 31  # cell size (world units) and table size: a small
@@ -19,38 +21,38 @@ SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 150.0, 31  # cell size (world units) and
 DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the engine
 
 
+def _address(cdata: Any) -> int:
+    return int(ffi.cast("uintptr_t", cdata))
+
+
 class OriginalContacts:
     """chipmunk-js's arbiters for one world's space (see the package docstring).
 
     ``install(handler_types)`` points the collision handlers of those type pairs at the compiled
-    pre-solve; ``__call__`` is the same pre-solve for a Python callback that decides first (the late
-    contacts at the start). ``check()`` raises ``SimulationError`` once the engine has failed."""
+    pre-solve, which also keeps the original's late contacts (``hold_late``); ``__call__`` is the same
+    pre-solve for a Python callback. ``check()`` raises ``SimulationError`` once the engine has failed."""
 
     def __init__(self, world: World, level: Level | None = None, substep: float = 0.01):
         space = world.space
         self.space = space
+        # pairs exactly touching in the original can be a rounding error apart in vtlab's geometry: the
+        # engine gives every solid polygon a hair of radius (margin) so that Chipmunk 7 looks at them too
         self.engine = _native.Engine(dt=substep, slop=space.collision_slop,
                                      bias_coef=1 - space.collision_bias ** substep,  # as both engines compute it
-                                     persistence=int(space.collision_persistence))
-        for spec, positioned in shape_specs(level, world):  # in the original's order, which decides the late pairs
-            self.engine.add(spec, positioned)
+                                     persistence=int(space.collision_persistence), margin=DETECTION_MARGIN)
+        add_shapes(self.engine, level, world)  # in the original's order, which decides the late pairs
         # Chipmunk 7's tree caches pairs and misses some that the original reports (a ball resting
         # on a lever at the start); its spatial hash tests every overlapping pair every step, and
         # its order no longer matters, as the arbiters are put into the original's order
         space.use_spatial_hash(SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS)
-        # and pairs exactly touching in the original can be a rounding error apart in vtlab's
-        # geometry: a hair of radius on every solid polygon makes Chipmunk 7 look at them too
-        for shapes in world.shapes.values():
-            for shape in shapes:
-                if isinstance(shape, pymunk.Poly) and not shape.sensor:
-                    lib.cpPolyShapeSetRadius(shape._shape, DETECTION_MARGIN)  # (what unsafe_set_radius calls)
         # the C callbacks find the engine through the space; the space keeps the engine alive
         lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.engine.address))
         space._vtlab_original_contacts = self  # type: ignore[attr-defined]
         # the hooks run once per step on a body of their own, which never sleeps (a constraint on a
-        # sleeping body is not stepped) and touches nothing: zero stiffness and damping
+        # sleeping body is not stepped) and touches nothing: a rotary limit without limits, whose
+        # impulse is zero and which Chipmunk's solver skips at once in each of its iterations
         self.hook_body = pymunk.Body(1.0, 1.0)
-        self.hook = pymunk.DampedRotarySpring(space.static_body, self.hook_body, 0.0, 0.0, 0.0)
+        self.hook = pymunk.RotaryLimitJoint(space.static_body, self.hook_body, -math.inf, math.inf)
         space.add(self.hook_body, self.hook)
         handle = self.hook._constraint
         lib.cpConstraintSetPreSolveFunc(handle, ffi.cast("cpConstraintPreSolveFunc", _native.HOOK_PRE_SOLVE))
@@ -64,6 +66,32 @@ class OriginalContacts:
 
     def __call__(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         self.engine.pre_solve(int(ffi.cast("uintptr_t", arb._arbiter)))
+
+    def hold_late(self, late: dict[pymunk.Body, set[pymunk.Shape]],
+                  begins: Callable[[pymunk.Arbiter, pymunk.Space, Any], None] | None = None) -> None:
+        """The original's late contacts (game.late_contacts), kept by the compiled pre-solve: while a body has
+        not moved from its pose now, its pairs with those static shapes are ignored and held; a held pair
+        begins (``begins(arbiter, space, None)``, as a pymunk callback) when the pre-solve first lets it through."""
+        for body, statics in late.items():
+            self.engine.add_late(_address(body._body), [_address(s._shape) for s in statics])
+        if begins is not None:
+            space = self.space
+
+            def held_begins(address: int) -> None:
+                begins(pymunk.Arbiter(ffi.cast("cpArbiter *", address), space), space, None)
+            self.engine.late_begins = held_begins
+
+    def is_late(self, arb: pymunk.Arbiter) -> bool:
+        """Whether this arbiter's pair is a late contact now."""
+        return self.engine.is_late(_address(arb._arbiter))
+
+    def release_held(self, a: pymunk.Shape, b: pymunk.Shape) -> bool:
+        """Forget a held pair that separates without having begun; whether it was held."""
+        return self.engine.release_held(_address(a._shape), _address(b._shape))
+
+    def settle_late(self) -> int:
+        """After a frame: forget the late bodies that have moved; how many are still late."""
+        return self.engine.settle_late()
 
     def rotate_next(self, arb: pymunk.Arbiter, angle: float) -> None:
         """Rotate the normal of this arbiter's contacts by ``angle`` this step (collision noise)."""

@@ -3,6 +3,7 @@ Chipmunk 7."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -10,11 +11,12 @@ import pymunk
 import pytest
 from pymunk._chipmunk import ffi
 
-from game import NoiseParams, Placement, parse_level, simulate
-from game.original_contacts import OriginalContacts, _native
+from game import NoiseParams, Outcome, Placement, load_level, no_action_distance, parse_level, simulate
+from game.noise import perturb_positions
+from game.original_contacts import OriginalContacts, _native, run, shapes
 from game.original_contacts.shapes import CIRCLE, POLY, SEGMENT, clockwise_polygon, segment_normal
 from game.settings import CHIPMUNK7_CONTACTS, ORIGINAL_ENGINE
-from game.world import World
+from game.world import World, build_world
 from tests.game.helpers import table_level
 
 Vec = tuple[float, float]
@@ -138,7 +140,7 @@ def test_the_original_contacts_take_collision_noise() -> None:
 WAKE_A_SLEEPING_BOX = """
 import pymunk
 from game.original_contacts import OriginalContacts
-from game.world import World
+from game.world import World, build_world
 space = pymunk.Space()
 space.gravity = (0, -200)
 space.sleep_time_threshold = 0.3
@@ -174,3 +176,72 @@ def test_a_sleeping_body_on_four_contacts_can_be_woken() -> None:
                           env={"PYTHONPATH": str(root), "PATH": ""}, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["True", "9.95"]  # woken, and still resting on the pedestal
+
+
+def _poses(result: Any) -> Any:
+    return (result.outcome, result.success_time, result.trajectory.times, result.trajectory.poses)
+
+
+@pytest.mark.parametrize("name", ["Shafts_A", "Unbox", "Chaining"])  # forbidden regions, a container, both
+def test_a_levels_cached_shapes_run_as_the_shapes_made_afresh(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The level's shapes are parsed for the engine once per level and copied into every run
+    (game.original_contacts.shapes.add_shapes): bit for bit what adding every shape's spec gives, also for
+    runs with position noise, whose bodies are matched where build_world put them and share the cache."""
+    level = load_level(Path(__file__).resolve().parents[2] / "levels" / f"{name}.json")
+    tool = next(iter(level.tools))
+    noise = NoiseParams(collision_direction=0.2, collision_elasticity=0.2)
+
+    moved = NoiseParams(collision_direction=0.2, position=5.0)
+
+    def runs() -> list[Any]:
+        return [_poses(simulate(level, Placement(tool, x, 560), noise=n, rng=np.random.default_rng(7),
+                                check_legality=False)) for x in (100, 300, 500) for n in (noise, moved)]
+
+    no_action_distance(level)  # (its noiseless run would fill the cache)
+    monkeypatch.setattr(shapes, "_LEVEL_SHAPES", {})
+    simulate(level, Placement(tool, 300, 560), noise=moved, rng=np.random.default_rng(1), check_legality=False)
+    assert list(shapes._LEVEL_SHAPES) == [level.content_hash]
+    cached = runs()
+    assert list(shapes._LEVEL_SHAPES) == [level.content_hash]
+
+    def every_spec(engine: _native.Engine, level: Any, world: World) -> None:
+        for spec, positioned in shapes.shape_specs(level, world):
+            engine.add(spec, positioned)
+
+    monkeypatch.setattr(run, "add_shapes", every_spec)
+    assert runs() == cached
+
+
+# Falling_A, on which most runs with position noise 5 crashed before the fix: (tool, x, y, seed)
+MOVED_RUNS = [("obj3", 549.0, 462.5, 7930), ("obj2", 500.0, 126.7, 15849), ("obj1", 554.9, 294.9, 102958),
+              ("obj1", 209.0, 139.0, 134634)]
+
+
+def test_position_noise_keeps_each_polygons_vertex_order(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Position noise only translates bodies (game.noise.perturb_positions), so each polygon keeps the local
+    vertices, in the original's order, of where build_world put its body. Matched where the noise had moved
+    the body instead, one vertex could be taken for two corners, and setting the engine up divided by a
+    zero-length edge."""
+    level = load_level(Path(__file__).resolve().parents[2] / "levels" / "Falling_A.json")
+    tool, x, y, seed = MOVED_RUNS[0]
+    built = build_world(level, ORIGINAL_ENGINE, tool=(tool, x, y))
+    moved = build_world(level, ORIGINAL_ENGINE, tool=(tool, x, y))
+    perturb_positions(moved, 5.0, np.random.default_rng(seed))
+    assert all(moved.bodies[n].position != built.bodies[n].position for n in moved.dynamic)
+    assert all(moved.bodies[n].angle == 0 for n in moved.dynamic)
+
+    def vertices(world: World) -> list[Any]:
+        monkeypatch.setattr(shapes, "_POLYGONS", {})  # (matched afresh)
+        return [spec[10] for spec, _ in shapes.shape_specs(level, world)]
+
+    assert vertices(moved) == vertices(built)
+
+
+def test_position_noise_runs_the_original_engine_where_it_crashed(monkeypatch: pytest.MonkeyPatch) -> None:
+    level = load_level(Path(__file__).resolve().parents[2] / "levels" / "Falling_A.json")
+    monkeypatch.setattr(shapes, "_LEVEL_SHAPES", {})
+    monkeypatch.setattr(shapes, "_POLYGONS", {})
+    for tool, x, y, seed in MOVED_RUNS:
+        result = simulate(level, Placement(tool, x, y), settings=ORIGINAL_ENGINE, noise=NoiseParams(position=5.0),
+                          rng=np.random.default_rng(seed), check_legality=False, record_every=0)
+        assert result.outcome in (Outcome.SOLVED, Outcome.NOT_SOLVED)
