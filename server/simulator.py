@@ -1,4 +1,4 @@
-"""The authoritative simulation, off the event loop, in a pool of worker processes.
+"""The authoritative simulation, off the event loop, in worker processes (one pipe each).
 
 Each worker receives every level of the experiment once (its canonical JSON, keyed by content hash) and a
 task names a level by hash, so a task carries a few numbers, not a level. A placement's legality is checked
@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import queue
 import threading
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from multiprocessing.context import BaseContext
 from typing import Any
 
 import orjson
@@ -81,8 +82,70 @@ class SimulationUnavailable(RuntimeError):
     pass
 
 
+_TIMEOUT_S = 60.0  # a run this long is a stuck worker: it is replaced and the placement answered 503
+
+
+def _serve(conn: Connection, levels: dict[str, str], baseline: WorldSettings | None) -> None:
+    """A worker process: set up the levels, then answer each task sent on ``conn`` until it is closed."""
+    _init_worker(levels, baseline)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return  # the server closed its end (or stopped)
+        if task is None:
+            conn.send(("ok", None))  # warm_up's ping
+            continue
+        try:
+            answer: tuple[str, Any] = ("ok", run_placement(*task))
+        except Exception as exc:  # the server re-raises it (SimulationError: answered 500, nothing recorded)
+            answer = ("error", exc)
+        try:
+            conn.send(answer)
+        except Exception as exc:  # an exception that does not pickle: send what it said
+            conn.send(("error", RuntimeError(f"{type(exc).__name__} in the simulation worker: {answer[1]!r}")))
+
+
+class _Worker:
+    """One simulation process and the server's end of its pipe."""
+
+    def __init__(self, ctx: BaseContext, levels: dict[str, str], baseline: WorldSettings | None):
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_serve, args=(child, levels, baseline), daemon=True,  # type: ignore[attr-defined]
+                                   name="vtlab-simulation")
+        self.process.start()
+        child.close()
+
+    def call(self, task: tuple[Any, ...] | None) -> Any:
+        """Send ``task``, wait for its answer; SimulationUnavailable when the worker died or hung."""
+        try:
+            self.conn.send(task)
+            if not self.conn.poll(_TIMEOUT_S):
+                raise SimulationUnavailable(f"the simulation took longer than {_TIMEOUT_S:g} s; please retry")
+            status, value = self.conn.recv()
+        except (EOFError, OSError):
+            raise SimulationUnavailable("the simulation worker stopped; please retry the placement") from None
+        if status == "error":
+            raise value
+        return value
+
+    def stop(self, timeout: float = 5.0) -> None:
+        self.conn.close()  # the worker's recv ends with EOFError
+        self.process.join(timeout)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+
+
 class Simulator:
-    """A process pool that knows a set of levels. ``workers=0`` runs inline (only for debugging)."""
+    """A pool of worker processes that know a set of levels. ``workers=0`` runs inline (only for debugging).
+
+    Each worker is one process with a pipe of its own; a request thread takes an idle worker, sends it the task
+    and waits on the pipe for the answer, so a run costs one pickled task, one pickled answer and one wake-up of
+    the waiting thread (``concurrent.futures.ProcessPoolExecutor`` adds a manager thread, a feeder thread and
+    their wake-ups, about 0.6 ms of the server's CPU per run). A worker that dies or hangs is replaced, and the
+    placement it was running is answered 503 ``simulation_unavailable``.
+    """
 
     engine_version = ENGINE_VERSION
 
@@ -91,47 +154,69 @@ class Simulator:
         self._texts = {lv.content_hash: lv.canonical_json() for lv in levels}
         self._baseline = baseline
         self.workers = max(1, os.cpu_count() or 1) if workers is None else workers
+        # spawn, not fork: the server has threads, and forking a threaded process can deadlock
+        self._ctx = multiprocessing.get_context("spawn")
+        self._idle: queue.Queue[_Worker] = queue.Queue()
+        self._all: list[_Worker] = []
         self._lock = threading.Lock()
-        self._pool: ProcessPoolExecutor | None = None
+        self._closed = False
         if self.workers == 0:
             _init_worker(self._texts, baseline)
-        else:
-            self._pool = self._new_pool()
+        for _ in range(self.workers):
+            self._start_worker()
 
-    def _new_pool(self) -> ProcessPoolExecutor:
-        # spawn, not fork: the server has threads, and forking a threaded process can deadlock
-        ctx = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_worker,
-                                   initargs=(self._texts, self._baseline))
+    def _start_worker(self) -> None:
+        worker = _Worker(self._ctx, self._texts, self._baseline)
+        with self._lock:
+            self._all.append(worker)
+        self._idle.put(worker)
 
     def knows(self, level_hash: str) -> bool:
         return level_hash in self._texts
 
     def warm_up(self) -> None:
-        """Start every worker now rather than on the first participant's placement."""
-        if self._pool is not None:
-            list(self._pool.map(_noop, range(self.workers * 2)))
+        """Wait until every worker has started and set up its levels (rather than on a participant's placement)."""
+        taken = [self._take() for _ in range(self.workers)]
+        try:
+            for worker in taken:
+                worker.call(None)
+        finally:
+            for worker in taken:
+                self._idle.put(worker)
+
+    def _take(self) -> _Worker:
+        if self._closed:
+            raise SimulationUnavailable("the server is shutting down")
+        try:
+            return self._idle.get(timeout=_TIMEOUT_S)
+        except queue.Empty:
+            raise SimulationUnavailable(f"no simulation worker was free within {_TIMEOUT_S:g} s; please retry") from None
 
     def run(self, level_hash: str, tool: str, x: float, y: float, *, settings: WorldSettings) -> SimOutcome:
         """Run a placement with these engine settings and wait for it (call from a worker thread, never from the
         event loop)."""
-        if self._pool is None:
+        if self.workers == 0:
             return run_placement(level_hash, tool, x, y, settings)
-        pool = self._pool
+        worker = self._take()
         try:
-            return pool.submit(run_placement, level_hash, tool, x, y, settings).result(timeout=60)
-        except BrokenProcessPool:
-            # a worker died (e.g. killed by the OS): replace the pool so later placements work again
+            outcome: SimOutcome = worker.call((level_hash, tool, x, y, settings))
+        except SimulationUnavailable:
+            # the worker died (e.g. killed by the OS) or hung: replace it so later placements work again
             with self._lock:
-                if self._pool is pool:
-                    self._pool = self._new_pool()
-            raise SimulationUnavailable("the simulation worker stopped; please retry the placement") from None
+                self._all.remove(worker)
+            worker.stop(timeout=0)
+            if not self._closed:
+                self._start_worker()
+            raise
+        except Exception:
+            self._idle.put(worker)  # the engine's own error: the worker is fine
+            raise
+        self._idle.put(worker)
+        return outcome
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-
-def _noop(i: int) -> int:
-    return i
+        self._closed = True
+        with self._lock:
+            workers, self._all = self._all, []
+        for worker in workers:
+            worker.stop()
