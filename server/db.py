@@ -15,7 +15,7 @@ from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event, text
+from sqlalchemy import Connection, Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -87,6 +87,33 @@ def transaction(factory: sessionmaker[Session]) -> Iterator[Session]:
     lock = factory.kw.get("info", {}).get("write_lock")
     with lock if lock is not None else nullcontext(), factory() as session, session.begin():
         yield session
+
+
+@contextmanager
+def core_transaction(factory: sessionmaker[Session]) -> Iterator[Connection]:
+    """What :func:`transaction` is, on a SQLAlchemy Core connection instead of an ORM session: for the prebuilt
+    statements of the participant's frequent requests (an ORM session's set-up, flush and commit bookkeeping cost
+    those requests more CPU than their statements)."""
+    lock = factory.kw.get("info", {}).get("write_lock")
+    engine: Engine = factory.kw["bind"]
+    with lock if lock is not None else nullcontext(), engine.begin() as conn:
+        yield conn
+
+
+@contextmanager
+def single_statements(factory: sessionmaker[Session]) -> Iterator[Connection]:
+    """A Core connection for statements each of which stands on its own (an atomic rate-limit take, a one-statement
+    read): on PostgreSQL each commits by itself (autocommit: no BEGIN and COMMIT round trips, and a row lock such as
+    a client address's bucket is held for one statement, not until the end of the request's checks); on SQLite
+    they share one transaction, which is one commit (one fsync) instead of one per statement."""
+    engine: Engine = factory.kw["bind"]
+    if engine.dialect.name == "sqlite":
+        with core_transaction(factory) as conn:
+            yield conn
+        return
+    with engine.connect() as conn:
+        conn.execution_options(isolation_level="AUTOCOMMIT")
+        yield conn
 
 
 def alembic_config(url: str) -> Any:

@@ -8,7 +8,8 @@ built once: every request takes a bucket or two, and building the statement anew
 running it): PostgreSQL serialises
 concurrent takes of one row on its row lock, SQLite on its single writer, so two processes can never both
 spend the last token. Taking happens in the caller's write transaction: if the request fails afterwards,
-the rollback gives the tokens back (unless the caller commits the refusal on purpose). Callers take a client
+the rollback gives the tokens back (unless the caller commits the refusal on purpose); a placement's admission
+on PostgreSQL takes them in autocommit (each take commits by itself: a placement's refusal spends them anyway). Callers take a client
 address's buckets before they lock the session's row, and its session's buckets after: one lock order, so
 concurrent requests of one participant never deadlock on PostgreSQL.
 
@@ -22,7 +23,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, cast
 
-from sqlalchemy import CursorResult, Table, delete, text
+from sqlalchemy import Connection, CursorResult, Table, delete, text
 from sqlalchemy.orm import Session
 
 from server.config import Settings
@@ -63,7 +64,7 @@ class Limiter:
                 raise ValueError(f"limit {name!r}: rate must be > 0 and burst >= 1, got {b}")
         self.buckets = dict(buckets)
 
-    def take(self, db: Session, name: str, key: str, now: float, cost: float = 1.0) -> float:
+    def take(self, db: Session | Connection, name: str, key: str, now: float, cost: float = 1.0) -> float:
         """Take ``cost`` tokens from bucket ``name`` of ``key``: 0 if taken, else the seconds until they are there.
 
         A cost over the burst can never be taken: it answers the time a full bucket would need (the caller
@@ -80,7 +81,7 @@ class Limiter:
         left = db.execute(_LEFT, params).scalar_one()
         return max(0.0, (cost - float(left)) / b.rate)
 
-    def enforce(self, db: Session, now: float, takes: Iterable[tuple[str, str, float]]) -> None:
+    def enforce(self, db: Session | Connection, now: float, takes: Iterable[tuple[str, str, float]]) -> None:
         """Take every ``(bucket, key, cost)`` or raise 429 ``rate_limited`` (the transaction's rollback then
         returns what was already taken)."""
         for name, key, cost in takes:

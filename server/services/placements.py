@@ -22,18 +22,25 @@ from functools import cache
 from typing import Any, cast
 
 import orjson
-from sqlalchemy import Table, bindparam, func, insert, select, update
+from sqlalchemy import Connection, Table, bindparam, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from game.settings import WorldSettings
 from server import limits
 from server.context import AppContext
-from server.db import transaction
+from server.db import core_transaction, single_statements, transaction
 from server.errors import ApiError
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.schemas import AttemptOut, PlacementIn, TrialOut, placement_json
-from server.services.sessions import due_for_touch, get_session, hash_token, is_abandoned, refuse_abandoned
+from server.services.sessions import (
+    due_for_touch,
+    get_session,
+    hash_token,
+    is_abandoned,
+    refuse_abandoned,
+    refuse_session,
+)
 from server.services.views import attempt_out, trial_out, trial_view
 from server.simulator import SimulationUnavailable
 
@@ -52,6 +59,7 @@ _ARRIVAL = (
     )
     .where(_S.c.token_hash == bindparam("token_hash"))
 )
+_EXPERIMENT_OF = select(_S.c.experiment_id).where(_S.c.token_hash == bindparam("token_hash"))
 _TOUCH = update(_S).where(_S.c.id == bindparam("session")).values(last_seen_at=bindparam("now"))
 # number the attempt: its row lock on the trial orders the level's attempts across every server process
 _NUMBER = (
@@ -61,6 +69,7 @@ _NUMBER = (
 )
 _NUMBER_SOLVED = _NUMBER.values(solved_at=func.coalesce(_T.c.solved_at, bindparam("solved_at_now")))
 _INSERT = insert(_A)
+_ILLEGAL = insert(cast(Table, EventRow.__table__))
 _ATTEMPTS = (
     select(_A.c.attempt_num, _A.c.tool, _A.c.x, _A.c.y, _A.c.client_time_ms, _A.c.outcome, _A.c.success_time,
            _A.c.server_time, _A.c.remaining_ms)
@@ -122,6 +131,14 @@ class _Numbered:
 
 
 @dataclass(frozen=True)
+class _Replay:
+    """An attempt with this id is recorded: the answer is a replay of it."""
+
+    session_id: int
+    attempt_id: int
+
+
+@dataclass(frozen=True)
 class _Checked:
     session_id: int
     n_trials: int
@@ -160,7 +177,7 @@ def _same(a: AttemptRow, body: PlacementIn) -> bool:
     return a.tool == body.tool and a.x == body.x and a.y == body.y
 
 
-def _arrival(db: Session, token: str, attempt_id: str, experiment_id: str) -> _Arrival:
+def _arrival(db: Connection, token: str, attempt_id: str, experiment_id: str) -> _Arrival:
     """The session, its current trial and an attempt already recorded with this id, read by one statement.
 
     One statement reads one snapshot (also under PostgreSQL's READ COMMITTED), so a retry that races its
@@ -169,11 +186,15 @@ def _arrival(db: Session, token: str, attempt_id: str, experiment_id: str) -> _A
     """
     row = db.execute(_ARRIVAL, {"token_hash": hash_token(token), "attempt_id": attempt_id}).first()
     if row is None:
-        get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 404 (a session has trials)
+        # a session always has its current trial, so there is no session of this token (the 404), or it is
+        # another experiment's (the 409)
+        found = db.execute(_EXPERIMENT_OF, {"token_hash": hash_token(token)}).scalar()
+        if found != experiment_id:
+            refuse_session(found, experiment_id)
         raise AssertionError("a session without its current trial")
     arrival = _Arrival(*tuple(row))
     if arrival.experiment_id != experiment_id:
-        get_session(db, token, experiment_id=experiment_id, eager=False)  # raises the 409 other_experiment
+        refuse_session(arrival.experiment_id, experiment_id)  # the 409 other_experiment
     return arrival
 
 
@@ -193,10 +214,10 @@ def _check(a: _Arrival, body: PlacementIn, received: datetime) -> None:
         raise ApiError(409, "time_up", "the time for this level is up: move on to the next one", {"remaining_ms": 0})
 
 
-def _admit(ctx: AppContext, db: Session, a: _Arrival, body: PlacementIn, received: datetime) -> Placed | _Checked:
-    """A replay's answer, or what the simulation needs; ApiError when the placement is refused."""
+def _admit(ctx: AppContext, a: _Arrival, body: PlacementIn, received: datetime) -> _Replay | _Checked:
+    """A replay to answer, or what the simulation needs; ApiError when the placement is refused."""
     if a.prior_id is not None:
-        return _replay(ctx, db, db.get_one(SessionRow, a.session_id), db.get_one(AttemptRow, a.prior_id), body)
+        return _Replay(a.session_id, a.prior_id)
     _check(a, body, received)
     if not ctx.simulator.knows(a.level_hash):
         # the level file was edited after this session started: its attempts would not be comparable
@@ -211,14 +232,15 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
     """Handle one placement request end to end (runs in a worker thread).
 
     Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
-    CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the admission is the
-    address's bucket, one statement for the session, its trial and a prior attempt, and the session's bucket
-    (plus the session's last activity, at most once a minute); the write is four (number the attempt, insert
-    it, read the level's attempts for the answer, commit).
+    CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the admission is three
+    statements that each stand alone (on PostgreSQL each commits by itself): the address's bucket, one statement
+    for the session, its trial and a prior attempt, and the session's bucket (plus the session's last activity, at
+    most once a minute). The write is one transaction of three statements (number the attempt, insert it, read
+    the level's attempts for the answer), committed before the answer is sent.
     """
     received = ctx.clock.now()
     refused: ApiError | None = None
-    with transaction(ctx.write) as db:
+    with single_statements(ctx.write) as db:
         # one lock order for every request of a participant: the address's buckets, the session, its buckets
         ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_address(address))
         try:
@@ -228,13 +250,15 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
             if due_for_touch(arrival.last_seen, received):
                 db.execute(_TOUCH, {"session": arrival.session_id, "now": received})
             ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_session(arrival.session_id))
-            admitted = _admit(ctx, db, arrival, body, received)
+            admitted = _admit(ctx, arrival, body, received)
         except ApiError as exc:
             refused = exc  # raised after the commit: a refused placement still spends what it took
     if refused is not None:
         raise refused
-    if isinstance(admitted, Placed):
-        return admitted
+    if isinstance(admitted, _Replay):
+        with transaction(ctx.read) as orm:
+            return _replay(ctx, orm, orm.get_one(SessionRow, admitted.session_id),
+                           orm.get_one(AttemptRow, admitted.attempt_id), body)
     checked = admitted
     settings = ctx.experiment.settings
     try:
@@ -243,16 +267,16 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
         raise ApiError(503, "simulation_unavailable", str(exc)) from None
     now = ctx.clock.now()
     if not sim.legal:
-        with transaction(ctx.write) as db:
-            db.add(EventRow(session_id=checked.session_id, trial_index=checked.trial_index, type="illegal_placement",
-                            level_time_ms=body.client_time_ms, server_time=now,
-                            data={"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason,
-                                  "attempt_id": body.attempt_id, "trial_index": body.trial_index,
-                                  "level_id": body.level_id}))
+        with core_transaction(ctx.write) as db:
+            db.execute(_ILLEGAL, {
+                "session_id": checked.session_id, "trial_index": checked.trial_index, "type": "illegal_placement",
+                "level_time_ms": body.client_time_ms, "server_time": now,
+                "data": {"tool": body.tool, "x": body.x, "y": body.y, "reason": sim.reason,
+                         "attempt_id": body.attempt_id, "trial_index": body.trial_index, "level_id": body.level_id}})
         raise ApiError(422, "illegal_placement", f"illegal placement: {sim.reason}", {"reason": sim.reason})
     remaining = max(0, int((checked.deadline_at - received).total_seconds() * 1000))
     try:
-        with transaction(ctx.write) as db:
+        with core_transaction(ctx.write) as db:
             # number the attempt (and mark the level solved) in one statement; "next" (which updates the trial)
             # waits for its row lock
             if sim.outcome == "solved":
@@ -284,12 +308,12 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
     except IntegrityError:
         # the same attempt, retried while this one simulated, committed first: answer as a replay (the rollback
         # undid this request's numbering)
-        with transaction(ctx.read) as db:
-            session = get_session(db, token, experiment_id=ctx.experiment.id, eager=False)
-            prior = _find_attempt(db, session.id, body.attempt_id)
+        with transaction(ctx.read) as orm:
+            session = get_session(orm, token, experiment_id=ctx.experiment.id, eager=False)
+            prior = _find_attempt(orm, session.id, body.attempt_id)
             if prior is None:
                 raise
-            return _replay(ctx, db, session, prior, body, result=sim.result)
+            return _replay(ctx, orm, session, prior, body, result=sim.result)
     return out
 
 

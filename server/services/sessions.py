@@ -226,12 +226,18 @@ def get_session(db: Session, token: str, *, lock: bool = False, eager: bool = Tr
     if eager:
         q = q.options(selectinload(SessionRow.trials).selectinload(TrialRow.attempts))
     row = db.scalar(q)
-    if row is None:
-        raise ApiError(404, "unknown_session", "no session with this token: start again from the study link")
-    if experiment_id is not None and row.experiment_id != experiment_id:
-        raise ApiError(409, "other_experiment", f"this session belongs to experiment {row.experiment_id!r}, "
-                       "which this server is not running", {"experiment_id": row.experiment_id})
+    if row is None or (experiment_id is not None and row.experiment_id != experiment_id):
+        refuse_session(None if row is None else row.experiment_id, experiment_id)
     return row
+
+
+def refuse_session(found: str | None, experiment_id: str | None) -> NoReturn:
+    """The refusal of a token whose session is not there (``found`` None: 404) or belongs to another experiment
+    than this server's (``found``: that experiment's id, 409)."""
+    if found is None:
+        raise ApiError(404, "unknown_session", "no session with this token: start again from the study link")
+    raise ApiError(409, "other_experiment", f"this session belongs to experiment {found!r}, "
+                   "which this server is not running", {"experiment_id": found})
 
 
 def log_event(db: Session, session: SessionRow, type_: str, now: datetime, data: dict[str, Any],
