@@ -10,7 +10,6 @@ are never stored by a browser or proxy cache.
 
 from __future__ import annotations
 
-from starlette.datastructures import MutableHeaders
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.services.views import MTURK_HOSTS
@@ -52,6 +51,23 @@ def headers_for(path: str) -> dict[str, str]:
     return out
 
 
+def _raw(headers: dict[str, str]) -> list[tuple[bytes, bytes]]:
+    return [(name.lower().encode("latin-1"), value.encode("latin-1")) for name, value in headers.items()]
+
+
+# encoded once: every response of every request carries them (MutableHeaders set them one by one, each a scan of
+# the response's headers, a measurable part of a small answer's CPU)
+_RAW_API, _RAW_PAGE, _RAW_DOCS = (_raw(headers_for(p)) for p in ("/api/", "/", DOCS_PATHS[0]))
+_NAMES = {id(raw): frozenset(name for name, _ in raw) for raw in (_RAW_API, _RAW_PAGE, _RAW_DOCS)}
+
+
+def raw_headers_for(path: str) -> list[tuple[bytes, bytes]]:
+    """``headers_for(path)``, encoded as ASGI headers."""
+    if path.startswith("/api/"):
+        return _RAW_API
+    return _RAW_DOCS if path in DOCS_PATHS else _RAW_PAGE
+
+
 class SecurityHeaders:
     """ASGI middleware adding the headers above; the outermost layer, so errors get them too."""
 
@@ -62,13 +78,13 @@ class SecurityHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        path: str = scope.get("path", "")
+        ours = raw_headers_for(scope.get("path", ""))
+        names = _NAMES[id(ours)]
 
         async def with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":
-                headers = MutableHeaders(scope=message)
-                for name, value in headers_for(path).items():
-                    headers[name] = value
+                # ours replace any of the same name the app set (ASGI header names are lower case)
+                message["headers"] = [h for h in message.get("headers", ()) if h[0].lower() not in names] + ours
             await send(message)
 
         await self.app(scope, receive, with_headers)

@@ -73,3 +73,20 @@ def test_api_docs_are_off_by_default_and_say_where_they_load_from(db_url, sample
         loaded = set(re.findall(r'(?:src|href)="(https?://[^/"]+)', r.text))
         csp = r.headers["Content-Security-Policy"]
         assert loaded and all(host in csp for host in loaded)  # only what the docs page itself declares
+
+
+def test_the_headers_replace_the_apps_own_and_are_sent_once(db_url, sample_dir, experiment, simulator,
+                                                            tmp_path) -> None:
+    """A page keeps its own Cache-Control (no-cache); an API answer's is no-store; no header twice."""
+    static = tmp_path / "static"
+    static.mkdir()
+    (static / "index.html").write_text("<!doctype html><title>t</title>", encoding="utf-8")
+    settings = make_settings(db_url, sample_dir, static_dir=static)
+    with TestClient(create_app(settings, experiment=experiment, simulator=simulator)) as client:
+        for path, cache in (("/", "no-cache"), ("/api/experiment", "no-store")):
+            r = client.get(path)
+            assert r.status_code == 200, path
+            assert r.headers.get_list("Cache-Control") == [cache], path
+            names = [name.lower() for name, _ in r.headers.multi_items()]
+            assert len(names) == len(set(names)), path
+            assert_secure(r)
