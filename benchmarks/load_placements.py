@@ -12,11 +12,14 @@ seconds (first placement at a random offset, so arrivals are spread) for ``durat
 with "next" whenever the level is solved, as the participant's page does. With ``--servers N`` that many
 ``vtlab serve`` processes share the database and every request goes to the next one in turn (a load balancer
 without stickiness: the hardest case for shared state). The participants are driven by ``--clients``
-processes (one asyncio loop each), so the client is not the bottleneck it becomes in one Python process.
+processes (one uvloop event loop each, with the small HTTP/1.1 client of ``lean_http.py``: the clients run on
+the same cores as the servers, and httpx cost five times the CPU), so the client is not the bottleneck it
+becomes in one Python process.
 Reported: p50/p95/p99/max placement latency (request sent -> answer with trajectory received), placements
 per second, every failed request of any kind (a non-2xx answer, a reset connection), the p99 latency of the
 other requests, the clients' event-loop lag (a lagging client inflates the latencies it measures), the CPU
-time per placement of the servers and of their simulation workers, and the load averages before and after.
+time per placement of the servers, of their simulation workers and of the clients, and the load averages
+before and after.
 The target on a 2-core machine: 200 participants every 3 s on two processes, p99 <= 250 ms, no errors.
 
 By default the levels are vtlab's synthetic sample levels (``server.samples``), so the figure measures the
@@ -47,6 +50,9 @@ import httpx
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from lean_http import Client, HttpError, Response  # noqa: E402
 
 PG = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 TOKEN = "bench-" + secrets.token_hex(16)
@@ -86,18 +92,18 @@ class Failed(Exception):
 class Driver:
     """One participant's HTTP requests, each to the next server in turn; records latencies and failures."""
 
-    def __init__(self, client: httpx.AsyncClient, bases: list[str], k: int, out: dict[str, list]):  # type: ignore[type-arg]
+    def __init__(self, client: Client, bases: list[str], k: int, out: dict[str, list]):  # type: ignore[type-arg]
         self.c, self.bases, self.turn, self.out = client, bases, k, out
 
     async def request(self, kind: str, path: str, body: object, ok: tuple[int, ...] = (200, 201),
-                      counted: bool = True) -> httpx.Response:
+                      counted: bool = True) -> Response:
         base = self.bases[self.turn % len(self.bases)]
         self.turn += 1
         t0 = time.perf_counter()
         try:
             r = await self.c.post(base + path, json=body)
-        except httpx.HTTPError as exc:
-            self.out["errors"].append(f"{kind}: {type(exc).__name__}: {exc}")
+        except HttpError as exc:
+            self.out["errors"].append(f"{kind}: {exc}")
             raise Failed from None
         dt = time.perf_counter() - t0
         if r.status_code not in ok:
@@ -147,8 +153,7 @@ async def _drive(bases: list[str], ks: range, interval: float, duration: float, 
     # idle connections are given up after 20 s, before the server's 30 s (VTLAB_KEEP_ALIVE_S) close them: a
     # request sent on a connection at the moment the server closes it fails with a reset (a browser resends it,
     # the participant's page retries it with the same attempt id; this client would count an error)
-    n_conn = len(ks) * len(bases) + 10
-    limits = httpx.Limits(max_connections=n_conn, max_keepalive_connections=n_conn, keepalive_expiry=20.0)
+    client = Client(timeout=30, keepalive_expiry=20.0)
 
     async def lag_probe() -> None:  # how late this client's event loop wakes up: its own overload
         while True:
@@ -157,10 +162,12 @@ async def _drive(bases: list[str], ks: range, interval: float, duration: float, 
             out["lag"].append(time.perf_counter() - t - 0.05)
 
     probe = asyncio.get_running_loop().create_task(lag_probe())
-    async with httpx.AsyncClient(timeout=30, limits=limits) as c:
+    try:
         until = start + warmup + duration
-        await asyncio.gather(*(participant(Driver(c, bases, k, out), k, interval, until, start + warmup, ramp)
+        await asyncio.gather(*(participant(Driver(client, bases, k, out), k, interval, until, start + warmup, ramp)
                                for k in ks))
+    finally:
+        await client.aclose()
     probe.cancel()
     return out
 
@@ -170,7 +177,13 @@ def _client_process(bases: list[str], ks: range, interval: float, duration: floa
     wait = start - time.time()
     if wait > 0:
         time.sleep(wait)
-    results.put(asyncio.run(_drive(bases, ks, interval, duration, warmup, ramp, time.monotonic())))
+    import uvloop  # uvicorn's event loop (installed with uvicorn[standard]): the client's loop costs less CPU too
+
+    cpu = time.process_time()
+    with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
+        out = runner.run(_drive(bases, ks, interval, duration, warmup, ramp, time.monotonic()))
+    out["cpu_s"] = [time.process_time() - cpu]  # the client's own CPU: it shares the machine with the servers
+    results.put(out)
 
 
 def drive(bases: list[str], n: int, interval: float, duration: float, warmup: float, ramp: float,
@@ -190,6 +203,8 @@ def drive(bases: list[str], n: int, interval: float, duration: float, warmup: fl
     other = sorted(x for part in parts for x in part["other"])
     lag = sorted(x for part in parts for x in part["lag"])
     errors = [e for part in parts for e in part["errors"]]
+    client_cpu = sum(x for part in parts for x in part["cpu_s"])
+    n_all = max(1, len(lat) * (duration + warmup) / duration)
 
     def pct(values: list[float], p: float) -> float:
         return round(1000 * values[min(len(values) - 1, int(p * len(values)))], 1) if values else float("nan")
@@ -199,7 +214,7 @@ def drive(bases: list[str], n: int, interval: float, duration: float, warmup: fl
             "p99_ms": pct(lat, 0.99), "max_ms": round(1000 * lat[-1], 1) if lat else None,
             "mean_ms": round(1000 * statistics.fmean(lat), 1) if lat else None,
             "other_requests": len(other), "other_p99_ms": pct(other, 0.99),
-            "client_lag_p99_ms": pct(lag, 0.99), "client_lag_max_ms": round(1000 * lag[-1], 1) if lag else None}
+            "client_lag_p99_ms": pct(lag, 0.99), "client_cpu_ms_per_placement": round(1000 * client_cpu / n_all, 1), "client_lag_max_ms": round(1000 * lag[-1], 1) if lag else None}
 
 
 def cpu_seconds(pid: int) -> dict[str, float]:
@@ -328,12 +343,13 @@ def main() -> int:
         results = [run_one(b, args, experiment, levels, tmp) for b in backends]
     print(f"\n{'backend':9} {'servers':>7} {'people':>6} {'placements':>10} {'per s':>7} {'p50 ms':>7} {'p95 ms':>7} "
           f"{'p99 ms':>7} {'max ms':>7} {'errors':>6} {'other p99':>9} {'client lag p99':>14} "
-          f"{'cpu ms/placement (server+sim)':>30} {'load before':>16} {'load after':>16}")
+          f"{'cpu ms/placement (server+sim)':>30} {'client cpu ms':>13} {'load before':>16} {'load after':>16}")
     for r in results:
         print(f"{r['backend']:9} {r['servers']:>7} {r['participants']:>6} {r['placements']:>10} {r['placements_per_s']:>7} "
               f"{r['p50_ms']:>7} {r['p95_ms']:>7} {r['p99_ms']:>7} {r['max_ms']:>7} {r['errors']:>6} "
               f"{r['other_p99_ms']:>9} {r['client_lag_p99_ms']:>14} "
               f"{str(r['server_cpu_ms_per_placement']) + ' + ' + str(r['worker_cpu_ms_per_placement']):>30} "
+              f"{r['client_cpu_ms_per_placement']:>13} "
               f"{' '.join(map(str, r['load_before'])):>16} {' '.join(map(str, r['load_after'])):>16}")  # type: ignore[call-overload]
     print(json.dumps(results))
     ok = all(r["errors"] == 0 and float(r["p99_ms"]) <= 250 for r in results)  # type: ignore[arg-type]
