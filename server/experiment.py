@@ -23,9 +23,11 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import orjson
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -139,6 +141,13 @@ class Experiment:
     def settings(self) -> WorldSettings:
         """The engine settings every placement of this experiment is simulated with."""
         return ENGINES[self.definition.engine]
+
+    @cached_property
+    def level_json(self) -> dict[str, bytes]:
+        """Each level as a participant's browser receives it (``Level.public_dict``), encoded once: a state answer
+        carries its current level, and dumping the level model again for each one cost more CPU than the rest of
+        the answer."""
+        return {level_id: orjson.dumps(level.public_dict()) for level_id, level in self.levels.items()}
 
 
 def parse_definition(data: Any, source: str) -> ExperimentDef:

@@ -217,6 +217,17 @@ def placement_json(attempt: AttemptOut, result: bytes, trial: TrialOut, replayed
                          "trial": trial.model_dump(), "replayed": replayed})
 
 
+def state_json(state: StateOut, level: bytes | None, *, token: str | None = None, resumed: bool = False) -> bytes:
+    """``StateOut``'s JSON (with ``token``: ``CreatedOut``'s), its trial's ``level`` spliced in already encoded
+    (``Experiment.level_json``); ``state.trial.level`` is then None."""
+    body: dict[str, Any] = state.model_dump()
+    if level is not None and body["trial"] is not None:
+        body["trial"]["level"] = orjson.Fragment(level)
+    if token is not None:
+        return orjson.dumps({"token": token, "state": body, "resumed": resumed})
+    return orjson.dumps(body)
+
+
 class AttemptResultOut(BaseModel):
     attempt: AttemptOut
     result: dict[str, Any]  # the run (Result.to_json()), re-simulated with the attempt's recorded settings

@@ -248,9 +248,13 @@ def log_event(db: Session, session: SessionRow, type_: str, now: datetime, data:
 
 
 def participant_session(db: Session, token: str, *, experiment_id: str, now: datetime, idle: timedelta,
-                        lock: bool = False, eager: bool = True, touch: bool = False) -> SessionRow:
+                        lock: bool = False, eager: bool = False, touch: bool = False) -> SessionRow:
     """The session of this token for a participant's request: 409 ``session_abandoned`` once it has been idle
-    too long; ``touch`` (a request that records something) makes ``now`` its last activity (to the minute)."""
+    too long; ``touch`` (a request that records something) makes ``now`` its last activity (to the minute).
+
+    Not ``eager`` by default: a participant's request needs the session's trials (loaded when first used) and
+    the attempts of its current trial only, not every attempt of every level so far, which made each request of a
+    participant late in the session load hundreds of rows."""
     s = get_session(db, token, lock=lock, eager=eager, experiment_id=experiment_id)
     return still_active(s, now=now, idle=idle, touch=touch)
 

@@ -15,6 +15,7 @@ from server.schemas import (
     MTurkSubmit,
     StateOut,
     TrialOut,
+    state_json,
 )
 
 
@@ -140,12 +141,20 @@ def completion_out(session: SessionRow, experiment: Experiment) -> CompletionOut
     return CompletionOut(code=code, redirect_url=redirect, mturk=mturk)
 
 
-def state_out(session: SessionRow, experiment: Experiment, now: datetime) -> StateOut:
+def state_out(session: SessionRow, experiment: Experiment, now: datetime, *, with_level: bool = True) -> StateOut:
     trial = current_trial(session)
     return StateOut(
         session_id=session.public_id,
         phase=session.phase,  # type: ignore[arg-type]
         experiment=ExperimentRef(id=experiment.id, title=experiment.definition.title),
-        trial=None if trial is None else trial_out(trial, session, experiment, now),
+        trial=None if trial is None else trial_out(trial, session, experiment, now, with_level=with_level),
         completion=completion_out(session, experiment),
     )
+
+
+def state_answer(session: SessionRow, experiment: Experiment, now: datetime, *, token: str | None = None,
+                 resumed: bool = False) -> bytes:
+    """``state_out``'s JSON (with ``token``: a ``CreatedOut``), the current level's encoded once per experiment."""
+    trial = current_trial(session)
+    level = None if trial is None else experiment.level_json.get(trial.level_id)
+    return state_json(state_out(session, experiment, now, with_level=False), level, token=token, resumed=resumed)

@@ -27,3 +27,39 @@ def test_the_placement_json_is_placement_outs_with_the_run_as_the_engine_gave_it
             expected = PlacementOut(attempt=attempt, result=engine, trial=trial, replayed=replayed).model_dump_json()
             assert json.loads(placement_json(attempt, run.result, trial, replayed)) == json.loads(expected)
     assert json.loads(run.result) == run.result_json and run.outcome == "illegal"
+
+
+def test_the_state_answers_are_state_outs_json_with_the_level_encoded_once(client, experiment: Experiment) -> None:
+    """Every phase's state answer (and a session start's) is StateOut's JSON as pydantic would write it, the
+    current level included, from the same rows."""
+    from server.db import transaction
+    from server.services.sessions import participant_session
+    from server.services.views import state_answer, state_out
+    from tests.server.conftest import Participant
+
+    ctx = client.app.state.ctx
+    p = Participant.start(client)
+    seen = set()
+    steps = ["consent", "instructions"] + ["placement", "next"] * (experiment.definition.n_trials + 1)
+    for step in steps:
+        if "done" in seen:
+            break
+        if step == "placement":
+            assert p.place(*SOLVING).status_code == 200
+        elif step == "next":
+            trial = p.state()["trial"]
+            assert p.post("/next", {"trial_index": trial["index"]}).status_code == 200
+        else:
+            assert p.post(f"/{step}", {"agree": True} if step == "consent" else {}).status_code == 200
+        now = ctx.clock.now()
+        with transaction(ctx.read) as db:
+            s = participant_session(db, p.token, experiment_id=experiment.id, now=now, idle=ctx.idle_limit)
+            expected = json.loads(state_out(s, experiment, now).model_dump_json())
+            assert json.loads(state_answer(s, experiment, now)) == expected
+            assert json.loads(state_answer(s, experiment, now, token="t", resumed=True)) == {
+                "token": "t", "state": expected, "resumed": True}
+        assert p.state() == expected  # what the HTTP answer says
+        seen.add(expected["phase"])
+        if expected["trial"] is not None:
+            assert expected["trial"]["level"] == experiment.levels[expected["trial"]["level_id"]].public_dict()
+    assert {"instructions", "practice", "trials", "done"} <= seen
