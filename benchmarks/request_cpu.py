@@ -4,7 +4,8 @@
     python benchmarks/request_cpu.py --database sqlite --participants 100
     python benchmarks/request_cpu.py --profile var/spy       # also a py-spy profile of each kind (py-spy installed)
 
-One client sends the participant flow's requests one at a time, kind by kind: every participant's session
+One client sends the participant flow's requests one at a time, kind by kind: ``GET /api/experiment`` (the HTTP
+stack's own cost: no database, no simulation), every participant's session
 start, then every consent, every instructions, every state read, ``--placements`` missing placements each, one
 solving placement each, and every "next". For each kind the server process's CPU time (user + system, from
 /proc) is divided by the requests: a figure that, unlike latency, does not depend on what else runs on the
@@ -79,6 +80,8 @@ def run(url: str, participants: int, placements: int, spy: Path | None, tmp: Pat
                 post(f"/api/sessions/{t}/consent", {"agree": True})
                 post(f"/api/sessions/{t}/instructions", {})
                 c.get(f"/api/sessions/{t}")
+            # the HTTP stack alone: a small answer, no database, no simulation
+            rows.append(measure(proc.pid, "experiment", [lambda: c.get("/api/experiment")] * participants, spy))
             tokens: list[str] = []
             rows.append(measure(proc.pid, "start", [
                 lambda i=i: tokens.append(post("/api/sessions", {"params": {"PROLIFIC_PID": f"cpu{i:06d}"}})

@@ -101,19 +101,19 @@ def core_transaction(factory: sessionmaker[Session]) -> Iterator[Connection]:
 
 
 @contextmanager
-def single_statements(factory: sessionmaker[Session]) -> Iterator[Connection]:
-    """A Core connection for statements each of which stands on its own (an atomic rate-limit take, a one-statement
-    read): on PostgreSQL each commits by itself (autocommit: no BEGIN and COMMIT round trips, and a row lock such as
-    a client address's bucket is held for one statement, not until the end of the request's checks); on SQLite
-    they share one transaction, which is one commit (one fsync) instead of one per statement."""
-    engine: Engine = factory.kw["bind"]
-    if engine.dialect.name == "sqlite":
-        with core_transaction(factory) as conn:
-            yield conn
-        return
-    with engine.connect() as conn:
-        conn.execution_options(isolation_level="AUTOCOMMIT")
+def unflushed_transaction(factory: sessionmaker[Session]) -> Iterator[Connection]:
+    """A Core transaction whose commit does not wait for the database to flush it to disk, for writes whose loss in
+    a crash of the database is harmless (a rate-limit take: the tokens come back; a session's last activity: at
+    most a minute of it) and never for a participant's attempt. PostgreSQL: ``synchronous_commit`` off for this
+    transaction only (``SET LOCAL``; every other transaction keeps waiting for its WAL flush, which costs a
+    placement milliseconds on a busy disk). SQLite: an ordinary transaction (``synchronous=FULL``)."""
+    with core_transaction(factory) as conn:
+        if conn.dialect.name == "postgresql":
+            conn.execute(_NO_FLUSH_WAIT)
         yield conn
+
+
+_NO_FLUSH_WAIT = text("SET LOCAL synchronous_commit TO OFF")
 
 
 def alembic_config(url: str) -> Any:

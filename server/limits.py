@@ -8,8 +8,9 @@ built once: every request takes a bucket or two, and building the statement anew
 running it): PostgreSQL serialises
 concurrent takes of one row on its row lock, SQLite on its single writer, so two processes can never both
 spend the last token. Taking happens in the caller's write transaction: if the request fails afterwards,
-the rollback gives the tokens back (unless the caller commits the refusal on purpose); a placement's admission
-on PostgreSQL takes them in autocommit (each take commits by itself: a placement's refusal spends them anyway). Callers take a client
+the rollback gives the tokens back (unless the caller commits the refusal on purpose). A placement's admission
+commits its takes without waiting for the disk (``server.db.unflushed_transaction``): a take lost in a crash of
+the database gives its tokens back, which no limit needs to prevent. Callers take a client
 address's buckets before they lock the session's row, and its session's buckets after: one lock order, so
 concurrent requests of one participant never deadlock on PostgreSQL.
 

@@ -29,7 +29,7 @@ from sqlalchemy.orm import Session
 from game.settings import WorldSettings
 from server import limits
 from server.context import AppContext
-from server.db import core_transaction, single_statements, transaction
+from server.db import core_transaction, transaction, unflushed_transaction
 from server.errors import ApiError
 from server.models import AttemptRow, EventRow, SessionRow, TrialRow
 from server.schemas import AttemptOut, PlacementIn, TrialOut, placement_json
@@ -233,14 +233,15 @@ def place(ctx: AppContext, token: str, body: PlacementIn, address: str = "unknow
 
     Each database round trip counts: on PostgreSQL every one needs the database's own process scheduled on a
     CPU, which on a busy machine costs milliseconds, not the 0.4 ms of an idle one. So the admission is three
-    statements that each stand alone (on PostgreSQL each commits by itself): the address's bucket, one statement
-    for the session, its trial and a prior attempt, and the session's bucket (plus the session's last activity, at
-    most once a minute). The write is one transaction of three statements (number the attempt, insert it, read
-    the level's attempts for the answer), committed before the answer is sent.
+    statements (the address's bucket, one statement for the session, its trial and a prior attempt, and the
+    session's bucket; plus the session's last activity, at most once a minute) in a transaction whose commit does
+    not wait for the disk (what it writes may be lost in a database crash at no harm: tokens come back). The write
+    is one transaction of three statements (number the attempt, insert it, read the level's attempts for the
+    answer), committed, and flushed to disk, before the answer is sent.
     """
     received = ctx.clock.now()
     refused: ApiError | None = None
-    with single_statements(ctx.write) as db:
+    with unflushed_transaction(ctx.write) as db:
         # one lock order for every request of a participant: the address's buckets, the session, its buckets
         ctx.limiter.enforce(db, received.timestamp(), limits.placement_by_address(address))
         try:

@@ -12,8 +12,8 @@ from server.samples import MISSING
 from tests.server.conftest import Participant, TestClient
 
 
-def test_a_new_placement_is_six_statements_and_one_transaction_on_postgresql(client: TestClient,
-                                                                                db_url: str) -> None:
+def test_a_new_placement_is_six_statements_in_two_transactions(client: TestClient,
+                                                             db_url: str) -> None:
     p = Participant.start(client)
     trial = p.begin()["trial"]
     engine = client.app.state.ctx.engine  # type: ignore[attr-defined]
@@ -49,7 +49,34 @@ def test_a_new_placement_is_six_statements_and_one_transaction_on_postgresql(cli
     # numbering, the insert and the level's attempts in the one transaction that is committed before the answer
     admission = ["INSERT", "SELECT", "INSERT"]
     write = ["UPDATE", "INSERT", "SELECT"]
-    if db_url.startswith("postgresql"):  # each admission statement commits by itself
-        assert sent == [*admission, "BEGIN", *write, "COMMIT"]
-    else:  # SQLite: one transaction (one fsync) for the admission's writes
-        assert sent == ["BEGIN", *admission, "COMMIT", "BEGIN", *write, "COMMIT"]
+    if db_url.startswith("postgresql"):  # the admission's commit does not wait for the disk
+        admission = ["SET", *admission]
+    assert sent == ["BEGIN", *admission, "COMMIT", "BEGIN", *write, "COMMIT"]
+
+
+def test_only_the_admission_commits_without_waiting_for_the_disk(client: TestClient, db_url: str) -> None:
+    """``SET LOCAL``: the attempt's own transaction, and every later one on the connection, waits for its flush."""
+    if not db_url.startswith("postgresql"):
+        return  # SQLite: every commit is synchronous=FULL
+    from sqlalchemy import text
+
+    p = Participant.start(client)
+    trial = p.begin()["trial"]
+    engine = client.app.state.ctx.engine  # type: ignore[attr-defined]
+    during: list[str] = []
+
+    def statement(conn: Any, cursor: Any, sql: str, *args: Any) -> None:
+        if sql.startswith("INSERT INTO attempts"):  # in the attempt's transaction, on its connection
+            during.append(conn.exec_driver_sql("SHOW synchronous_commit").scalar())
+
+    event.listen(engine, "before_cursor_execute", statement)
+    try:
+        r = p.post("/placements", {"trial_index": trial["index"], "level_id": trial["level_id"], "tool": "obj1",
+                                   "x": MISSING[0], "y": MISSING[1], "client_time_ms": 1.0,
+                                   "attempt_id": "round-trips-0002"})
+    finally:
+        event.remove(engine, "before_cursor_execute", statement)
+    assert r.status_code == 200, r.text
+    assert during == ["on"]
+    with engine.connect() as conn:
+        assert conn.execute(text("SHOW synchronous_commit")).scalar() == "on"
