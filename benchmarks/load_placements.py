@@ -12,9 +12,9 @@ seconds (first placement at a random offset, so arrivals are spread) for ``durat
 with "next" whenever the level is solved, as the participant's page does. With ``--servers N`` that many
 ``vtlab serve`` processes share the database and every request goes to the next one in turn (a load balancer
 without stickiness: the hardest case for shared state). The participants are driven by ``--clients``
-processes (one uvloop event loop each, with the small HTTP/1.1 client of ``lean_http.py``: the clients run on
-the same cores as the servers, and httpx cost five times the CPU), so the client is not the bottleneck it
-becomes in one Python process.
+processes (one uvloop event loop each, with aiohttp's client on kept-alive connections and orjson: the clients
+run on the same cores as the servers, and httpx's asynchronous client cost about five times the CPU), so the
+client is not the bottleneck it becomes in one Python process.
 Reported: p50/p95/p99/max placement latency (request sent -> answer with trajectory received), placements
 per second, every failed request of any kind (a non-2xx answer, a reset connection), the p99 latency of the
 other requests, the clients' event-loop lag (a lagging client inflates the latencies it measures), the CPU
@@ -44,15 +44,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import aiohttp
 import httpx
+import orjson
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "benchmarks"))
-
-from lean_http import Client, HttpError, Response  # noqa: E402
 
 PG = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 TOKEN = "bench-" + secrets.token_hex(16)
@@ -89,21 +90,42 @@ class Failed(Exception):
     """A request of the participant's flow that did not get the answer the flow needs."""
 
 
+@dataclass(frozen=True, slots=True)
+class Answer:
+    """A complete HTTP answer: its status and its whole body."""
+
+    status_code: int
+    content: bytes
+
+    def json(self) -> Any:
+        return orjson.loads(self.content)
+
+    @property
+    def text(self) -> str:
+        return self.content.decode("utf-8", "replace")
+
+
+JSON_HEADERS = {"Content-Type": "application/json"}
+
+
 class Driver:
     """One participant's HTTP requests, each to the next server in turn; records latencies and failures."""
 
-    def __init__(self, client: Client, bases: list[str], k: int, out: dict[str, list]):  # type: ignore[type-arg]
-        self.c, self.bases, self.turn, self.out = client, bases, k, out
+    def __init__(self, session: aiohttp.ClientSession, bases: list[str], k: int,
+                 out: dict[str, list]):  # type: ignore[type-arg]
+        self.session, self.bases, self.turn, self.out = session, bases, k, out
 
     async def request(self, kind: str, path: str, body: object, ok: tuple[int, ...] = (200, 201),
-                      counted: bool = True) -> Response:
+                      counted: bool = True) -> Answer:
         base = self.bases[self.turn % len(self.bases)]
         self.turn += 1
         t0 = time.perf_counter()
         try:
-            r = await self.c.post(base + path, json=body)
-        except HttpError as exc:
-            self.out["errors"].append(f"{kind}: {exc}")
+            # the body is read inside the try: an answer cut short (ClientPayloadError) is no answer either
+            async with self.session.post(base + path, data=orjson.dumps(body), headers=JSON_HEADERS) as resp:
+                r = Answer(resp.status, await resp.read())
+        except (aiohttp.ClientError, TimeoutError) as exc:  # reset, closed, malformed, or the 30 s timeout
+            self.out["errors"].append(f"{kind}: {type(exc).__name__}: {exc}")
             raise Failed from None
         dt = time.perf_counter() - t0
         if r.status_code not in ok:
@@ -152,8 +174,11 @@ async def _drive(bases: list[str], ks: range, interval: float, duration: float, 
     out: dict[str, list] = {"placement": [], "other": [], "errors": [], "lag": []}  # type: ignore[type-arg]
     # idle connections are given up after 20 s, before the server's 30 s (VTLAB_KEEP_ALIVE_S) close them: a
     # request sent on a connection at the moment the server closes it fails with a reset (a browser resends it,
-    # the participant's page retries it with the same attempt id; this client would count an error)
-    client = Client(timeout=30, keepalive_expiry=20.0)
+    # the participant's page retries it with the same attempt id; aiohttp resends no POST, so it counts an
+    # error). limit=0: a connection for every request in flight (the default 100 would queue requests in the
+    # client at 200 participants and count the wait as the server's latency).
+    connector = aiohttp.TCPConnector(limit=0, keepalive_timeout=20.0)
+    session = aiohttp.ClientSession(connector=connector, timeout=aiohttp.ClientTimeout(total=30))
 
     async def lag_probe() -> None:  # how late this client's event loop wakes up: its own overload
         while True:
@@ -164,10 +189,10 @@ async def _drive(bases: list[str], ks: range, interval: float, duration: float, 
     probe = asyncio.get_running_loop().create_task(lag_probe())
     try:
         until = start + warmup + duration
-        await asyncio.gather(*(participant(Driver(client, bases, k, out), k, interval, until, start + warmup, ramp)
+        await asyncio.gather(*(participant(Driver(session, bases, k, out), k, interval, until, start + warmup, ramp)
                                for k in ks))
     finally:
-        await client.aclose()
+        await session.close()
     probe.cancel()
     return out
 
