@@ -15,7 +15,7 @@ from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event, text
+from sqlalchemy import Connection, Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -87,6 +87,33 @@ def transaction(factory: sessionmaker[Session]) -> Iterator[Session]:
     lock = factory.kw.get("info", {}).get("write_lock")
     with lock if lock is not None else nullcontext(), factory() as session, session.begin():
         yield session
+
+
+@contextmanager
+def core_transaction(factory: sessionmaker[Session]) -> Iterator[Connection]:
+    """What :func:`transaction` is, on a SQLAlchemy Core connection instead of an ORM session: for the prebuilt
+    statements of the participant's frequent requests (an ORM session's set-up, flush and commit bookkeeping cost
+    those requests more CPU than their statements)."""
+    lock = factory.kw.get("info", {}).get("write_lock")
+    engine: Engine = factory.kw["bind"]
+    with lock if lock is not None else nullcontext(), engine.begin() as conn:
+        yield conn
+
+
+@contextmanager
+def unflushed_transaction(factory: sessionmaker[Session]) -> Iterator[Connection]:
+    """A Core transaction whose commit does not wait for the database to flush it to disk, for writes whose loss in
+    a crash of the database is harmless (a rate-limit take: the tokens come back; a session's last activity: at
+    most a minute of it) and never for a participant's attempt. PostgreSQL: ``synchronous_commit`` off for this
+    transaction only (``SET LOCAL``; every other transaction keeps waiting for its WAL flush, which costs a
+    placement milliseconds on a busy disk). SQLite: an ordinary transaction (``synchronous=FULL``)."""
+    with core_transaction(factory) as conn:
+        if conn.dialect.name == "postgresql":
+            conn.execute(_NO_FLUSH_WAIT)
+        yield conn
+
+
+_NO_FLUSH_WAIT = text("SET LOCAL synchronous_commit TO OFF")
 
 
 def alembic_config(url: str) -> Any:
