@@ -2,6 +2,7 @@
 
     python benchmarks/model_speed.py                        # the original 20 levels if present
     python benchmarks/model_speed.py --levels levels --runs 10 --variant full
+    python benchmarks/model_speed.py --param imagine_original_contacts=true   # another parameter set
 
 Per run it measures CPU time of this process (``time.process_time``: one core, insensitive to
 other work on the machine) and wall time, plus attempts and imagined rollouts. The estimate for
@@ -43,9 +44,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variant", default="full")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2, help="for the estimate only (default 2)")
+    ap.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE",
+        help="a model parameter other than the shipped default (e.g. imagine_original_contacts=true)",
+    )
     args = ap.parse_args(argv)
     single_thread()
-    params = ModelParams()
+    try:
+        params = ModelParams.from_strings(args.param)
+    except ValueError as exc:
+        ap.error(str(exc))
     levels = _levels(args.levels)
     cpu_all: list[float] = []
     print(
