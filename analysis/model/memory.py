@@ -83,7 +83,8 @@ class GPMemory:
         )
         self._kernels: list[Kernel] = [start for _ in range(n_tools)]
         self._models: dict[int, GaussianProcessRegressor] = {}
-        self._point_means: dict[int, np.ndarray] = {}  # posterior mean at each remembered point, per tool
+        # per tool: the fitted model and its posterior mean at each remembered point (valid while that model is)
+        self._point_means: dict[int, tuple[GaussianProcessRegressor, np.ndarray]] = {}
         self._fitted_size = [0] * n_tools  # points each tool had at its last hyper-parameter fit
         self._real_points: list[list[tuple[float, float]]] = [[] for _ in range(n_tools)]
         self._residuals: list[list[float]] = [[] for _ in range(n_tools)]
@@ -119,7 +120,6 @@ class GPMemory:
         self._rewards[t].append(float(reward))
         self._noise[t].append(self.params.noise_real if real else self.params.noise_imagined)
         self._models.pop(t, None)
-        self._point_means.pop(t, None)
 
     def refit(self) -> None:
         """Re-optimise each tool's kernel hyper-parameters on its points (maximum marginal likelihood)."""
@@ -134,7 +134,6 @@ class GPMemory:
                 gp = self._gp(t, self._kernels[t], optimise=True)
             self._kernels[t] = gp.kernel_
             self._models[t] = gp
-            self._point_means.pop(t, None)
             self._fitted_size[t] = n
             self.n_fits += 1
 
@@ -229,17 +228,16 @@ class GPMemory:
         return out
 
     def point_means(self, t: int) -> np.ndarray:
-        """The posterior mean at each remembered point of tool ``t`` (computed once per memory state)."""
-        means = self._point_means.get(t)
-        if means is None:
-            gp = self._model(t)
-            if gp is None:
-                means = np.empty(0)
-            else:
-                with _SKLEARN_LOCK:
-                    means = np.asarray(gp.predict(np.asarray(self._points[t])))
-            self._point_means[t] = means
-        return means
+        """The posterior mean at each remembered point of tool ``t`` (computed once per fitted model)."""
+        gp = self._model(t)
+        if gp is None:
+            return np.empty(0)
+        cached = self._point_means.get(t)
+        if cached is None or cached[0] is not gp:
+            with _SKLEARN_LOCK:
+                cached = (gp, np.asarray(gp.predict(np.asarray(self._points[t]))))
+            self._point_means[t] = cached
+        return cached[1]
 
     def incumbent(self) -> float:
         """The best posterior mean at a remembered point (0, doing nothing, when empty)."""
