@@ -38,7 +38,7 @@ replays it exactly.
 from analysis.model.agent import Choice, ModelAttempt, ModelState, propose, run_model
 from analysis.model.memory import GPMemory
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
-from analysis.model.prior import NoLegalPlacement, ObjectPrior, Prior, UniformPrior, make_prior
+from analysis.model.prior import NoLegalPlacement, ObjectPrior, Prior, UniformPrior, model_prior
 from analysis.model.records import COLUMNS, ModelRecord, read_records, records_for_run, write_records
 from analysis.model.runner import run_many, run_seed
 from analysis.model.variants import VARIANTS, Variant, get_variant
@@ -59,7 +59,7 @@ __all__ = [
     "UniformPrior",
     "Variant",
     "get_variant",
-    "make_prior",
+    "model_prior",
     "propose",
     "read_records",
     "records_for_run",

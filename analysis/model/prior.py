@@ -302,40 +302,16 @@ def tool_boxes(level: Level) -> np.ndarray:
 
 def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:
     """The prior of a model with these parameters (``kind``: its variant's prior, "object" or "uniform")."""
-    return make_prior(
-        level,
-        kind,
-        params.sigma_x,
-        params.sigma_y,
-        uniform=params.prior_uniform,
-        contact=params.prior_contact,
-        sigma_contact=params.sigma_contact,
-        max_redraws=params.max_redraws,
-    )
-
-
-def make_prior(
-    level: Level,
-    kind: str,
-    sigma_x: float,
-    sigma_y: float,
-    *,
-    uniform: float = 0.0,
-    contact: float = 0.0,
-    sigma_contact: float = 15.0,
-    max_redraws: int = 200,
-) -> Prior:
-    """The prior of a variant: ``"object"`` or ``"uniform"``."""
     if kind == "object":
         return ObjectPrior(
             level,
-            sigma_x,
-            sigma_y,
-            uniform=uniform,
-            contact=contact,
-            sigma_contact=sigma_contact,
-            max_redraws=max_redraws,
+            params.sigma_x,
+            params.sigma_y,
+            uniform=params.prior_uniform,
+            contact=params.prior_contact,
+            sigma_contact=params.sigma_contact,
+            max_redraws=params.max_redraws,
         )
     if kind == "uniform":
-        return UniformPrior(level, max_redraws)
+        return UniformPrior(level, params.max_redraws)
     raise ValueError(f"unknown prior {kind!r}; use 'object' or 'uniform'")

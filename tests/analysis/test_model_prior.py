@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, make_prior
+from analysis.model.params import ModelParams
+from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior
 from game import check_placement
 from tests.analysis.model_helpers import boxed_level, full_level, one_blas_thread, push_level
 
@@ -144,7 +145,7 @@ def test_illegal_object_samples_fall_back_to_uniform_legal() -> None:
 
 
 def test_no_legal_placement_is_reported_not_looped_forever() -> None:
-    prior = make_prior(full_level(), "object", 20.0, 20.0, max_redraws=5)
+    prior = ObjectPrior(full_level(), 20.0, 20.0, max_redraws=5)
     prior.uniform_tries = 300
     with pytest.raises(NoLegalPlacement, match="no legal placement"):
         prior.sample(np.random.default_rng(0))
@@ -162,7 +163,7 @@ def test_fast_legality_prefilter_agrees_with_the_game() -> None:
 
 def test_unknown_prior_kind() -> None:
     with pytest.raises(ValueError, match="unknown prior 'gaussian'"):
-        make_prior(push_level(), "gaussian", 1.0, 1.0)
+        model_prior(push_level(), "gaussian", ModelParams())
 
 
 __all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
