@@ -2,12 +2,14 @@
 
 Two stages, each a maximum-likelihood fit to what people did on the levels:
 
-1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``, ``prior_contact``, ``sigma_contact``):
+1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``, ``prior_contact``, ``sigma_contact``,
+   ``prior_edge``):
    the log-likelihood of every participant's first placement under the object prior, in closed form
    on a legality grid (``analysis.model.likelihood``): a grid over the spreads and the uniform share
    over ranges wide enough to hold the optimum (spreads from 5 to 1,600 units, uniform shares from 0
    to 0.6) without the contact share, then a grid over the contact share (0-0.4) and its spread
-   (3-60 units) at the best of those, then L-BFGS-B over all five from the best grid point.
+   (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1), then
+   L-BFGS-B over all six from the best grid point.
    A minute or two, no simulation.
 2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
    ``collision_elasticity``), the prior held at stage 1's values; with ``--grid prior_contact=...``
@@ -66,7 +68,7 @@ from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
 
-PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform", "prior_contact", "sigma_contact")
+PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform", "prior_contact", "sigma_contact", "prior_edge")
 # stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
 FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
@@ -75,6 +77,7 @@ PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "prior_uniform": (0.001, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6),
     "prior_contact": (0.0, 0.05, 0.1, 0.2, 0.4),
     "sigma_contact": (3.0, 8.0, 15.0, 30.0, 60.0),
+    "prior_edge": (0.0, 0.25, 0.5, 0.75, 1.0),
 }
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
@@ -197,8 +200,10 @@ def fit_prior(
         return max(rows, key=lambda r: r["mean_log_lik"])
 
     contact = ("prior_contact", "sigma_contact")
-    start = sweep(PRIOR_PARAMS[:3], {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0]})
-    start = sweep(contact, {n: start[n] for n in PRIOR_PARAMS[:3]})
+    plain = {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0}
+    start = sweep(PRIOR_PARAMS[:3], plain)
+    start = sweep(contact, {**{n: start[n] for n in PRIOR_PARAMS[:3]}, "prior_edge": 0.0})
+    start = sweep(("prior_edge",), {n: start[n] for n in PRIOR_PARAMS[:5]})
     lo = [min(grid[n]) for n in PRIOR_PARAMS]
     hi = [max(grid[n]) for n in PRIOR_PARAMS]
     lo[0], lo[1], lo[4] = max(lo[0], 1.0), max(lo[1], 1.0), max(lo[4], 1.0)

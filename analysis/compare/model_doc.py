@@ -126,6 +126,7 @@ def build_model_doc(
         params.prior_uniform,
         params.prior_contact,
         params.sigma_contact,
+        params.prior_edge,
     )
     repeats = {"people": repeat_counts(human_runs([r for r in human_rows if r.Trial in played]))}
     repeats.update({name: repeat_counts(model_runs(rows)) for name, rows in model_rows.items()})

@@ -87,6 +87,7 @@ def prior_log_likelihoods(
     uniform: float,
     contact: float = 0.0,
     sigma_contact: float = 15.0,
+    edge: float = 0.0,
 ) -> np.ndarray:
     """log p(tool, x, y) of each placement under the object prior truncated to legal clicks."""
     sigma = np.array([sigma_x, sigma_y], dtype=float)
@@ -104,6 +105,7 @@ def prior_log_likelihoods(
             contact=contact,
             sigma_contact=sigma_contact,
             tool_box=grid.tool_boxes[tool],
+            edge=edge,
         )
 
     # only the contact share depends on the tool: without it, one density of the cells serves all tools
@@ -134,12 +136,13 @@ def score_prior(
     uniform: float,
     contact: float = 0.0,
     sigma_contact: float = 15.0,
+    edge: float = 0.0,
 ) -> list[PriorScore]:
     """Per level (in name order), the prior's and the uniform density's mean log-likelihood."""
     out = []
     for lv in sorted(set(firsts) & set(grids)):
         pts = firsts[lv]
-        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact)
+        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact, edge)
         u = uniform_log_likelihoods(grids[lv], pts)
         out.append(PriorScore(lv, len(pts), float(p.mean()), float(u.mean())))
     return out

@@ -33,6 +33,7 @@ FITTED_NAMES = (
     "prior_uniform",
     "prior_contact",
     "sigma_contact",
+    "prior_edge",
     "collision_direction",
     "collision_elasticity",
 )
@@ -65,6 +66,9 @@ class ModelParams:
     prior_uniform:    share of the object prior's clicks drawn uniformly over the scene.
     prior_contact, sigma_contact: share of the object prior's clicks that put the tool against an
                       object (under, on top of, beside it), and their spread (world units).
+    prior_edge:       share of the clicks around an object's extent that are drawn at its left or
+                      right end (spread sigma_x) rather than anywhere across it: a support under a
+                      plank's end, a weight dropped on a lever's end, a push at a tower's edge.
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
@@ -109,6 +113,7 @@ class ModelParams:
     prior_uniform: float = _FITTED["prior_uniform"]
     prior_contact: float = _FITTED["prior_contact"]
     sigma_contact: float = _FITTED["sigma_contact"]
+    prior_edge: float = _FITTED["prior_edge"]
     collision_direction: float = _FITTED["collision_direction"]
     collision_elasticity: float = _FITTED["collision_elasticity"]
     max_redraws: int = 200
@@ -193,6 +198,8 @@ class ModelParams:
                 "model parameter prior_contact must be a share >= 0 with prior_contact + prior_uniform < 1, "
                 f"got {self.prior_contact!r} (prior_uniform {self.prior_uniform!r})"
             )
+        if not (isinstance(self.prior_edge, (int, float)) and 0 <= self.prior_edge <= 1):
+            raise ValueError(f"model parameter prior_edge must be a share in [0, 1], got {self.prior_edge!r}")
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"

@@ -5,7 +5,10 @@ level's movable objects is picked uniformly, and the click is drawn around that 
 ``x = U(left, right) + N(0, sigma_x)`` and ``y = U(bottom, top) + N(0, sigma_y)``, the box being the
 object's initial bounding box. So the prior covers the object itself, the space above and below it
 (drops from high above, supports under its far end) and beside it, the more so the larger the
-object. With probability ``contact`` the click instead puts the chosen tool *against* the object:
+object. A share ``edge`` of these clicks takes x at the object's left or right end instead
+(``x = end + N(0, sigma_x)``): people's placements gather at objects' ends -- a support under the
+end of a plank, a weight on the end of a lever, a push at the edge of a tower -- and on wide
+objects a uniform x spreads them over the middle. With probability ``contact`` the click instead puts the chosen tool *against* the object:
 touching its underside, its top, or one of its sides (chosen uniformly), anywhere along that side,
 with a spread ``sigma_contact`` -- a support under a bridge's gap, a blocker beside a ball, a weight
 on a lever's end, the tool's own extent taken into account. With probability ``uniform`` the click
@@ -154,9 +157,12 @@ class ObjectPrior(Prior):
         uniform: float = 0.0,
         contact: float = 0.0,
         sigma_contact: float = 15.0,
+        edge: float = 0.0,
         max_redraws: int = 200,
     ):
         super().__init__(level, max_redraws)
+        if not 0.0 <= edge <= 1.0:
+            raise ValueError(f"the object prior's edge share must be in [0, 1], got {edge!r}")
         if not 0.0 <= uniform < 1.0:
             raise ValueError(f"the object prior's uniform weight must be in [0, 1), got {uniform!r}")
         if not (0.0 <= contact and contact + uniform < 1.0):
@@ -169,6 +175,7 @@ class ObjectPrior(Prior):
         self.uniform = float(uniform)
         self.contact = float(contact)
         self.sigma_contact = float(sigma_contact)
+        self.edge = float(edge)
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
         self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
 
@@ -181,6 +188,10 @@ class ObjectPrior(Prior):
         out = np.column_stack(
             [box[:, 0] + inside[:, 0] * (box[:, 1] - box[:, 0]), box[:, 2] + inside[:, 1] * (box[:, 3] - box[:, 2])]
         )
+        if self.edge > 0:  # at the object's left or right end instead of anywhere across it
+            at_end = rng.uniform(0.0, 1.0, size=n) < self.edge
+            side = rng.integers(0, 2, size=n)
+            out[at_end, 0] = box[at_end, side[at_end]]
         out += rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma
         which = rng.uniform(0.0, 1.0, size=n)
         if self.contact > 0:
@@ -202,6 +213,7 @@ class ObjectPrior(Prior):
             contact=self.contact,
             sigma_contact=self.sigma_contact,
             tool_box=self.tool_boxes[tool],
+            edge=self.edge,
         )
 
 
@@ -237,6 +249,7 @@ def object_density(
     contact: float = 0.0,
     sigma_contact: float = 15.0,
     tool_box: np.ndarray | None = None,
+    edge: float = 0.0,
 ) -> np.ndarray:
     """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` > 0)
     at each (x, y) row, from the objects' boxes (see the module doc)."""
@@ -247,7 +260,11 @@ def object_density(
         return np.asarray(inside)
     dens = np.zeros(len(xy))
     for left, right, bottom, top in boxes:
-        dens += _smeared_box(xy[:, 0], left, right, sigma[0]) * _smeared_box(xy[:, 1], bottom, top, sigma[1])
+        across = _smeared_box(xy[:, 0], left, right, sigma[0])
+        if edge > 0:
+            ends = 0.5 * (_normal(xy[:, 0], left, sigma[0]) + _normal(xy[:, 0], right, sigma[0]))
+            across = (1.0 - edge) * across + edge * ends
+        dens += across * _smeared_box(xy[:, 1], bottom, top, sigma[1])
     out = (1.0 - uniform - contact) * dens / len(boxes) + uniform * inside
     if contact > 0:
         if tool_box is None:
@@ -310,6 +327,7 @@ def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:
             uniform=params.prior_uniform,
             contact=params.prior_contact,
             sigma_contact=params.sigma_contact,
+            edge=params.prior_edge,
             max_redraws=params.max_redraws,
         )
     if kind == "uniform":

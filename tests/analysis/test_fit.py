@@ -97,7 +97,7 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
     # the full model with an act threshold below any reward acts on its first proposal, so its first
     # placements follow the prior exactly: the data identify the prior's uniform share (planted 0.25)
     # as well as its spreads
-    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.25, act_threshold=-1.0, n_rollouts=1)
+    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.25, prior_edge=0.0, act_threshold=-1.0, n_rollouts=1)
     state = ModelState(level, "full", truth)
     pts = state.sample_next(400, np.random.default_rng(5))
     firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
@@ -116,7 +116,7 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
 def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -> None:
     # samples of a prior whose clicks put the tool against an object in 40 % of cases score higher
     # under that share than without it, and the prior fit finds a share near it
-    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.4, sigma_contact=8.0)
+    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.4, sigma_contact=8.0, prior_edge=0.0)
     truth = truth.with_(act_threshold=-1.0, n_rollouts=1)
     state = ModelState(level, "full", truth)
     pts = state.sample_next(400, np.random.default_rng(9))
@@ -128,6 +128,21 @@ def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -
     fit = fit_prior(grids, firsts)
     assert fit.best["prior_contact"] == pytest.approx(0.4, abs=0.12)
     assert fit.best["sigma_contact"] == pytest.approx(8.0, rel=0.5)
+
+
+def test_fit_recovers_a_planted_edge_share_from_the_full_models_first_placements(level: Level) -> None:
+    # a planted share of clicks at the objects' ends (0.7) is found again by the prior fit, and
+    # scores higher than clicks spread across the objects
+    truth = BASE.with_(sigma_x=10.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.0, prior_edge=0.7)
+    state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
+    pts = state.sample_next(400, np.random.default_rng(13))
+    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    (planted,) = score_prior(grids, firsts, 10.0, 90.0, 0.1, 0.0, 15.0, 0.7)
+    (across,) = score_prior(grids, firsts, 10.0, 90.0, 0.1, 0.0, 15.0, 0.0)
+    assert planted.prior > across.prior + 0.05
+    fit = fit_prior(grids, firsts)
+    assert fit.best["prior_edge"] == pytest.approx(0.7, abs=0.2)
 
 
 def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:

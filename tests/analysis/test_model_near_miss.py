@@ -53,7 +53,7 @@ def repeats(placements: list[tuple[str, float, float]]) -> int:
 
 def test_a_real_near_miss_does_not_capture_the_full_model() -> None:
     total_repeats = total_later = in_basin = total_placed = 0
-    for seed in range(8):  # over several runs: one run may well spend most of its attempts in a basin this wide
+    for seed in range(16):  # over many runs: one run may well spend most of its attempts in a basin this wide
         sim = NearMissLandscape()
         params = FAST.with_(act_threshold=0.9, n_candidates=150, n_local_candidates=30)
         attempts = run_model(LEVEL, "full", params, np.random.default_rng(seed), simulator=sim)
@@ -63,7 +63,8 @@ def test_a_real_near_miss_does_not_capture_the_full_model() -> None:
         in_basin += sum(math.dist((x, y), BASIN) < 70 for _, x, y in placed)
         total_placed += len(placed)
     # the basin is 0.93 everywhere and holds 3-5 % of the prior's mass: it may be tried, but not for most
-    # of the runs' attempts (about half here; without the discount of real failures, about 70 %)
+    # of the runs' attempts (48 % here, 31 % with a prior without objects' ends; without the discount
+    # of real failures, about 70 %)
     assert in_basin <= 0.55 * total_placed, (in_basin, total_placed)
     # people repeat a failed placement in 12 % of their later attempts; the old model in 90 %
     assert total_repeats <= 0.25 * total_later, total_repeats

@@ -102,6 +102,21 @@ def test_contact_density_matches_its_samples_for_each_tool() -> None:
         _assert_density_matches_samples(prior.density(CENTRES, tool), prior._positions(np.full(20000, tool), rng))
 
 
+def test_edge_density_matches_its_samples_and_puts_clicks_at_the_ends() -> None:
+    level = push_level()
+    prior = ObjectPrior(level, 8.0, 40.0, uniform=0.05, contact=0.1, sigma_contact=10.0, edge=0.8)
+    rng = np.random.default_rng(12)
+    _assert_density_matches_samples(prior.density(CENTRES, 1), prior._positions(np.full(20000, 1), rng))
+    # with a narrow spread, an object's ends hold more clicks than its middle, unlike the prior without ends
+    left, right, bottom, top = prior.boxes[0]
+    mid, end = np.array([[(left + right) / 2, (bottom + top) / 2]]), np.array([[left, (bottom + top) / 2]])
+    ends, flat = (ObjectPrior(level, 2.0, 40.0, edge=e) for e in (0.8, 0.0))
+    assert ends.density(end, 1)[0] > 4 * ends.density(mid, 1)[0]
+    assert flat.density(end, 1)[0] < flat.density(mid, 1)[0]
+    with pytest.raises(ValueError, match="edge share"):
+        ObjectPrior(level, 5.0, 5.0, edge=1.5)
+
+
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
     level = push_level()
     prior = ObjectPrior(level, 20.0, 20.0)
