@@ -116,7 +116,9 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
 def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -> None:
     # samples of a prior whose clicks put the tool against an object in 40 % of cases score higher
     # under that share than without it, and the prior fit finds a share near it
-    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.4, sigma_contact=8.0, prior_edge=0.0)
+    truth = BASE.with_(
+        sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.4, sigma_contact=8.0, prior_edge=0.0
+    )
     truth = truth.with_(act_threshold=-1.0, n_rollouts=1)
     state = ModelState(level, "full", truth)
     pts = state.sample_next(400, np.random.default_rng(9))
