@@ -20,7 +20,9 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    first placements per level) two points that differ only in ``sigma_contact`` 15.0 against
    15.09 scored 390 nats apart -- a tiny change of parameters sends the chaotic rollouts elsewhere,
    so common random numbers do not cancel the noise -- while the contact shares 0.05-0.6 spanned
-   700 nats, not separable from it (2026-12-18). Per level, ``runs`` full-model runs and
+   700 nats, not separable from it (2026-12-18). The act threshold is separable at 20 runs per
+   level (about 3 minutes a point on 2 cores): 0.6 scored -21,132, 0.8 -21,220, 0.9 -20,927, 0.95
+   -20,874 and 1.0 -20,837, both terms (first placements and attempts) preferring the high values. Per level, ``runs`` full-model runs and
    ``samples`` more draws of its first placement, with the same random numbers for every
    parameter set (common random numbers, so differences between sets are not seed noise). The
    objective is the log-likelihood of the people's data under the model:
