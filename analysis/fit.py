@@ -22,10 +22,10 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    so common random numbers do not cancel the noise -- while the contact shares 0.05-0.6 spanned
    700 nats, not separable from it (2026-12-18). The act threshold is separable at 20 runs per
    level (about 3 minutes a point on 2 cores): 0.6 scored -21,132, 0.8 -21,220, 0.9 -20,927, 0.95
-   -20,874 and 1.0 -20,837, both terms (first placements and attempts) preferring the high values. Per level, ``runs`` full-model runs and
-   ``samples`` more draws of its first placement, with the same random numbers for every
-   parameter set (common random numbers, so differences between sets are not seed noise). The
-   objective is the log-likelihood of the people's data under the model:
+   -20,874 and 1.0 -20,837, both terms (first placements and attempts) preferring the high values.
+   Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
+   same random numbers for every parameter set (common random numbers, so differences between sets
+   are not seed noise). The objective is the log-likelihood of the people's data under the model:
 
    - *first placements* (the paper's target): each person's first placement under a density
      estimated from the model's first placements (``analysis.sessions.density``);
@@ -201,11 +201,16 @@ def fit_prior(
         surface.extend(rows)
         return max(rows, key=lambda r: r["mean_log_lik"])
 
-    contact = ("prior_contact", "sigma_contact")
-    plain = {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0}
-    start = sweep(PRIOR_PARAMS[:3], plain)
-    start = sweep(contact, {**{n: start[n] for n in PRIOR_PARAMS[:3]}, "prior_edge": 0.0})
-    start = sweep(("prior_edge",), {n: start[n] for n in PRIOR_PARAMS[:5]})
+    def held(names: Sequence[str]) -> dict[str, float]:
+        """The best point so far without ``names`` (the values a sweep of them holds fixed)."""
+        return {n: start[n] for n in PRIOR_PARAMS if n not in names}
+
+    contact, edge = ("prior_contact", "sigma_contact"), ("prior_edge",)
+    start = sweep(
+        PRIOR_PARAMS[:3], {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0}
+    )
+    start = sweep(contact, held(contact))
+    start = sweep(edge, held(edge))
     lo = [min(grid[n]) for n in PRIOR_PARAMS]
     hi = [max(grid[n]) for n in PRIOR_PARAMS]
     lo[0], lo[1], lo[4] = max(lo[0], 1.0), max(lo[1], 1.0), max(lo[4], 1.0)

@@ -8,8 +8,8 @@ object's initial bounding box. So the prior covers the object itself, the space 
 object. A share ``edge`` of these clicks takes x at the object's left or right end instead
 (``x = end + N(0, sigma_x)``): people's placements gather at objects' ends -- a support under the
 end of a plank, a weight on the end of a lever, a push at the edge of a tower -- and on wide
-objects a uniform x spreads them over the middle. With probability ``contact`` the click instead puts the chosen tool *against* the object:
-touching its underside, its top, or one of its sides (chosen uniformly), anywhere along that side,
+objects a uniform x spreads them over the middle. With probability ``contact`` the click instead
+puts the chosen tool *against* the object: touching its underside, its top, or one of its sides (chosen uniformly), anywhere along that side,
 with a spread ``sigma_contact`` -- a support under a bridge's gap, a blocker beside a ball, a weight
 on a lever's end, the tool's own extent taken into account. With probability ``uniform`` the click
 is drawn uniformly over the scene (people's first placements are broad: 89 % of them lie more than
