@@ -193,12 +193,14 @@ def perturb_contact(arb: pymunk.Arbiter, noise: NoiseParams, rng: np.random.Gene
     """Noise on a new contact: restitution += TruncNormal(0, sd, lower=-e); normal rotated.
 
     With the original's narrow phase the rotation is handed to it, as it replaces the normal."""
+    h = arb._arbiter  # Chipmunk's accessors directly (what pymunk's properties call): once per new contact
     if noise.collision_elasticity > 0:
-        e = arb.restitution
-        arb.restitution = e + truncated_normal(rng, 0.0, noise.collision_elasticity, -e)
+        e = _lib.cpArbiterGetRestitution(h)
+        _lib.cpArbiterSetRestitution(h, e + truncated_normal(rng, 0.0, noise.collision_elasticity, -e))
     if noise.collision_direction > 0:
         angle = float(rng.normal(0.0, noise.collision_direction)) % (2 * math.pi)
         if narrow is not None:
             narrow.rotate_next(arb, angle)
         else:
-            set_normal(arb, arb.normal.rotated(angle))
+            n = _lib.cpArbiterGetNormal(h)
+            set_normal(arb, pymunk.Vec2d(n.x, n.y).rotated(angle))

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pymunk
 from pymunk._chipmunk import ffi as _ffi
+from pymunk._chipmunk import lib as _cp
 
 from game.contacts import RunState
 from game.goals import distance_functions
@@ -155,9 +156,10 @@ def _still(bodies: list[pymunk.Body], sleeping: bool = False) -> bool:
     With ``sleeping`` a sleeping body counts as still: Chipmunk keeps a sleeping body's last
     (small) velocity but does not move it."""
     for i, b in enumerate(bodies):
-        v = b.velocity
-        if abs(v.x) > REST_SPEED or abs(v.y) > REST_SPEED or abs(b.angular_velocity) > REST_SPIN:
-            if sleeping and b.is_sleeping:
+        h = b._body  # Chipmunk's getters directly: this runs every frame of every imagined rollout
+        v = _cp.cpBodyGetVelocity(h)
+        if abs(v.x) > REST_SPEED or abs(v.y) > REST_SPEED or abs(_cp.cpBodyGetAngularVelocity(h)) > REST_SPIN:
+            if sleeping and _cp.cpBodyIsSleeping(h):
                 continue
             if i:
                 bodies.insert(0, bodies.pop(i))

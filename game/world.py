@@ -102,9 +102,10 @@ def new_space(level: Level, settings: WorldSettings, gravity_factor: float = 1.0
 
 
 def _material(shape: pymunk.Shape, friction: float, elasticity: float, ctype: int) -> pymunk.Shape:
-    shape.friction = friction
-    shape.elasticity = elasticity
-    shape.collision_type = ctype
+    h = shape._shape  # the setters pymunk's properties call, without their Python overhead
+    _cp.cpShapeSetFriction(h, friction)
+    _cp.cpShapeSetElasticity(h, elasticity)
+    _cp.cpShapeSetCollisionType(h, ctype)
     return shape
 
 
