@@ -236,7 +236,7 @@ def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng:
     horizontal = side < 2
     x = np.where(horizontal, x_lo + along * (x_hi - x_lo), np.where(side == 2, x_lo, x_hi))
     y = np.where(horizontal, np.where(side == 0, y_lo, y_hi), y_lo + along * (y_hi - y_lo))
-    return np.column_stack([x, y]) + rng.normal(0.0, sigma, size=(n, 2))
+    return np.asarray(np.column_stack([x, y]) + rng.normal(0.0, sigma, size=(n, 2)))
 
 
 def object_density(
