@@ -8,8 +8,9 @@ machine) on a subset of participants chosen to resemble the whole table: ``--par
 taken every ``ceil(N / participants)``-th in name order, at the offset whose placements and mean memory size
 are closest to the whole table's. Then it extrapolates to every participant, round by round:
 
-- shared pools (one per level and variant, ``pool_factor x samples`` draws whatever the selection):
-  the same on the subset as on the whole table;
+- shared pools (one per level and variant, ``pool_factor x samples`` draws whatever the selection,
+  and for Full and S+M ``looks_factor x samples`` imagined fresh proposals): the same on the subset
+  as on the whole table;
 - sessions: CPU per placement that gets fresh draws (every placement after the first, for a variant
   with memory; every placement for one without, which costs only the density) x those placements in
   the whole table.
@@ -25,7 +26,7 @@ from pathlib import Path
 
 from analysis.attempts import HumanAttempt, read_human
 from analysis.parallel import single_thread
-from analysis.sessions.run import DEFAULT_POOL_FACTOR, DEFAULT_SAMPLES, replay_sessions
+from analysis.sessions.run import DEFAULT_LOOKS_FACTOR, DEFAULT_POOL_FACTOR, DEFAULT_SAMPLES, replay_sessions
 from analysis.sessions.session import history_matters, session_placements
 from analysis.sessions.summary import participants_markdown, write_outputs
 from game.level import load_levels
@@ -72,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variant", action="append", default=None, help="default: full, guess, prior")
     ap.add_argument("--samples", type=int, default=DEFAULT_SAMPLES)
     ap.add_argument("--pool-factor", type=int, default=DEFAULT_POOL_FACTOR)
+    ap.add_argument("--looks-factor", type=int, default=DEFAULT_LOOKS_FACTOR, help="0 = no shared looks")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2, help="for the estimate only (default 2)")
     ap.add_argument("--out", type=Path, help="folder for the scores (attempts.csv, ...) and participants.md")
@@ -90,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"participants {', '.join(chosen)}: {n_sub} placements ({later_sub} after a first one); "
           f"whole table {n_all} ({later_all})", file=sys.stderr)
     result = replay_sessions(rows, levels, variants, participants=chosen, n_samples=args.samples,
-                             pool_factor=args.pool_factor, seed=args.seed, progress=True)  # fmt: skip
+                             pool_factor=args.pool_factor, looks_factor=args.looks_factor, seed=args.seed,
+                             progress=True)  # fmt: skip
     total = 0.0
     print(f"{'variant':8s} {'pool draws':>10s} {'pool cpu':>9s} {'session cpu':>11s} {'whole table cpu':>15s}")
     for v in variants:

@@ -67,13 +67,24 @@ class Choice:
     n_rollouts: int
 
 
-def propose(prior: Prior, memory: Memory | None, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+def explores(memory: Memory | None, params: ModelParams, rng: np.random.Generator) -> bool:
+    """Whether the next (non-SSUP) proposal is a fresh prior sample: always with nothing remembered,
+    otherwise with probability ``explore_share``."""
+    return memory is None or len(memory) == 0 or (params.explore_share > 0 and rng.uniform() < params.explore_share)
+
+
+def propose(
+    prior: Prior, memory: Memory | None, params: ModelParams, rng: np.random.Generator, fresh: bool | None = None
+) -> np.ndarray:
     """One legal proposal (tool index, x, y): a prior sample, the best legal EI candidate, or (SSUP)
     a sample of the policy. With a memory, a share ``explore_share`` of proposals are still fresh prior
-    samples: Expected Improvement alone kept refining near misses where a fresh look found solutions."""
+    samples: Expected Improvement alone kept refining near misses where a fresh look found solutions.
+    ``fresh`` gives that choice (``explores``) when the caller has already made it."""
     if isinstance(memory, PolicyMemory):
         return memory.propose(prior, rng)
-    if memory is None or len(memory) == 0 or (params.explore_share > 0 and rng.uniform() < params.explore_share):
+    if fresh is None:
+        fresh = explores(memory, params, rng)
+    if fresh or memory is None:
         return prior.sample(rng)
     candidates = prior.sample_raw(params.n_candidates, rng)
     if params.n_local_candidates:
@@ -86,6 +97,42 @@ def propose(prior: Prior, memory: Memory | None, params: ModelParams, rng: np.ra
         if prior.is_legal(int(tool), float(x), float(y)):
             return np.asarray(candidates[i])
     return prior.sample(rng)
+
+
+class ImaginedLooks:
+    """Fresh prior samples with their imagined rewards, drawn once and shared by many predictions.
+
+    A fresh prior proposal and its rollouts depend neither on the memory nor on anything remembered
+    (the memory only decides *whether* a proposal is fresh, and what it is worth afterwards), so
+    predictions of one level that differ only in their history -- the replay of logged sessions --
+    can take them from one pool instead of imagining their own. Each prediction (``start``) takes
+    them in a new random order, so within it they are distinct, as fresh ones would be; only when a
+    prediction needs more than the pool holds does an order start again.
+    """
+
+    def __init__(self, actions: np.ndarray, rewards: np.ndarray):
+        self.actions = np.asarray(actions, dtype=float).reshape(-1, 3)
+        self.rewards = np.asarray(rewards, dtype=float).reshape(len(self.actions), -1)
+        if not len(self.actions):
+            raise ValueError("a pool of imagined looks needs at least one")
+        self._order = np.arange(len(self.actions))
+        self._next = 0
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    def start(self, rng: np.random.Generator) -> None:
+        """Begin one prediction: the looks in a new random order."""
+        self._order = rng.permutation(len(self.actions))
+        self._next = 0
+
+    def take(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """The next look: (action, its rollouts' rewards)."""
+        if self._next >= len(self._order):
+            self.start(rng)
+        i = int(self._order[self._next])
+        self._next += 1
+        return self.actions[i].copy(), self.rewards[i].copy()
 
 
 class ModelState:
@@ -115,6 +162,8 @@ class ModelState:
             self.memory = GPMemory(len(self.tools), params)
         self.n_rollouts = params.ssup_rollouts if self.variant.policy else params.n_rollouts
         self.n_real = 0
+        # fresh prior proposals come from here, already imagined, when set (analysis.sessions does)
+        self.looks: ImaginedLooks | None = None
 
     def tool_index(self, tool: str | int | float) -> int:
         if isinstance(tool, str):
@@ -167,8 +216,8 @@ class ModelState:
         spent = self._initialise_policy(memory, rng)
         best: tuple[float, float, np.ndarray] | None = None  # value, estimate, action
         for k in range(1, p.n_proposals + 1):
-            action = propose(self.prior, memory, p, rng)
-            estimate = float(np.mean(self.imagine(action, rng)))
+            action, rewards = self._proposal(memory, rng)
+            estimate = float(np.mean(rewards))
             value = estimate
             if memory is not None:
                 memory.add(int(action[0]), float(action[1]), float(action[2]), estimate, real=False)
@@ -180,6 +229,21 @@ class ModelState:
                 best = (value, estimate, action)
         assert best is not None
         return Choice(best[2], best[1], p.n_proposals, spent + p.n_proposals * self.n_rollouts)
+
+    def _proposal(self, memory: Memory | None, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """One proposal and its imagined rewards; a fresh one from ``looks`` when there are looks."""
+        if self.looks is None or isinstance(memory, PolicyMemory):
+            action = propose(self.prior, memory, self.params, rng)
+            return action, self.imagine(action, rng)
+        if explores(memory, self.params, rng):
+            return self.looks.take(rng)
+        action = propose(self.prior, memory, self.params, rng, fresh=False)
+        return action, self.imagine(action, rng)
+
+    def draw_looks(self, n: int, rng: np.random.Generator) -> ImaginedLooks:
+        """``n`` fresh prior samples of this state's prior, each imagined ``n_rollouts`` times."""
+        actions = np.array([self.prior.sample(rng) for _ in range(n)]).reshape(-1, 3)
+        return ImaginedLooks(actions, np.array([self.imagine(a, rng) for a in actions]))
 
     def choose(self, rng: np.random.Generator) -> Choice:
         """Decide the next real action; imagined outcomes are remembered (this state changes)."""
@@ -200,6 +264,8 @@ class ModelState:
         memory, so this state is left unchanged.
         """
         self._initialise_policy(self.memory, rng)  # once, shared by all draws (as in a real run)
+        if self.looks is not None:
+            self.looks.start(rng)  # distinct looks across this prediction's draws
         out = np.empty((n, 3))
         for i in range(n):
             memory = self.memory.copy() if self.memory is not None else None

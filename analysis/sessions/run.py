@@ -9,9 +9,19 @@ processes or a Dask cluster):
    such placement is scored on its own ``n_samples``-subset of the pool (``session.subset``), so it
    costs no model draws. The published table's 1,316 first placements (a fifth of its 5,892) used
    to re-sample that same distribution once each.
+   With it, for a variant with memory and simulation (Full, S+M), a pool of *looks*
+   (``looks_factor x n_samples`` fresh prior samples, each imagined ``n_rollouts`` times;
+   ``analysis.model.agent.ImaginedLooks``): a fresh prior proposal and its rollouts do not depend on
+   the memory, so every prediction of the level takes its fresh proposals from there, distinct
+   within one prediction. About half of the proposals after the first placement are fresh
+   (``explore_share``), so this halves the imagined rollouts of round 2.
 2. *batches* of a few sessions of one level and variant: each placement after the first (of a
    variant with memory) gets ``n_samples`` fresh draws from the state holding exactly that
    participant's earlier outcomes.
+
+Sharing makes the scores of different placements of a level correlated (they may draw on the same
+looks, and first placements on the same pool); each placement's prediction has the distribution it
+would have with fresh draws.
 
 Each session gets its own seed, derived from the run's seed and the session's names, and each pool
 its own from the seed and the level, so results do not depend on the number of workers, on the
@@ -29,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from analysis.attempts import HumanAttempt
-from analysis.model.agent import ModelState
+from analysis.model.agent import ImaginedLooks, ModelState
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.variants import get_variant
 from analysis.parallel import progress_bar, run_tasks
@@ -42,6 +52,9 @@ SESSIONS_PER_BATCH = 4  # sessions of one level per task: enough to amortise a t
 # by about -0.6 nats per placement instead of -0.2 (prior variant, benchmarks/sessions_density.py)
 DEFAULT_SAMPLES = 20
 DEFAULT_POOL_FACTOR = 8  # a level's shared pool holds this many times n_samples draws
+# a level's looks: this many times n_samples; a prediction takes about n_samples x T x explore_share (50 at
+# the defaults) of them
+DEFAULT_LOOKS_FACTOR = 20
 
 
 def session_seed(seed: int, level: str, participant: str) -> np.random.SeedSequence:
@@ -54,23 +67,39 @@ def pool_seed(seed: int, level: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([seed, zlib.crc32(level.encode())], spawn_key=(1,))
 
 
+def looks_seed(seed: int, level: str) -> np.random.SeedSequence:
+    """The seed of a level's looks (the same for every variant)."""
+    return np.random.SeedSequence([seed, zlib.crc32(level.encode())], spawn_key=(2,))
+
+
+def shares_looks(variant: str) -> bool:
+    """Whether the variant's predictions after a first placement imagine fresh prior proposals
+    (memory and simulation, not SSUP's policy): they can take them from a pool of looks."""
+    v = get_variant(variant)
+    return v.memory and v.simulate and not v.policy
+
+
 @dataclass(frozen=True)
 class PoolTask:
-    """Draw a level's shared pool of predictions with an empty memory."""
+    """Draw a level's shared pool of predictions with an empty memory, and its looks (``looks`` > 0)."""
 
     level: Level
     variant: str
     params: ModelParams
     size: int
     seed: int
+    looks: int = 0
 
 
-def draw_pool(task: PoolTask) -> tuple[np.ndarray, float]:
-    """The pool and the CPU seconds it took (in the worker that drew it)."""
+def draw_pool(task: PoolTask) -> tuple[np.ndarray, ImaginedLooks | None, float]:
+    """The pool, the looks, and the CPU seconds they took (in the worker that drew them)."""
     start = time.process_time()
     state = ModelState(task.level, task.variant, task.params)
     pool = state.sample_next(task.size, np.random.default_rng(pool_seed(task.seed, task.level.id)))
-    return pool, time.process_time() - start
+    looks = None
+    if task.looks:
+        looks = state.draw_looks(task.looks, np.random.default_rng(looks_seed(task.seed, task.level.id)))
+    return pool, looks, time.process_time() - start
 
 
 @dataclass(frozen=True)
@@ -85,6 +114,7 @@ class SessionBatch:
     density: DensitySettings
     pool: np.ndarray
     sessions: tuple[tuple[str, tuple[HumanAttempt, ...]], ...]  # (participant, rows)
+    looks: ImaginedLooks | None = None
 
     @property
     def placements(self) -> int:
@@ -108,6 +138,7 @@ def score_batch(batch: SessionBatch) -> tuple[list[list[AttemptScore] | str], fl
                     rng=rng,
                     density=batch.density,
                     shared=batch.pool,
+                    looks=batch.looks,
                 )
             )
         except ValueError as exc:  # a session that does not fit its level is reported, not fatal
@@ -141,6 +172,7 @@ def replay_sessions(
     params: ModelParams = DEFAULT_PARAMS,
     n_samples: int = DEFAULT_SAMPLES,
     pool_factor: int = DEFAULT_POOL_FACTOR,
+    looks_factor: int = DEFAULT_LOOKS_FACTOR,
     seed: int = 0,
     workers: int = 1,
     scheduler: str | None = None,
@@ -152,6 +184,8 @@ def replay_sessions(
     """Score every session in ``rows`` (optionally only some participants / levels) under each variant.
 
     workers: local processes; scheduler: a Dask scheduler address instead (``tcp://HOST:PORT``).
+    looks_factor: a level's looks hold this many times ``n_samples`` (0 = no looks: every
+    prediction imagines its own fresh proposals, as a model run does).
     """
     for v in variants:
         get_variant(v)  # unknown names fail before any work
@@ -159,6 +193,8 @@ def replay_sessions(
         raise ValueError("n_samples must be at least 2 (a density needs samples to compare with)")
     if pool_factor < 2:
         raise ValueError("pool_factor must be at least 2 (subsets of a pool must differ)")
+    if looks_factor < 0:
+        raise ValueError("looks_factor must be 0 (no looks) or more")
     by_level: dict[str, dict[str, list[HumanAttempt]]] = {}
     for r in rows:
         if participants is not None and r.ID not in participants:
@@ -176,19 +212,25 @@ def replay_sessions(
         if lv in levels
     }
     # one size for every pool, whatever the selection: a participant's scores do not depend on who else is replayed
-    pool_tasks = [PoolTask(levels[lv], v, params, pool_factor * n_samples, seed) for lv in sessions for v in variants]
+    pool_tasks = [
+        PoolTask(
+            levels[lv], v, params, pool_factor * n_samples, seed, looks_factor * n_samples if shares_looks(v) else 0
+        )
+        for lv in sessions
+        for v in variants
+    ]
     result.pool_draws = {v: 0 for v in variants}
     result.cpu_pools = {v: 0.0 for v in variants}
     result.cpu_sessions = {v: 0.0 for v in variants}
-    with progress_bar(sum(t.size for t in pool_tasks), "shared pools", enabled=progress, unit="draw") as update:
+    with progress_bar(sum(_size(t) for t in pool_tasks), "shared pools", enabled=progress, unit="draw") as update:
         pools = run_tasks(draw_pool, pool_tasks, workers=workers, scheduler=scheduler, progress=update, weight=_size)
     batches = []
-    for task, (pool, cpu) in zip(pool_tasks, pools, strict=True):
+    for task, (pool, looks, cpu) in zip(pool_tasks, pools, strict=True):
         result.pool_draws[task.variant] += task.size
         result.cpu_pools[task.variant] += cpu
         level_sessions = sessions[task.level.id]
         batches += [
-            SessionBatch(task.level, task.variant, params, n_samples, seed, density, pool, level_sessions[part])
+            SessionBatch(task.level, task.variant, params, n_samples, seed, density, pool, level_sessions[part], looks)
             for part in _batches(level_sessions, task.variant)
         ]
     total = sum(b.placements for b in batches)
@@ -213,4 +255,4 @@ def _placements(batch: SessionBatch) -> int:
 
 
 def _size(task: PoolTask) -> int:
-    return task.size
+    return task.size + task.looks // 4  # a look is one proposal; a draw runs several

@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 
 from analysis.attempts import HumanAttempt
-from analysis.model.agent import ModelState
+from analysis.model.agent import ImaginedLooks, ModelState
 from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.variants import get_variant
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
@@ -116,6 +116,7 @@ def score_session(
     density: DensitySettings = DEFAULT_DENSITY,
     state_factory: StateFactory = model_state,
     shared: np.ndarray | None = None,
+    looks: ImaginedLooks | None = None,
 ) -> list[AttemptScore]:
     """Score every placement of one participant on one level under ``variant``.
 
@@ -124,12 +125,18 @@ def score_session(
     first placement is predicted by that distribution, and -- for a variant without memory (see
     ``history_matters``) -- every later one too, so those placements are scored on ``n_samples``-row
     subsets of the pool instead of fresh draws of the proposal loop. Without it every placement gets
-    fresh draws (the same distribution, at the full cost).
+    fresh draws (the same distribution, at the full cost). ``looks``: the level's fresh prior proposals,
+    already imagined (``ModelState.draw_looks``), for the draws of the other placements; the state
+    must then be a ``ModelState``.
     """
     placements = session_placements(rows)
     if not placements:
         return []
     state = state_factory(level, variant, params)
+    if looks is not None:
+        if not isinstance(state, ModelState):
+            raise TypeError(f"looks need a ModelState, and the state factory gave a {type(state).__name__}")
+        state.looks = looks
     for p in placements:
         if p.Tool not in state.tools:
             raise ValueError(

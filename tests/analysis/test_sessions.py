@@ -290,3 +290,67 @@ def test_cli_sessions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     }
     code = main(["analysis", "sessions", "--attempts", str(attempts), "--levels", str(levels), "--param", "sigma_x"])
     assert code == 2 and "NAME=VALUE" in capsys.readouterr().err
+
+
+def test_a_predictions_fresh_proposals_come_from_the_looks_distinct_and_unimagined(level: Level) -> None:
+    params = FAST.with_(act_threshold=2.0)  # nothing is acted on early: every draw considers T proposals
+    state = ModelState(level, "full", params)
+    looks = state.draw_looks(40, np.random.default_rng(3))
+    assert looks.rewards.shape == (40, params.n_rollouts) and np.all((looks.rewards >= 0) & (looks.rewards <= 1))
+    assert all(state.prior.is_legal(int(t), x, y) for t, x, y in looks.actions)
+    tool, x, y = looks.actions[0]
+    state.observe_real(int(tool), float(x), float(y), 0.3, solved=False)  # now only a share of proposals is fresh
+    state.looks = looks
+    taken: list[tuple[float, ...]] = []
+    take = looks.take
+
+    def spy_take(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        action, rewards = take(rng)
+        taken.append(tuple(action))
+        return action, rewards
+
+    imagined: list[np.ndarray] = []
+    imagine = state.imagine
+
+    def spy_imagine(action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        imagined.append(action)
+        return imagine(action, rng)
+
+    looks.take = spy_take  # type: ignore[method-assign]
+    state.imagine = spy_imagine  # type: ignore[method-assign]
+    draws = state.sample_next(4, np.random.default_rng(8))
+    assert draws.shape == (4, 3)
+    assert len(taken) + len(imagined) == 4 * params.n_proposals  # each proposal: a look, or imagined here
+    assert 0 < len(taken) < 4 * params.n_proposals  # explore_share 0.5: some of each
+    assert len(set(taken)) == len(taken)  # distinct within one prediction
+    assert set(taken) <= {tuple(a) for a in looks.actions}
+    assert state.n_real == 1  # the prediction left the state alone
+
+
+def test_looks_start_a_new_order_when_used_up_and_need_a_model_state(level: Level) -> None:
+    looks = ModelState(level, "full", FAST).draw_looks(3, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    looks.start(rng)
+    first = {tuple(looks.take(rng)[0]) for _ in range(3)}
+    assert first == {tuple(a) for a in looks.actions}
+    assert tuple(looks.take(rng)[0]) in first  # a fourth: the order starts again
+    with pytest.raises(TypeError, match="looks need a ModelState"):
+        score_session(
+            level, _session(), "full", params=FAST, n_samples=4, rng=rng, looks=looks,
+            state_factory=lambda lv, v, p: RecordingState(lv, v, p),
+        )  # fmt: skip
+
+
+def test_replay_with_and_without_looks_scores_the_same_placements(level: Level) -> None:
+    kw = {"params": FAST, "n_samples": 4, "pool_factor": 3, "seed": 2}
+    rows = _session("p1")
+    with_looks = replay_sessions(rows, {"Shelf": level}, ["full"], looks_factor=5, **kw)  # type: ignore[arg-type]
+    without = replay_sessions(rows, {"Shelf": level}, ["full"], looks_factor=0, **kw)  # type: ignore[arg-type]
+    key = [(s.attempt, s.memory, s.tool, s.x, s.y, s.reward) for s in with_looks.scores]
+    assert key == [(s.attempt, s.memory, s.tool, s.x, s.y, s.reward) for s in without.scores]
+    assert all(math.isfinite(s.log_lik) for s in with_looks.scores)
+    # the first placement comes from the shared pool either way; the later ones' draws differ
+    assert with_looks.scores[0].log_lik == without.scores[0].log_lik
+    assert [s.log_lik for s in with_looks.scores[1:]] != [s.log_lik for s in without.scores[1:]]
+    with pytest.raises(ValueError, match="looks_factor"):
+        replay_sessions(rows, {"Shelf": level}, ["full"], looks_factor=-1, **kw)  # type: ignore[arg-type]

@@ -16,7 +16,7 @@ from analysis.model.params import ModelParams
 from analysis.model.variants import VARIANTS
 from analysis.parallel import default_workers
 from analysis.sessions.density import DensitySettings
-from analysis.sessions.run import DEFAULT_POOL_FACTOR, DEFAULT_SAMPLES, replay_sessions
+from analysis.sessions.run import DEFAULT_LOOKS_FACTOR, DEFAULT_POOL_FACTOR, DEFAULT_SAMPLES, replay_sessions
 from analysis.sessions.summary import format_summary, participants_markdown, write_outputs
 from game.level import load_levels
 from vtlab.cli import CommandError
@@ -53,6 +53,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="a level's shared pool of first-placement predictions holds this many times --samples draws "
         f"(default {DEFAULT_POOL_FACTOR})",
     )
+    p.add_argument(
+        "--looks-factor",
+        type=int,
+        default=DEFAULT_LOOKS_FACTOR,
+        help="a level's pool of fresh prior proposals, imagined once and shared by the predictions after a "
+        f"first placement, holds this many times --samples (default {DEFAULT_LOOKS_FACTOR}; 0 = none: every "
+        "prediction imagines its own)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="URL", help="a Dask scheduler, tcp://HOST:PORT (needs vtlab[dask])")
@@ -86,8 +94,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CommandError(str(exc)) from None
     workers = default_workers() if args.workers is None else args.workers
-    if workers < 1 or args.samples < 2 or args.pool_factor < 2:
-        raise CommandError("--workers must be >= 1, --samples and --pool-factor >= 2")
+    if workers < 1 or args.samples < 2 or args.pool_factor < 2 or args.looks_factor < 0:
+        raise CommandError("--workers must be >= 1, --samples and --pool-factor >= 2, --looks-factor >= 0")
     if args.out_markdown is not None and not args.out_markdown.parent.is_dir():
         raise CommandError(f"--out-markdown {args.out_markdown}: the folder {args.out_markdown.parent} does not exist")
     try:
@@ -110,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
             params=params,
             n_samples=args.samples,
             pool_factor=args.pool_factor,
+            looks_factor=args.looks_factor,
             seed=args.seed,
             workers=workers,
             scheduler=args.scheduler,
