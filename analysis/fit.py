@@ -23,6 +23,12 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    700 nats, not separable from it (2026-12-18). The act threshold is separable at 20 runs per
    level (about 3 minutes a point on 2 cores): 0.6 scored -21,132, 0.8 -21,220, 0.9 -20,927, 0.95
    -20,874 and 1.0 -20,837, both terms (first placements and attempts) preferring the high values.
+   The collision noise is not separable beyond its low end (2026-12-22, same budget, threshold 1.0):
+   direction 0.02 scored -21,169, 0.05 -20,837, 0.1 -20,856 and 0.2 -20,824; elasticity (at
+   direction 0.2) 0.1 -20,963, 0.2 -20,824 and 0.4 -20,810. Within 0.05-0.2 and 0.2-0.4 the
+   differences are at most 35 nats and not monotone (0.1 below both its neighbours), against the
+   390 nats that a change of 0.09 units in sigma_contact made at 6 runs: ties, so the shipped 0.05
+   and 0.2 stay; too little noise (direction 0.02, elasticity 0.1) is clearly worse.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
