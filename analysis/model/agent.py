@@ -118,9 +118,6 @@ class ImaginedLooks:
         self._order = np.arange(len(self.actions))
         self._next = 0
 
-    def __len__(self) -> int:
-        return len(self.actions)
-
     def start(self, rng: np.random.Generator) -> None:
         """Begin one prediction: the looks in a new random order."""
         self._order = rng.permutation(len(self.actions))
@@ -232,12 +229,12 @@ class ModelState:
 
     def _proposal(self, memory: Memory | None, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """One proposal and its imagined rewards; a fresh one from ``looks`` when there are looks."""
-        if self.looks is None or isinstance(memory, PolicyMemory):
-            action = propose(self.prior, memory, self.params, rng)
-            return action, self.imagine(action, rng)
-        if explores(memory, self.params, rng):
-            return self.looks.take(rng)
-        action = propose(self.prior, memory, self.params, rng, fresh=False)
+        fresh = None
+        if self.looks is not None and not isinstance(memory, PolicyMemory):
+            fresh = explores(memory, self.params, rng)
+            if fresh:
+                return self.looks.take(rng)
+        action = propose(self.prior, memory, self.params, rng, fresh=fresh)
         return action, self.imagine(action, rng)
 
     def draw_looks(self, n: int, rng: np.random.Generator) -> ImaginedLooks:

@@ -255,4 +255,4 @@ def _placements(batch: SessionBatch) -> int:
 
 
 def _size(task: PoolTask) -> int:
-    return task.size + task.looks // 4  # a look is one proposal; a draw runs several
+    return task.size + task.looks // task.params.n_proposals  # a look is one proposal; a draw runs up to T
