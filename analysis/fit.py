@@ -3,13 +3,14 @@
 Two stages, each a maximum-likelihood fit to what people did on the levels:
 
 1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``, ``prior_contact``, ``sigma_contact``,
-   ``prior_edge``):
+   ``prior_edge``, ``prior_top``, ``sigma_top``):
    the log-likelihood of every participant's first placement under the object prior, in closed form
    on a legality grid (``analysis.model.likelihood``): a grid over the spreads and the uniform share
    over ranges wide enough to hold the optimum (spreads from 5 to 1,600 units, uniform shares from 0
    to 0.6) without the contact share, then a grid over the contact share (0-0.4) and its spread
    (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1), then
-   L-BFGS-B over all six from the best grid point.
+   over the share of drops from the top of the scene (0-0.6) and their spread (2-60 units), then
+   L-BFGS-B over all eight from the best grid point.
    A minute or two, no simulation.
 2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
    ``collision_elasticity``), the prior held at stage 1's values; with ``--grid prior_contact=...``
@@ -76,7 +77,16 @@ from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
 
-PRIOR_PARAMS = ("sigma_x", "sigma_y", "prior_uniform", "prior_contact", "sigma_contact", "prior_edge")
+PRIOR_PARAMS = (
+    "sigma_x",
+    "sigma_y",
+    "prior_uniform",
+    "prior_contact",
+    "sigma_contact",
+    "prior_edge",
+    "prior_top",
+    "sigma_top",
+)
 # stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
 FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
@@ -86,6 +96,8 @@ PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "prior_contact": (0.0, 0.05, 0.1, 0.2, 0.4),
     "sigma_contact": (3.0, 8.0, 15.0, 30.0, 60.0),
     "prior_edge": (0.0, 0.25, 0.5, 0.75, 1.0),
+    "prior_top": (0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6),
+    "sigma_top": (2.0, 5.0, 10.0, 20.0, 40.0, 60.0),
 }
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
@@ -191,7 +203,7 @@ def fit_prior(
     """The prior's spreads and shares of highest first-placement likelihood (two grids, then L-BFGS-B)."""
 
     def mean_ll(point: Mapping[str, float]) -> float:
-        if point["prior_uniform"] + point["prior_contact"] >= 1:
+        if point["prior_uniform"] + point["prior_contact"] + point["prior_top"] >= 1:
             return -1e9
         value = total(score_prior(grids, firsts, *(point[n] for n in PRIOR_PARAMS)))
         return value if np.isfinite(value) else -1e9  # a spread too narrow to reach some placement
@@ -211,15 +223,17 @@ def fit_prior(
         """The best point so far without ``names`` (the values a sweep of them holds fixed)."""
         return {n: start[n] for n in PRIOR_PARAMS if n not in names}
 
-    contact, edge = ("prior_contact", "sigma_contact"), ("prior_edge",)
-    start = sweep(
-        PRIOR_PARAMS[:3], {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0}
-    )
+    contact, edge, top = ("prior_contact", "sigma_contact"), ("prior_edge",), ("prior_top", "sigma_top")
+    off = {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0, "prior_top": 0.0}
+    start = sweep(PRIOR_PARAMS[:3], {**off, "sigma_top": grid["sigma_top"][0]})
     start = sweep(contact, held(contact))
     start = sweep(edge, held(edge))
+    start = sweep(top, held(top))
     lo = [min(grid[n]) for n in PRIOR_PARAMS]
     hi = [max(grid[n]) for n in PRIOR_PARAMS]
-    lo[0], lo[1], lo[4] = max(lo[0], 1.0), max(lo[1], 1.0), max(lo[4], 1.0)
+    for i, name in enumerate(PRIOR_PARAMS):
+        if name.startswith("sigma"):  # a spread stays positive whatever the grid
+            lo[i] = max(lo[i], 1.0)
     res = minimize(  # numerical gradients; the objective is smooth in the spreads and the shares
         lambda v: -mean_ll(dict(zip(PRIOR_PARAMS, (float(x) for x in v), strict=True))),
         [start[n] for n in PRIOR_PARAMS],

@@ -127,6 +127,8 @@ def build_model_doc(
         params.prior_contact,
         params.sigma_contact,
         params.prior_edge,
+        params.prior_top,
+        params.sigma_top,
     )
     repeats = {"people": repeat_counts(human_runs([r for r in human_rows if r.Trial in played]))}
     repeats.update({name: repeat_counts(model_runs(rows)) for name, rows in model_rows.items()})

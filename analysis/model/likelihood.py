@@ -2,7 +2,7 @@
 
 The prior draws a tool uniformly and then redraws a click while it is illegal, so its density of a
 legal placement (tool, x, y) is ``1/3 * q_tool(x, y) / Z_tool``: ``q_tool`` the prior's click density
-of that tool (``ObjectPrior.density``; it depends on the tool through the contact share) and ``Z_tool`` its mass over the tool's legal clicks. The uniform density
+of that tool (``ObjectPrior.density``; it depends on the tool through the contact and top shares) and ``Z_tool`` its mass over the tool's legal clicks. The uniform density
 over legal placements is ``1/3 * 1 / A_tool``, ``A_tool`` the legal area. Both masses are sums over
 a grid of cell centres (``cell`` world units; 5 by default, 14,400 cells per tool on a 600 x 600
 scene), each cell judged by the prior's own legality test, so the two densities share one grid.
@@ -88,6 +88,8 @@ def prior_log_likelihoods(
     contact: float = 0.0,
     sigma_contact: float = 15.0,
     edge: float = 0.0,
+    top: float = 0.0,
+    sigma_top: float = 10.0,
 ) -> np.ndarray:
     """log p(tool, x, y) of each placement under the object prior truncated to legal clicks."""
     sigma = np.array([sigma_x, sigma_y], dtype=float)
@@ -106,10 +108,12 @@ def prior_log_likelihoods(
             sigma_contact=sigma_contact,
             tool_box=grid.tool_boxes[tool],
             edge=edge,
+            top=top,
+            sigma_top=sigma_top,
         )
 
-    # only the contact share depends on the tool: without it, one density of the cells serves all tools
-    shared = None if contact > 0 else q(grid.centres, 0)
+    # only the contact and top shares depend on the tool: without them one density of the cells serves all
+    shared = None if contact > 0 or top > 0 else q(grid.centres, 0)
     for t in range(len(grid.tools)):
         rows = tools == t
         if not rows.any():
@@ -137,12 +141,14 @@ def score_prior(
     contact: float = 0.0,
     sigma_contact: float = 15.0,
     edge: float = 0.0,
+    top: float = 0.0,
+    sigma_top: float = 10.0,
 ) -> list[PriorScore]:
     """Per level (in name order), the prior's and the uniform density's mean log-likelihood."""
     out = []
     for lv in sorted(set(firsts) & set(grids)):
         pts = firsts[lv]
-        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact, edge)
+        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact, edge, top, sigma_top)
         u = uniform_log_likelihoods(grids[lv], pts)
         out.append(PriorScore(lv, len(pts), float(p.mean()), float(u.mean())))
     return out

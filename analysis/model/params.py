@@ -34,6 +34,8 @@ FITTED_NAMES = (
     "prior_contact",
     "sigma_contact",
     "prior_edge",
+    "prior_top",
+    "sigma_top",
     "collision_direction",
     "collision_elasticity",
 )
@@ -69,6 +71,9 @@ class ModelParams:
     prior_edge:       share of the clicks around an object's extent that are drawn at its left or
                       right end (spread sigma_x) rather than anywhere across it: a support under a
                       plank's end, a weight dropped on a lever's end, a push at a tower's edge.
+    prior_top, sigma_top: share of the object prior's clicks that drop the tool from the top of the
+                      scene onto an object (x as around its extent; y as high as the tool fits, less
+                      a half-normal of spread sigma_top, world units).
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
@@ -114,6 +119,8 @@ class ModelParams:
     prior_contact: float = _FITTED["prior_contact"]
     sigma_contact: float = _FITTED["sigma_contact"]
     prior_edge: float = _FITTED["prior_edge"]
+    prior_top: float = _FITTED["prior_top"]
+    sigma_top: float = _FITTED["sigma_top"]
     collision_direction: float = _FITTED["collision_direction"]
     collision_elasticity: float = _FITTED["collision_elasticity"]
     max_redraws: int = 200
@@ -167,6 +174,7 @@ class ModelParams:
             "sigma_x",
             "sigma_y",
             "sigma_contact",
+            "sigma_top",
             "gp_length_scale",
             "gp_amplitude",
             "noise_imagined",
@@ -197,6 +205,12 @@ class ModelParams:
             raise ValueError(
                 "model parameter prior_contact must be a share >= 0 with prior_contact + prior_uniform < 1, "
                 f"got {self.prior_contact!r} (prior_uniform {self.prior_uniform!r})"
+            )
+        shares = self.prior_contact + self.prior_uniform
+        if not (isinstance(self.prior_top, (int, float)) and 0 <= self.prior_top < 1 - shares):
+            raise ValueError(
+                "model parameter prior_top must be a share >= 0 with prior_top + prior_contact + prior_uniform < 1, "
+                f"got {self.prior_top!r} (prior_contact + prior_uniform {shares!r})"
             )
         if not (isinstance(self.prior_edge, (int, float)) and 0 <= self.prior_edge <= 1):
             raise ValueError(f"model parameter prior_edge must be a share in [0, 1], got {self.prior_edge!r}")

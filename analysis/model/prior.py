@@ -11,7 +11,10 @@ end of a plank, a weight on the end of a lever, a push at the edge of a tower --
 objects a uniform x spreads them over the middle. With probability ``contact`` the click instead
 puts the chosen tool *against* the object: touching its underside, its top, or one of its sides (chosen uniformly), anywhere along that side,
 with a spread ``sigma_contact`` -- a support under a bridge's gap, a blocker beside a ball, a weight
-on a lever's end, the tool's own extent taken into account. With probability ``uniform`` the click
+on a lever's end, the tool's own extent taken into account. With probability ``top`` the click drops
+the tool from the top of the scene onto the object: x as around its extent, y as high as the tool
+fits less a half-normal of spread ``sigma_top`` (43 % of people's first placements on the 20
+original levels are in the top 100 units of the scene, 30 % in the top 50). With probability ``uniform`` the click
 is drawn uniformly over the scene (people's first placements are broad: 89 % of them lie more than
 60 units from every movable object's centre). The uniform prior draws every click uniformly. Illegal samples are redrawn (they cost no
 simulation); after ``max_redraws`` the prior falls back to uniform legal samples, so a level whose
@@ -158,6 +161,8 @@ class ObjectPrior(Prior):
         contact: float = 0.0,
         sigma_contact: float = 15.0,
         edge: float = 0.0,
+        top: float = 0.0,
+        sigma_top: float = 10.0,
         max_redraws: int = 200,
     ):
         super().__init__(level, max_redraws)
@@ -169,13 +174,21 @@ class ObjectPrior(Prior):
             raise ValueError(
                 f"the object prior's contact weight must be >= 0 with contact + uniform < 1, got {contact!r}"
             )
+        if not (0.0 <= top and contact + uniform + top < 1.0):
+            raise ValueError(
+                f"the object prior's top weight must be >= 0 with top + contact + uniform < 1, got {top!r}"
+            )
         if not sigma_contact > 0:
             raise ValueError(f"the object prior's sigma_contact must be > 0, got {sigma_contact!r}")
+        if not sigma_top > 0:
+            raise ValueError(f"the object prior's sigma_top must be > 0, got {sigma_top!r}")
         self.sigma = np.array([sigma_x, sigma_y], dtype=float)
         self.uniform = float(uniform)
         self.contact = float(contact)
         self.sigma_contact = float(sigma_contact)
         self.edge = float(edge)
+        self.top = float(top)
+        self.sigma_top = float(sigma_top)
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
         self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
 
@@ -200,6 +213,11 @@ class ObjectPrior(Prior):
         if self.uniform > 0:
             flat = (which >= self.contact) & (which < self.contact + self.uniform)
             out[flat] = self._uniform_positions(int(flat.sum()), rng)
+        if self.top > 0:  # x as around the extent (drawn above, spread included), y from the top down
+            shares = self.contact + self.uniform
+            drop = (which >= shares) & (which < shares + self.top)
+            highest = self.height - self.tool_boxes[tools[drop], 3]
+            out[drop, 1] = highest - np.abs(rng.normal(0.0, self.sigma_top, size=int(drop.sum())))
         return out
 
     def density(self, xy: np.ndarray, tool: int = 0) -> np.ndarray:
@@ -214,6 +232,8 @@ class ObjectPrior(Prior):
             sigma_contact=self.sigma_contact,
             tool_box=self.tool_boxes[tool],
             edge=self.edge,
+            top=self.top,
+            sigma_top=self.sigma_top,
         )
 
 
@@ -250,25 +270,35 @@ def object_density(
     sigma_contact: float = 15.0,
     tool_box: np.ndarray | None = None,
     edge: float = 0.0,
+    top: float = 0.0,
+    sigma_top: float = 10.0,
 ) -> np.ndarray:
-    """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` > 0)
-    at each (x, y) row, from the objects' boxes (see the module doc)."""
+    """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` or
+    ``top`` > 0) at each (x, y) row, from the objects' boxes (see the module doc)."""
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
     width, height = scene
     inside = _in_scene(xy, width, height) / (width * height)
     if len(boxes) == 0:  # nothing movable: the object prior draws uniformly
         return np.asarray(inside)
+    if (contact > 0 or top > 0) and tool_box is None:
+        raise ValueError("the contact and top shares' densities depend on the tool: give tool_box")
     dens = np.zeros(len(xy))
-    for left, right, bottom, top in boxes:
+    x_only = np.zeros(len(xy))  # the x density of the clicks around the extents, for the top share
+    for left, right, bottom, box_top in boxes:
         across = _smeared_box(xy[:, 0], left, right, sigma[0])
         if edge > 0:
             ends = 0.5 * (_normal(xy[:, 0], left, sigma[0]) + _normal(xy[:, 0], right, sigma[0]))
             across = (1.0 - edge) * across + edge * ends
-        dens += across * _smeared_box(xy[:, 1], bottom, top, sigma[1])
-    out = (1.0 - uniform - contact) * dens / len(boxes) + uniform * inside
+        dens += across * _smeared_box(xy[:, 1], bottom, box_top, sigma[1])
+        x_only += across
+    out = (1.0 - uniform - contact - top) * dens / len(boxes) + uniform * inside
+    if top > 0:
+        assert tool_box is not None
+        highest = height - float(np.asarray(tool_box, dtype=float)[3])
+        below = np.where(xy[:, 1] <= highest, 2.0 * _normal(xy[:, 1], highest, sigma_top), 0.0)
+        out += top * x_only / len(boxes) * below
     if contact > 0:
-        if tool_box is None:
-            raise ValueError("the contact share's density depends on the tool: give tool_box")
+        assert tool_box is not None
         rectangles = _contact_rectangle(boxes, np.broadcast_to(np.asarray(tool_box, dtype=float), boxes.shape))
         touch = np.zeros(len(xy))
         for x_lo, x_hi, y_lo, y_hi in zip(*rectangles, strict=True):
@@ -328,6 +358,8 @@ def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:
             contact=params.prior_contact,
             sigma_contact=params.sigma_contact,
             edge=params.prior_edge,
+            top=params.prior_top,
+            sigma_top=params.sigma_top,
             max_redraws=params.max_redraws,
         )
     if kind == "uniform":

@@ -40,6 +40,7 @@ BASE = ModelParams().with_(
     sigma_x=30.0,
     sigma_y=60.0,
     prior_uniform=0.1,
+    prior_top=0.0,
     settings=ModelParams().settings.with_(max_time=3.0),
 )
 
@@ -145,6 +146,22 @@ def test_fit_recovers_a_planted_edge_share_from_the_full_models_first_placements
     assert planted.prior > across.prior + 0.05
     fit = fit_prior(grids, firsts)
     assert fit.best["prior_edge"] == pytest.approx(0.7, abs=0.2)
+
+
+def test_fit_recovers_a_planted_top_share_from_the_full_models_first_placements(level: Level) -> None:
+    # a planted share of drops from the top of the scene (0.3, spread 10 units) is found again by the
+    # prior fit, and scores higher than the same prior without drops
+    truth = BASE.with_(sigma_x=10.0, sigma_y=60.0, prior_uniform=0.1, prior_edge=0.0, prior_top=0.3, sigma_top=10.0)
+    state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
+    pts = state.sample_next(400, np.random.default_rng(17))
+    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    (planted,) = score_prior(grids, firsts, 10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.3, 10.0)
+    (without,) = score_prior(grids, firsts, 10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0)
+    assert planted.prior > without.prior + 0.2
+    fit = fit_prior(grids, firsts)
+    assert fit.best["prior_top"] == pytest.approx(0.3, abs=0.1)
+    assert fit.best["sigma_top"] == pytest.approx(10.0, rel=0.5)
 
 
 def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:

@@ -104,7 +104,8 @@ def _mean_distance_to_objects(level: Any, samples: np.ndarray) -> float:
 
 def test_only_object_prior_variants_follow_the_objects() -> None:
     level = push_level()
-    narrow = FAST.with_(sigma_x=20.0, sigma_y=20.0, prior_uniform=0.0)  # the shipped prior is far wider
+    # a narrow prior around the objects' extents, whatever shares the shipped fit has
+    narrow = FAST.with_(sigma_x=20.0, sigma_y=20.0, prior_uniform=0.0, prior_contact=0.0, prior_edge=0.0, prior_top=0.0)
     medians = {}
     for variant in ("full", "ps", "pm", "prior", "sm", "guess"):
         state = ModelState(level, variant, narrow)

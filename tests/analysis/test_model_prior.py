@@ -117,6 +117,46 @@ def test_edge_density_matches_its_samples_and_puts_clicks_at_the_ends() -> None:
         ObjectPrior(level, 5.0, 5.0, edge=1.5)
 
 
+def test_top_share_drops_the_tool_from_the_top_of_the_scene_above_an_object() -> None:
+    level = push_level(block=False)
+    dropping = ObjectPrior(level, 5.0, 40.0, top=0.9, sigma_top=4.0)
+    rng = np.random.default_rng(21)
+    raw = dropping.sample_raw(4000, rng)
+    highest = dropping.height - dropping.tool_boxes[raw[:, 0].astype(int), 3]
+    below_top = highest - raw[:, 2]
+    assert np.all(below_top >= 0)  # never above where the tool still fits
+    near_top = below_top < 12.0  # within 3 sigma_top
+    assert 0.85 < near_top.mean() < 0.95  # the top share, plus the few column clicks that land there
+    left, right = dropping.boxes[0, :2]
+    x = raw[near_top, 1]
+    assert np.mean((x > left - 15) & (x < right + 15)) > 0.95  # over the ball, as its x spread says
+    without = ObjectPrior(level, 5.0, 40.0)
+    raw = without.sample_raw(4000, rng)
+    assert np.mean(without.height - without.tool_boxes[raw[:, 0].astype(int), 3] - raw[:, 2] < 12.0) < 0.02
+    with pytest.raises(ValueError, match="top weight"):
+        ObjectPrior(level, 5.0, 5.0, uniform=0.3, contact=0.3, top=0.4)
+    with pytest.raises(ValueError, match="sigma_top"):
+        ObjectPrior(level, 5.0, 5.0, top=0.2, sigma_top=0.0)
+
+
+def test_top_density_matches_its_samples_for_each_tool() -> None:
+    # the drops pile up against the highest click that fits, so integrate on a 2-unit grid, not CELL
+    prior = ObjectPrior(push_level(), 20.0, 60.0, uniform=0.1, contact=0.1, edge=0.5, top=0.3, sigma_top=15.0)
+    rng = np.random.default_rng(22)
+    fine = np.array([(x, y) for x in np.arange(1, 600, 2.0) for y in np.arange(1, 600, 2.0)])
+    for tool in range(3):
+        dens = prior.density(fine, tool)
+        assert 0.97 < dens.sum() * 4.0 <= 1.0 + 1e-6
+        expected = (dens * 4.0).reshape(10, 30, 10, 30).sum(axis=(1, 3)) * 20000
+        xy = prior._positions(np.full(20000, tool), rng)
+        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
+        blocks = (xy[inside] // 60).astype(int)
+        counts = np.bincount(blocks[:, 0] * 10 + blocks[:, 1], minlength=100).reshape(10, 10)
+        busy = expected > 400  # sampling noise is at most 5 % there
+        assert busy.sum() >= 8 and expected[:, 9].sum() > 0.3 * 20000  # the top row (y 540-600) holds the drops
+        assert np.allclose(counts[busy], expected[busy], rtol=0.15)
+
+
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
     level = push_level()
     prior = ObjectPrior(level, 20.0, 20.0)
