@@ -80,21 +80,12 @@ from analysis.attempts import HumanAttempt
 from analysis.compare.outcomes import human_outcomes
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import LegalGrid, Placement, legal_grid, score_prior, total
-from analysis.model.params import DEFAULT_PARAMS, FITTED_FILE, FITTED_NAMES, ModelParams
+from analysis.model.params import DEFAULT_PARAMS, FITTED_FILE, FITTED_NAMES, PRIOR_NAMES, ModelParams
 from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
 
-PRIOR_PARAMS = (
-    "sigma_x",
-    "sigma_y",
-    "prior_uniform",
-    "prior_contact",
-    "sigma_contact",
-    "prior_edge",
-    "prior_top",
-    "sigma_top",
-)
+PRIOR_PARAMS = PRIOR_NAMES  # stage 1
 # stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
 FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {

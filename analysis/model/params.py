@@ -26,8 +26,7 @@ from game.noise import NoiseParams
 from game.settings import ORIGINAL_ENGINE, WorldSettings
 
 FITTED_FILE = Path(__file__).with_name("fitted_params.json")
-FITTED_NAMES = (
-    "act_threshold",
+PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.likelihood.score_prior takes them
     "sigma_x",
     "sigma_y",
     "prior_uniform",
@@ -36,9 +35,8 @@ FITTED_NAMES = (
     "prior_edge",
     "prior_top",
     "sigma_top",
-    "collision_direction",
-    "collision_elasticity",
 )
+FITTED_NAMES = ("act_threshold", *PRIOR_NAMES, "collision_direction", "collision_elasticity")
 
 
 def fitted_file() -> dict[str, Any]:
