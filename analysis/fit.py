@@ -11,15 +11,17 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1), then
    over the share of drops from the top of the scene (0-0.6) and their spread (2-60 units), then
    L-BFGS-B over all eight from the best grid point.
-   About ten minutes on the 20 original levels (10.5 on 2026-12-22; the tool-dependent shares make
-   every density per tool), no simulation. The top share is the newest: 43 % of people's first
-   placements there lie in the top 100 units of the scene and 30 % in the top 50, which the other
-   shares could only cover by a near-uniform sigma_y. With it the mean log-likelihood per first
-   placement rose from -12.403 to -12.186 nats (uniform -12.983); the shipped stage-2 point (act
-   threshold 1.0, the same noise) then scored -20,896 under the full model, against -20,837 for the
-   prior without it -- the new prior's clicks change every rollout, so that 59-nat difference is
-   not a paired one (see the ties below) -- while 40 runs per level (seed 3) moved the RMSE of
-   attempts from 2.48 to 2.39 and the accuracy r from 0.63 to 0.65 (attempts r 0.65 to 0.63).
+   No simulation: on the 20 original levels about a second a level for the legality grids and half
+   a minute for the search (27 s of CPU on 2026-12-22, with the same result as the 10.5 minutes it
+   took before the density over a grid was computed as products of x and y terms).
+   The top share is the newest: 43 % of people's first placements there lie in the top 100 units
+   of the scene and 30 % in the top 50, which the other shares could only cover by a near-uniform
+   sigma_y. With it the mean log-likelihood per first placement rose from -12.403 to -12.186 nats
+   (uniform -12.983); the shipped stage-2 point (act threshold 1.0, the same noise) then scored
+   -20,896 under the full model, against -20,837 for the prior without it -- the new prior's
+   clicks change every rollout, so that 59-nat difference is not a paired one (see the ties
+   below) -- while 40 runs per level (seed 3) moved the RMSE of attempts from 2.48 to 2.39 and
+   the accuracy r from 0.63 to 0.65 (attempts r 0.65 to 0.63).
 2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
    ``collision_elasticity``), the prior held at stage 1's values; with ``--grid prior_contact=...``
    and ``--grid sigma_contact=...`` the contact share and its spread are searched here too, under

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.model.prior import Prior, object_boxes, object_density, tool_boxes
+from analysis.model.prior import Prior, object_boxes, object_densities, object_densities_on_grid, tool_boxes
 from game.level import Level
 
 Placement = tuple[str, float, float]  # tool name, x, y
@@ -33,11 +33,19 @@ class LegalGrid:
     level_id: str
     tools: tuple[str, ...]
     cell: float
-    centres: np.ndarray  # (n, 2) cell centres
+    centres: np.ndarray  # (n, 2) cell centres: every x of ``xs`` with every y of ``ys``, x-major
     legal: np.ndarray  # (n_tools, n) bool
     boxes: np.ndarray  # the movable objects' boxes (analysis.model.prior.object_boxes)
     scene: tuple[float, float]  # width, height
     tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.prior.tool_boxes)
+
+    @property
+    def xs(self) -> np.ndarray:
+        return np.asarray(np.unique(self.centres[:, 0]))
+
+    @property
+    def ys(self) -> np.ndarray:
+        return np.asarray(np.unique(self.centres[:, 1]))
 
     def area(self, tool: int) -> float:
         return float(self.legal[tool].sum()) * self.cell**2
@@ -95,33 +103,14 @@ def prior_log_likelihoods(
     sigma = np.array([sigma_x, sigma_y], dtype=float)
     tools = np.array([grid.tools.index(t) for t, _, _ in placements], dtype=int)
     xy = np.array([(x, y) for _, x, y in placements], dtype=float).reshape(-1, 2)
-    out = np.empty(len(placements))
-
-    def q(points: np.ndarray, tool: int) -> np.ndarray:
-        return object_density(
-            points,
-            grid.boxes,
-            sigma,
-            uniform,
-            grid.scene,
-            contact=contact,
-            sigma_contact=sigma_contact,
-            tool_box=grid.tool_boxes[tool],
-            edge=edge,
-            top=top,
-            sigma_top=sigma_top,
-        )
-
-    # only the contact and top shares depend on the tool: without them one density of the cells serves all
-    shared = None if contact > 0 or top > 0 else q(grid.centres, 0)
-    for t in range(len(grid.tools)):
-        rows = tools == t
-        if not rows.any():
-            continue
-        cells = q(grid.centres, t) if shared is None else shared
-        mass = float((grid.legal[t] * cells).sum()) * grid.cell**2  # Z of this tool
-        with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
-            out[rows] = np.log(q(xy[rows], t)) - np.log(mass) - math.log(len(grid.tools))
+    if len(grid.xs) * len(grid.ys) != len(grid.centres):
+        raise ValueError(f"level {grid.level_id}: the legality grid's centres are not a full x-by-y grid")
+    shares = dict(contact=contact, sigma_contact=sigma_contact, edge=edge, top=top, sigma_top=sigma_top)
+    cells = object_densities_on_grid(grid.xs, grid.ys, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, **shares)
+    masses = (grid.legal * cells.reshape(len(grid.tools), -1)).sum(axis=1) * grid.cell**2  # Z of each tool
+    at = object_densities(xy, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, **shares)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
+        out = np.log(at[tools, np.arange(len(tools))]) - np.log(masses[tools]) - math.log(len(grid.tools))
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
 
 

@@ -28,6 +28,8 @@ An action is a float triple ``(tool index, x, y)``; the tool index is into ``lis
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pymunk
 from scipy.special import ndtr
@@ -275,47 +277,104 @@ def object_density(
 ) -> np.ndarray:
     """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` or
     ``top`` > 0) at each (x, y) row, from the objects' boxes (see the module doc)."""
-    xy = np.atleast_2d(np.asarray(xy, dtype=float))
-    width, height = scene
-    inside = _in_scene(xy, width, height) / (width * height)
-    if len(boxes) == 0:  # nothing movable: the object prior draws uniformly
-        return np.asarray(inside)
-    if (contact > 0 or top > 0) and tool_box is None:
+    if (contact > 0 or top > 0) and tool_box is None and len(boxes):
         raise ValueError("the contact and top shares' densities depend on the tool: give tool_box")
-    dens = np.zeros(len(xy))
-    x_only = np.zeros(len(xy))  # the x density of the clicks around the extents, for the top share
+    tools = None if tool_box is None else np.asarray(tool_box, dtype=float).reshape(1, 4)
+    shares = dict(contact=contact, sigma_contact=sigma_contact, edge=edge, top=top, sigma_top=sigma_top)
+    return np.asarray(object_densities(xy, boxes, sigma, uniform, scene, tools, **shares)[0])
+
+
+def object_densities(
+    xy: np.ndarray,
+    boxes: np.ndarray,
+    sigma: np.ndarray,
+    uniform: float,
+    scene: tuple[float, float],
+    tool_boxes: np.ndarray | None,
+    **shares: float,
+) -> np.ndarray:
+    """``object_density`` of every tool (a row per box of ``tool_boxes``) at each (x, y) row: an
+    array (tools, points). ``shares``: ``object_density``'s keywords other than ``tool_box``."""
+    xy = np.atleast_2d(np.asarray(xy, dtype=float))
+    return _densities(xy[:, 0], xy[:, 1], np.multiply, boxes, sigma, uniform, scene, tool_boxes, **shares)
+
+
+def object_densities_on_grid(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    boxes: np.ndarray,
+    sigma: np.ndarray,
+    uniform: float,
+    scene: tuple[float, float],
+    tool_boxes: np.ndarray | None,
+    **shares: float,
+) -> np.ndarray:
+    """``object_densities`` at every (x, y) of the grid ``xs`` x ``ys``: an array (tools, len(xs),
+    len(ys)). Every term of the density is a product of a function of x and one of y, so the grid
+    costs one evaluation per row and column instead of one per cell."""
+    xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+    return _densities(xs, ys, np.multiply.outer, boxes, sigma, uniform, scene, tool_boxes, **shares)
+
+
+def _densities(
+    x: np.ndarray,
+    y: np.ndarray,
+    product: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    boxes: np.ndarray,
+    sigma: np.ndarray,
+    uniform: float,
+    scene: tuple[float, float],
+    tool_boxes: np.ndarray | None,
+    *,
+    contact: float = 0.0,
+    sigma_contact: float = 15.0,
+    edge: float = 0.0,
+    top: float = 0.0,
+    sigma_top: float = 10.0,
+) -> np.ndarray:
+    """The object prior's density of each tool, every term written as ``product(f(x), g(y))``:
+    elementwise for points, the outer product for a grid. The clicks around the objects' extents
+    do not depend on the tool, so they are computed once; only the top and contact shares are
+    computed per tool."""
+    n_tools = 1 if tool_boxes is None else len(tool_boxes)
+    width, height = scene
+    inside = product(((x > 0) & (x < width)).astype(float), ((y > 0) & (y < height)).astype(float)) / (width * height)
+    if len(boxes) == 0:  # nothing movable: the object prior draws uniformly
+        return np.asarray(np.broadcast_to(inside, (n_tools, *inside.shape)).copy())
+    dens = np.zeros_like(inside)
+    x_only = np.zeros(len(x))  # the x density of the clicks around the extents, for the top share
     for left, right, bottom, box_top in boxes:
-        across = _smeared_box(xy[:, 0], left, right, sigma[0])
+        across = _smeared_box(x, left, right, sigma[0])
         if edge > 0:
-            ends = 0.5 * (_normal(xy[:, 0], left, sigma[0]) + _normal(xy[:, 0], right, sigma[0]))
+            ends = 0.5 * (_normal(x, left, sigma[0]) + _normal(x, right, sigma[0]))
             across = (1.0 - edge) * across + edge * ends
-        dens += across * _smeared_box(xy[:, 1], bottom, box_top, sigma[1])
+        dens += product(across, _smeared_box(y, bottom, box_top, sigma[1]))
         x_only += across
-    out = (1.0 - uniform - contact - top) * dens / len(boxes) + uniform * inside
-    if top > 0:
-        assert tool_box is not None
-        highest = height - float(np.asarray(tool_box, dtype=float)[3])
-        below = np.where(xy[:, 1] <= highest, 2.0 * _normal(xy[:, 1], highest, sigma_top), 0.0)
-        out += top * x_only / len(boxes) * below
-    if contact > 0:
-        assert tool_box is not None
-        rectangles = _contact_rectangle(boxes, np.broadcast_to(np.asarray(tool_box, dtype=float), boxes.shape))
-        touch = np.zeros(len(xy))
-        for x_lo, x_hi, y_lo, y_hi in zip(*rectangles, strict=True):
-            along_x = _smeared_box(xy[:, 0], x_lo, x_hi, sigma_contact)
-            along_y = _smeared_box(xy[:, 1], y_lo, y_hi, sigma_contact)
-            touch += along_x * (_normal(xy[:, 1], y_lo, sigma_contact) + _normal(xy[:, 1], y_hi, sigma_contact))
-            touch += along_y * (_normal(xy[:, 0], x_lo, sigma_contact) + _normal(xy[:, 0], x_hi, sigma_contact))
-        out += contact * touch / (4 * len(boxes))
-    return np.asarray(out)
+    shared = (1.0 - uniform - contact - top) * dens / len(boxes) + uniform * inside
+    out = np.tile(shared, (n_tools,) + (1,) * shared.ndim)
+    if contact <= 0 and top <= 0:
+        return out
+    if tool_boxes is None:
+        raise ValueError("the contact and top shares' densities depend on the tool: give the tools' boxes")
+    for t, tool_box in enumerate(np.asarray(tool_boxes, dtype=float)):
+        if top > 0:
+            highest = height - float(tool_box[3])
+            below = np.where(y <= highest, 2.0 * _normal(y, highest, sigma_top), 0.0)
+            out[t] += top / len(boxes) * product(x_only, below)
+        if contact > 0:
+            rectangles = _contact_rectangle(boxes, np.broadcast_to(tool_box, boxes.shape))
+            touch = np.zeros_like(inside)
+            for x_lo, x_hi, y_lo, y_hi in zip(*rectangles, strict=True):
+                ends_y = _normal(y, y_lo, sigma_contact) + _normal(y, y_hi, sigma_contact)
+                touch += product(_smeared_box(x, x_lo, x_hi, sigma_contact), ends_y)
+                ends_x = _normal(x, x_lo, sigma_contact) + _normal(x, x_hi, sigma_contact)
+                touch += product(ends_x, _smeared_box(y, y_lo, y_hi, sigma_contact))
+            out[t] += contact / (4 * len(boxes)) * touch
+    return out
 
 
 def _normal(v: np.ndarray, mean: float, sigma: float) -> np.ndarray:
     return np.asarray(np.exp(-0.5 * ((v - mean) / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi)))
-
-
-def _in_scene(xy: np.ndarray, width: float, height: float) -> np.ndarray:
-    return ((xy[:, 0] > 0) & (xy[:, 0] < width) & (xy[:, 1] > 0) & (xy[:, 1] < height)).astype(float)
 
 
 def _smeared_box(v: np.ndarray, lo: float, hi: float, sigma: float) -> np.ndarray:

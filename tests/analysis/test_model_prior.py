@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from analysis.model.params import ModelParams
-from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior
+from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior, object_densities_on_grid
 from game import check_placement
 from tests.analysis.model_helpers import boxed_level, full_level, one_blas_thread, push_level
 
@@ -155,6 +155,20 @@ def test_top_density_matches_its_samples_for_each_tool() -> None:
         busy = expected > 400  # sampling noise is at most 5 % there
         assert busy.sum() >= 8 and expected[:, 9].sum() > 0.3 * 20000  # the top row (y 540-600) holds the drops
         assert np.allclose(counts[busy], expected[busy], rtol=0.15)
+
+
+def test_density_on_a_grid_is_the_density_at_each_cell() -> None:
+    # the fit scores the prior on the legality grid through the x-by-y product form: the same
+    # numbers as the density at each cell, for every tool, with every share on
+    prior = ObjectPrior(push_level(), 20.0, 60.0, uniform=0.1, contact=0.2, edge=0.5, top=0.3, sigma_top=15.0)
+    xs, ys = np.arange(5, 600, CELL), np.arange(3, 600, 7.0)
+    shares = dict(contact=0.2, sigma_contact=15.0, edge=0.5, top=0.3, sigma_top=15.0)
+    grid = object_densities_on_grid(xs, ys, prior.boxes, prior.sigma, 0.1, (600.0, 600.0), prior.tool_boxes, **shares)
+    assert grid.shape == (3, len(xs), len(ys))
+    cells = np.array([(x, y) for x in xs for y in ys])
+    for tool in range(3):
+        assert np.allclose(grid[tool].ravel(), prior.density(cells, tool), rtol=1e-12, atol=0.0)
+    assert not np.allclose(grid[0], grid[1])  # the tools' boxes differ, so their contact and top terms do
 
 
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
