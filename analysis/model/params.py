@@ -51,6 +51,35 @@ def fitted_file() -> dict[str, Any]:
 _FITTED: dict[str, float] = {n: float(v) for n, v in fitted_file()["params"].items()}
 
 
+def check_object_prior(
+    uniform: float, contact: float, edge: float, top: float, sigma_contact: float, sigma_top: float
+) -> None:
+    """Raise ValueError unless the object prior's shares and spreads are usable: the uniform, contact
+    and top weights are >= 0 and sum below 1, the edge share is in [0, 1], the spreads are > 0.
+    The message names the model parameter (``prior_uniform``, ...) and what it is."""
+
+    def number(v: float) -> bool:
+        return isinstance(v, (int, float)) and math.isfinite(v)
+
+    if not (number(uniform) and 0 <= uniform < 1):
+        raise ValueError(f"the object prior's uniform weight (prior_uniform) must be in [0, 1), got {uniform!r}")
+    if not (number(contact) and 0 <= contact and contact + uniform < 1):
+        raise ValueError(
+            "the object prior's contact weight (prior_contact) must be >= 0 with prior_contact + prior_uniform < 1, "
+            f"got {contact!r} (prior_uniform {uniform!r})"
+        )
+    if not (number(top) and 0 <= top and top + contact + uniform < 1):
+        raise ValueError(
+            "the object prior's top weight (prior_top) must be >= 0 with prior_top + prior_contact + prior_uniform "
+            f"< 1, got {top!r} (prior_contact + prior_uniform {contact + uniform!r})"
+        )
+    if not (number(edge) and 0 <= edge <= 1):
+        raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {edge!r}")
+    for name, value in (("sigma_contact", sigma_contact), ("sigma_top", sigma_top)):
+        if not (number(value) and value > 0):
+            raise ValueError(f"the object prior's {name} must be a finite number > 0, got {value!r}")
+
+
 @dataclass(frozen=True)
 class ModelParams:
     """Parameters of one model configuration.
@@ -171,8 +200,6 @@ class ModelParams:
         for name in (
             "sigma_x",
             "sigma_y",
-            "sigma_contact",
-            "sigma_top",
             "gp_length_scale",
             "gp_amplitude",
             "noise_imagined",
@@ -197,21 +224,9 @@ class ModelParams:
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
         if not (isinstance(self.explore_share, (int, float)) and 0 <= self.explore_share <= 1):
             raise ValueError(f"model parameter explore_share must be a share in [0, 1], got {self.explore_share!r}")
-        if not (isinstance(self.prior_uniform, (int, float)) and 0 <= self.prior_uniform < 1):
-            raise ValueError(f"model parameter prior_uniform must be a share in [0, 1), got {self.prior_uniform!r}")
-        if not (isinstance(self.prior_contact, (int, float)) and 0 <= self.prior_contact < 1 - self.prior_uniform):
-            raise ValueError(
-                "model parameter prior_contact must be a share >= 0 with prior_contact + prior_uniform < 1, "
-                f"got {self.prior_contact!r} (prior_uniform {self.prior_uniform!r})"
-            )
-        shares = self.prior_contact + self.prior_uniform
-        if not (isinstance(self.prior_top, (int, float)) and 0 <= self.prior_top < 1 - shares):
-            raise ValueError(
-                "model parameter prior_top must be a share >= 0 with prior_top + prior_contact + prior_uniform < 1, "
-                f"got {self.prior_top!r} (prior_contact + prior_uniform {shares!r})"
-            )
-        if not (isinstance(self.prior_edge, (int, float)) and 0 <= self.prior_edge <= 1):
-            raise ValueError(f"model parameter prior_edge must be a share in [0, 1], got {self.prior_edge!r}")
+        check_object_prior(
+            self.prior_uniform, self.prior_contact, self.prior_edge, self.prior_top, self.sigma_contact, self.sigma_top
+        )
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"

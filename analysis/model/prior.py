@@ -34,7 +34,7 @@ import numpy as np
 import pymunk
 from scipy.special import ndtr
 
-from analysis.model.params import ModelParams
+from analysis.model.params import ModelParams, check_object_prior
 from game.legality import check_placement
 from game.level import Level
 from game.settings import CHIPMUNK7_CONTACTS  # geometry only: legality and boxes need no contacts
@@ -168,22 +168,7 @@ class ObjectPrior(Prior):
         max_redraws: int = 200,
     ):
         super().__init__(level, max_redraws)
-        if not 0.0 <= edge <= 1.0:
-            raise ValueError(f"the object prior's edge share must be in [0, 1], got {edge!r}")
-        if not 0.0 <= uniform < 1.0:
-            raise ValueError(f"the object prior's uniform weight must be in [0, 1), got {uniform!r}")
-        if not (0.0 <= contact and contact + uniform < 1.0):
-            raise ValueError(
-                f"the object prior's contact weight must be >= 0 with contact + uniform < 1, got {contact!r}"
-            )
-        if not (0.0 <= top and contact + uniform + top < 1.0):
-            raise ValueError(
-                f"the object prior's top weight must be >= 0 with top + contact + uniform < 1, got {top!r}"
-            )
-        if not sigma_contact > 0:
-            raise ValueError(f"the object prior's sigma_contact must be > 0, got {sigma_contact!r}")
-        if not sigma_top > 0:
-            raise ValueError(f"the object prior's sigma_top must be > 0, got {sigma_top!r}")
+        check_object_prior(uniform, contact, edge, top, sigma_contact, sigma_top)
         self.sigma = np.array([sigma_x, sigma_y], dtype=float)
         self.uniform = float(uniform)
         self.contact = float(contact)

@@ -236,3 +236,28 @@ def test_unknown_prior_kind() -> None:
 
 
 __all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"prior_uniform": 1.0}, r"uniform weight \(prior_uniform\) must be in \[0, 1\), got 1.0"),
+        ({"prior_uniform": 0.5, "prior_contact": 0.5}, r"contact weight \(prior_contact\)"),
+        ({"prior_uniform": 0.3, "prior_contact": 0.3, "prior_top": 0.4}, r"top weight \(prior_top\)"),
+        ({"prior_top": -0.1}, r"top weight \(prior_top\) must be >= 0"),
+        ({"prior_edge": 1.5}, r"edge share \(prior_edge\) must be in \[0, 1\], got 1.5"),
+        ({"sigma_top": 0.0}, "sigma_top must be a finite number > 0, got 0.0"),
+        ({"sigma_contact": float("nan")}, "sigma_contact must be a finite number > 0"),
+    ],
+)
+def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict[str, float], message: str) -> None:
+    # one check serves both: the parameters a run is given, and a prior built by hand
+    with pytest.raises(ValueError, match=message):
+        ModelParams().with_(**changes)
+    p = {"prior_uniform": 0.0, "prior_contact": 0.0, "prior_edge": 0.0, "prior_top": 0.0}
+    p |= {"sigma_contact": 15.0, "sigma_top": 10.0} | changes
+    with pytest.raises(ValueError, match=message):
+        ObjectPrior(
+            push_level(), 20.0, 20.0, uniform=p["prior_uniform"], contact=p["prior_contact"], edge=p["prior_edge"],
+            top=p["prior_top"], sigma_contact=p["sigma_contact"], sigma_top=p["sigma_top"],
+        )
