@@ -99,6 +99,8 @@ PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "prior_edge": (0.0, 0.25, 0.5, 0.75, 1.0),
     "prior_top": (0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6),
     "sigma_top": (2.0, 5.0, 10.0, 20.0, 40.0, 60.0),
+    "prior_support": (0.0, 0.05, 0.1, 0.2, 0.3, 0.45),
+    "sigma_support": (1.0, 3.0, 6.0, 12.0, 25.0, 50.0),
 }
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
@@ -204,7 +206,7 @@ def fit_prior(
     """The prior's spreads and shares of highest first-placement likelihood (two grids, then L-BFGS-B)."""
 
     def mean_ll(point: Mapping[str, float]) -> float:
-        if point["prior_uniform"] + point["prior_contact"] + point["prior_top"] >= 1:
+        if point["prior_uniform"] + point["prior_contact"] + point["prior_top"] + point["prior_support"] >= 1:
             return -1e9
         value = total(score_prior(grids, firsts, *(point[n] for n in PRIOR_PARAMS)))
         return value if np.isfinite(value) else -1e9  # a spread too narrow to reach some placement
@@ -225,11 +227,14 @@ def fit_prior(
         return {n: start[n] for n in PRIOR_PARAMS if n not in names}
 
     contact, edge, top = ("prior_contact", "sigma_contact"), ("prior_edge",), ("prior_top", "sigma_top")
+    support = ("prior_support", "sigma_support")
     off = {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0, "prior_top": 0.0}
-    start = sweep(PRIOR_PARAMS[:3], {**off, "sigma_top": grid["sigma_top"][0]})
+    off |= {"sigma_top": grid["sigma_top"][0], "prior_support": 0.0, "sigma_support": grid["sigma_support"][0]}
+    start = sweep(PRIOR_PARAMS[:3], off)
     start = sweep(contact, held(contact))
     start = sweep(edge, held(edge))
     start = sweep(top, held(top))
+    start = sweep(support, held(support))
     lo = [min(grid[n]) for n in PRIOR_PARAMS]
     hi = [max(grid[n]) for n in PRIOR_PARAMS]
     for i, name in enumerate(PRIOR_PARAMS):

@@ -66,6 +66,23 @@ def _really_touches(shape: pymunk.Shape, poly: list[tuple[float, float]]) -> boo
     return True
 
 
+def polygon_hits(level: Level, poly: list[tuple[float, float]], *, solid_only: bool = False) -> list[str]:
+    """The objects (and, unless ``solid_only``, the goal and forbidden regions) that the convex
+    polygon ``poly`` (world coordinates) would overlap or touch in the level's initial scene."""
+    world = _scene(level)
+    probe = pymunk.Poly(pymunk.Body(body_type=pymunk.Body.STATIC), poly)
+    probe.sensor = True
+    probe.cache_bb()
+    hits: list[str] = []
+    for info in world.space.shape_query(probe):
+        if solid_only and info.shape.sensor:
+            continue
+        name = world.owner.get(info.shape)
+        if name is not None and name not in hits and _really_touches(info.shape, poly):
+            hits.append(name)
+    return hits
+
+
 def check_placement(level: Level, tool: str, x: float, y: float) -> Legality:
     """Whether ``tool`` may be placed with its origin at (x, y); never raises for bad input."""
     if not isinstance(tool, str) or tool not in level.tools:
@@ -79,17 +96,9 @@ def check_placement(level: Level, tool: str, x: float, y: float) -> Legality:
     w, h = level.world.width, level.world.height
     if not (0 < fx < w and 0 < fy < h):
         return Legality(False, f"the click ({fx:g}, {fy:g}) is outside the world (0..{w:g}, 0..{h:g})")
-    world = _scene(level)
     hits: list[str] = []
-    probe_body = pymunk.Body(body_type=pymunk.Body.STATIC)
     for poly in tool_polygons(level, tool, fx, fy):
-        probe = pymunk.Poly(probe_body, poly)
-        probe.sensor = True
-        probe.cache_bb()
-        for info in world.space.shape_query(probe):
-            name = world.owner.get(info.shape)
-            if name is not None and name not in hits and _really_touches(info.shape, poly):
-                hits.append(name)
+        hits += [name for name in polygon_hits(level, poly) if name not in hits]
     if hits:
         return Legality(False, f"the tool would overlap or touch {', '.join(hits)}", tuple(hits))
     return Legality(True)

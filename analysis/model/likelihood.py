@@ -20,7 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.model.prior import Prior, object_boxes, object_densities, object_densities_on_grid, tool_boxes
+from analysis.model.prior import (
+    Prior,
+    object_boxes,
+    object_densities,
+    object_densities_on_grid,
+    support_heights,
+    tool_boxes,
+)
 from game.level import Level
 
 Placement = tuple[str, float, float]  # tool name, x, y
@@ -38,6 +45,7 @@ class LegalGrid:
     boxes: np.ndarray  # the movable objects' boxes (analysis.model.prior.object_boxes)
     scene: tuple[float, float]  # width, height
     tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.prior.tool_boxes)
+    supports: np.ndarray  # where each tool rests under each object (analysis.model.prior.support_heights)
 
     @property
     def xs(self) -> np.ndarray:
@@ -69,6 +77,7 @@ def legal_grid(level: Level, cell: float = 5.0) -> LegalGrid:
         object_boxes(level),
         (prior.width, prior.height),
         tool_boxes(level),
+        support_heights(level),
     )
 
 
@@ -98,6 +107,8 @@ def prior_log_likelihoods(
     edge: float = 0.0,
     top: float = 0.0,
     sigma_top: float = 10.0,
+    support: float = 0.0,
+    sigma_support: float = 3.0,
 ) -> np.ndarray:
     """log p(tool, x, y) of each placement under the object prior truncated to legal clicks."""
     sigma = np.array([sigma_x, sigma_y], dtype=float)
@@ -106,9 +117,11 @@ def prior_log_likelihoods(
     if len(grid.xs) * len(grid.ys) != len(grid.centres):
         raise ValueError(f"level {grid.level_id}: the legality grid's centres are not a full x-by-y grid")
     shares = dict(contact=contact, sigma_contact=sigma_contact, edge=edge, top=top, sigma_top=sigma_top)
-    cells = object_densities_on_grid(grid.xs, grid.ys, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, **shares)
+    shares |= dict(support=support, sigma_support=sigma_support)
+    rests = grid.supports if support > 0 else None
+    cells = object_densities_on_grid(grid.xs, grid.ys, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, rests, **shares)
     masses = (grid.legal * cells.reshape(len(grid.tools), -1)).sum(axis=1) * grid.cell**2  # Z of each tool
-    at = object_densities(xy, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, **shares)
+    at = object_densities(xy, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, rests, **shares)
     with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
         out = np.log(at[tools, np.arange(len(tools))]) - np.log(masses[tools]) - math.log(len(grid.tools))
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
@@ -132,12 +145,16 @@ def score_prior(
     edge: float = 0.0,
     top: float = 0.0,
     sigma_top: float = 10.0,
+    support: float = 0.0,
+    sigma_support: float = 3.0,
 ) -> list[PriorScore]:
     """Per level (in name order), the prior's and the uniform density's mean log-likelihood."""
     out = []
     for lv in sorted(set(firsts) & set(grids)):
         pts = firsts[lv]
-        p = prior_log_likelihoods(grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact, edge, top, sigma_top)
+        p = prior_log_likelihoods(
+            grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact, edge, top, sigma_top, support, sigma_support
+        )
         u = uniform_log_likelihoods(grids[lv], pts)
         out.append(PriorScore(lv, len(pts), float(p.mean()), float(u.mean())))
     return out

@@ -35,6 +35,8 @@ PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.li
     "prior_edge",
     "prior_top",
     "sigma_top",
+    "prior_support",
+    "sigma_support",
 )
 FITTED_NAMES = ("act_threshold", *PRIOR_NAMES, "collision_direction", "collision_elasticity")
 
@@ -52,10 +54,17 @@ _FITTED: dict[str, float] = {n: float(v) for n, v in fitted_file()["params"].ite
 
 
 def check_object_prior(
-    uniform: float, contact: float, edge: float, top: float, sigma_contact: float, sigma_top: float
+    uniform: float,
+    contact: float,
+    edge: float,
+    top: float,
+    sigma_contact: float,
+    sigma_top: float,
+    support: float = 0.0,
+    sigma_support: float = 3.0,
 ) -> None:
-    """Raise ValueError unless the object prior's shares and spreads are usable: the uniform, contact
-    and top weights are >= 0 and sum below 1, the edge share is in [0, 1], the spreads are > 0.
+    """Raise ValueError unless the object prior's shares and spreads are usable: the uniform, contact,
+    top and support weights are >= 0 and sum below 1, the edge share is in [0, 1], the spreads > 0.
     The message names the model parameter (``prior_uniform``, ...) and what it is."""
 
     def number(v: float) -> bool:
@@ -73,9 +82,14 @@ def check_object_prior(
             "the object prior's top weight (prior_top) must be >= 0 with prior_top + prior_contact + prior_uniform "
             f"< 1, got {top!r} (prior_contact + prior_uniform {contact + uniform!r})"
         )
+    if not (number(support) and 0 <= support and support + top + contact + uniform < 1):
+        raise ValueError(
+            "the object prior's support weight (prior_support) must be >= 0 with prior_support + prior_top + "
+            f"prior_contact + prior_uniform < 1, got {support!r} (the others {top + contact + uniform!r})"
+        )
     if not (number(edge) and 0 <= edge <= 1):
         raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {edge!r}")
-    for name, value in (("sigma_contact", sigma_contact), ("sigma_top", sigma_top)):
+    for name, value in (("sigma_contact", sigma_contact), ("sigma_top", sigma_top), ("sigma_support", sigma_support)):
         if not (number(value) and value > 0):
             raise ValueError(f"the object prior's {name} must be a finite number > 0, got {value!r}")
 
@@ -101,6 +115,10 @@ class ModelParams:
     prior_top, sigma_top: share of the object prior's clicks that drop the tool from the top of the
                       scene onto an object (x as around its extent; y as high as the tool fits, less
                       a half-normal of spread sigma_top, world units).
+    prior_support, sigma_support: share of the object prior's clicks that put the tool under an
+                      object, resting on what is below it (x as around the object's extent; y where
+                      the tool, let down from the object's underside, would come to rest, plus a
+                      half-normal of spread sigma_support; analysis.model.prior.support_heights).
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
@@ -148,6 +166,8 @@ class ModelParams:
     prior_edge: float = _FITTED["prior_edge"]
     prior_top: float = _FITTED["prior_top"]
     sigma_top: float = _FITTED["sigma_top"]
+    prior_support: float = _FITTED["prior_support"]
+    sigma_support: float = _FITTED["sigma_support"]
     collision_direction: float = _FITTED["collision_direction"]
     collision_elasticity: float = _FITTED["collision_elasticity"]
     max_redraws: int = 200
@@ -225,7 +245,14 @@ class ModelParams:
         if not (isinstance(self.explore_share, (int, float)) and 0 <= self.explore_share <= 1):
             raise ValueError(f"model parameter explore_share must be a share in [0, 1], got {self.explore_share!r}")
         check_object_prior(
-            self.prior_uniform, self.prior_contact, self.prior_edge, self.prior_top, self.sigma_contact, self.sigma_top
+            self.prior_uniform,
+            self.prior_contact,
+            self.prior_edge,
+            self.prior_top,
+            self.sigma_contact,
+            self.sigma_top,
+            self.prior_support,
+            self.sigma_support,
         )
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
             raise ValueError(

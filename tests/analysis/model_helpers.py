@@ -95,3 +95,18 @@ def one_blas_thread() -> Iterator[None]:
     """One BLAS thread, as in the model's workers: oversubscribed threads make small GP solves crawl."""
     with threadpool_limits(limits=1):
         yield
+
+
+def bridge_level() -> Level:
+    """A plank on two pillars over the floor, a low ledge under part of it, a ball on the plank."""
+    data = push_level_dict(level_id="PlankBridge", block=False)
+    data["objects"] = {
+        **_WALLS,
+        "PillarL": {"type": "Poly", "density": 0, "vertices": [[180, 1], [180, 150], [220, 150], [220, 1]]},
+        "PillarR": {"type": "Poly", "density": 0, "vertices": [[380, 1], [380, 150], [420, 150], [420, 1]]},
+        "Ledge": {"type": "Poly", "density": 0, "vertices": [[300, 1], [300, 60], [340, 60], [340, 1]]},
+        "Plank": {"type": "Poly", "density": 1, "vertices": [[200, 150], [200, 160], [400, 160], [400, 150]]},
+        "Ball": {"type": "Ball", "color": "red", "density": 1, "position": [300, 175], "radius": 15},
+        "Goal": {"type": "Goal", "color": "green", "vertices": [[450, 2], [450, 60], [590, 60], [590, 2]]},
+    }
+    return parse_level(data, "<test>")

@@ -13,6 +13,7 @@ import pytest
 from analysis.attempts import HumanAttempt
 from analysis.fit import (
     FIT_PARAMS,
+    PRIOR_GRID,
     UNSOLVED,
     EvalTask,
     Fitter,
@@ -29,6 +30,7 @@ from analysis.model.params import FITTED_NAMES, ModelParams, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
 from tests.analysis import compare_data as data
+from tests.analysis.model_helpers import bridge_level
 from vtlab.cli import main as vtlab_main
 
 # small and quick: two rollouts per proposal, three proposals, runs of at most 6 s of game time
@@ -41,8 +43,13 @@ BASE = ModelParams().with_(
     sigma_y=60.0,
     prior_uniform=0.1,
     prior_top=0.0,
+    prior_support=0.0,
     settings=ModelParams().settings.with_(max_time=3.0),
 )
+# On this small level a tool resting under the ball is also one touching its underside (there is no
+# room below it), so the support and contact shares trade off; the tests of the other shares hold
+# the support share at 0, as their planted priors have it.
+NO_SUPPORT = {**PRIOR_GRID, "prior_support": (0.0,)}
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +110,7 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
     pts = state.sample_next(400, np.random.default_rng(5))
     firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
     grids = {"Shelf": legal_grid(level, cell=10.0)}
-    fit = fit_prior(grids, firsts)
+    fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["sigma_x"] == pytest.approx(12.0, rel=0.35)
     assert fit.best["sigma_y"] == pytest.approx(90.0, rel=0.25)
     assert fit.best["prior_uniform"] == pytest.approx(0.25, abs=0.08)
@@ -128,7 +135,7 @@ def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -
     (planted,) = score_prior(grids, firsts, 12.0, 90.0, 0.1, 0.4, 8.0)
     (without,) = score_prior(grids, firsts, 12.0, 90.0, 0.1, 0.0, 8.0)
     assert planted.prior > without.prior + 0.1
-    fit = fit_prior(grids, firsts)
+    fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["prior_contact"] == pytest.approx(0.4, abs=0.12)
     assert fit.best["sigma_contact"] == pytest.approx(8.0, rel=0.5)
 
@@ -144,7 +151,7 @@ def test_fit_recovers_a_planted_edge_share_from_the_full_models_first_placements
     (planted,) = score_prior(grids, firsts, 10.0, 90.0, 0.1, 0.0, 15.0, 0.7)
     (across,) = score_prior(grids, firsts, 10.0, 90.0, 0.1, 0.0, 15.0, 0.0)
     assert planted.prior > across.prior + 0.05
-    fit = fit_prior(grids, firsts)
+    fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["prior_edge"] == pytest.approx(0.7, abs=0.2)
 
 
@@ -159,9 +166,28 @@ def test_fit_recovers_a_planted_top_share_from_the_full_models_first_placements(
     (planted,) = score_prior(grids, firsts, 10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.3, 10.0)
     (without,) = score_prior(grids, firsts, 10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0)
     assert planted.prior > without.prior + 0.2
-    fit = fit_prior(grids, firsts)
+    fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["prior_top"] == pytest.approx(0.3, abs=0.1)
     assert fit.best["sigma_top"] == pytest.approx(10.0, rel=0.5)
+
+
+def test_fit_recovers_a_planted_support_share_from_the_full_models_first_placements() -> None:
+    # a planted share of tools resting under the plank of a bridge (0.4, spread 4 units) is found
+    # again by the prior fit, and scores higher than the same prior without it
+    level = bridge_level()
+    truth = BASE.with_(sigma_x=15.0, sigma_y=80.0, prior_uniform=0.1, prior_contact=0.1, prior_edge=0.2)
+    truth = truth.with_(prior_support=0.4, sigma_support=4.0, act_threshold=-1.0, n_rollouts=1)
+    state = ModelState(level, "full", truth)
+    pts = state.sample_next(400, np.random.default_rng(19))
+    firsts = {level.id: [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    grids = {level.id: legal_grid(level, cell=5.0)}
+    shares = (15.0, 80.0, 0.1, 0.1, truth.sigma_contact, 0.2, 0.0, 10.0)
+    (planted,) = score_prior(grids, firsts, *shares, 0.4, 4.0)
+    (without,) = score_prior(grids, firsts, *shares, 0.0, 4.0)
+    assert planted.prior > without.prior + 0.2
+    fit = fit_prior(grids, firsts)
+    assert fit.best["prior_support"] == pytest.approx(0.4, abs=0.1)
+    assert fit.best["sigma_support"] == pytest.approx(4.0, rel=0.5)
 
 
 def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:

@@ -6,9 +6,18 @@ import numpy as np
 import pytest
 
 from analysis.model.params import ModelParams
-from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior, object_densities_on_grid
+from analysis.model.prior import (
+    SUPPORT_STEP,
+    NoLegalPlacement,
+    ObjectPrior,
+    UniformPrior,
+    model_prior,
+    object_densities,
+    object_densities_on_grid,
+    support_heights,
+)
 from game import check_placement
-from tests.analysis.model_helpers import boxed_level, full_level, one_blas_thread, push_level
+from tests.analysis.model_helpers import boxed_level, bridge_level, full_level, one_blas_thread, push_level
 
 
 def _nearest_object_distance(prior: ObjectPrior | UniformPrior, samples: np.ndarray) -> np.ndarray:
@@ -157,18 +166,80 @@ def test_top_density_matches_its_samples_for_each_tool() -> None:
         assert np.allclose(counts[busy], expected[busy], rtol=0.15)
 
 
-def test_density_on_a_grid_is_the_density_at_each_cell() -> None:
-    # the fit scores the prior on the legality grid through the x-by-y product form: the same
-    # numbers as the density at each cell, for every tool, with every share on
-    prior = ObjectPrior(push_level(), 20.0, 60.0, uniform=0.1, contact=0.2, edge=0.5, top=0.3, sigma_top=15.0)
-    xs, ys = np.arange(5, 600, CELL), np.arange(3, 600, 7.0)
-    shares = dict(contact=0.2, sigma_contact=15.0, edge=0.5, top=0.3, sigma_top=15.0)
-    grid = object_densities_on_grid(xs, ys, prior.boxes, prior.sigma, 0.1, (600.0, 600.0), prior.tool_boxes, **shares)
+def test_density_on_a_grid_is_the_mean_density_over_each_cell() -> None:
+    # the fit scores the prior on the legality grid through the x-by-y product form of cell means:
+    # for every tool, with every share on, they are the means of the density at points in the cell
+    prior = ObjectPrior(
+        bridge_level(), 20.0, 60.0, uniform=0.1, contact=0.2, edge=0.5, top=0.2, sigma_top=15.0, support=0.2
+    )
+    xs, ys = np.arange(5, 600, CELL), np.arange(5, 600, CELL)
+    shares = dict(contact=0.2, sigma_contact=15.0, edge=0.5, top=0.2, sigma_top=15.0, support=0.2, sigma_support=3.0)
+    assert prior.supports is not None
+    scene = (600.0, 600.0)
+    grid = object_densities_on_grid(xs, ys, prior.boxes, prior.sigma, 0.1, scene, prior.tool_boxes, prior.supports, **shares)
     assert grid.shape == (3, len(xs), len(ys))
-    cells = np.array([(x, y) for x in xs for y in ys])
-    for tool in range(3):
-        assert np.allclose(grid[tool].ravel(), prior.density(cells, tool), rtol=1e-12, atol=0.0)
+    # 10 x 40 points per 10-unit cell (the rests are constant across a 2-unit column, so x at its centre)
+    sub_x = (np.arange(0, 600, 2.0) + 1.0)[:, None] + np.array([-0.5, 0.5])[None, :]
+    sub_y = np.arange(0.125, 600, 0.25)
+    for tool in (0, 1):
+        pts = np.column_stack([np.repeat(sub_x.ravel(), len(sub_y)), np.tile(sub_y, sub_x.size)])
+        means = prior.density(pts, tool).reshape(60, 10, 60, 40).mean(axis=(1, 3))
+        assert np.allclose(grid[tool], means, rtol=0.05, atol=1e-9)
     assert not np.allclose(grid[0], grid[1])  # the tools' boxes differ, so their contact and top terms do
+    # with spreads far narrower than a cell, the cell means still hold the prior's mass; the values at
+    # the cell centres do not
+    sharp = dict(shares, sigma_top=0.5, sigma_support=0.5, sigma_contact=1.0)
+    grid = object_densities_on_grid(xs, ys, prior.boxes, prior.sigma, 0.1, scene, prior.tool_boxes, prior.supports, **sharp)
+    centres = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
+    at_centres = object_densities(centres, prior.boxes, prior.sigma, 0.1, scene, prior.tool_boxes, prior.supports, **sharp)
+    assert np.allclose(grid.reshape(3, -1).sum(axis=1) * CELL**2, 1.0, atol=0.03)
+    assert np.abs(at_centres.sum(axis=1) * CELL**2 - 1.0).max() > 0.05
+
+
+def test_a_tool_let_down_under_an_object_rests_on_what_is_below() -> None:
+    level = bridge_level()
+    rests = support_heights(level)  # (tools, objects, columns): tools box, bar, wedge; objects Plank, Ball
+    assert rests.shape == (3, 2, int(600 / SUPPORT_STEP) + 1)
+    box, plank = 0, 0
+
+    def at(x: float) -> float:
+        return float(rests[box, plank, int(round(x / SUPPORT_STEP))])
+
+    assert 21.0 <= at(260) < 22.0  # on the floor between the pillars (box bottom 20 below the click)
+    assert 80.0 <= at(320) < 81.0  # on the ledge
+    assert at(200) == pytest.approx(149.5 - 20.0)  # over a pillar: no room under the plank, the start
+    assert 21.0 <= at(560) < 22.0  # beside the bridge: the floor
+    # the ball lies on the plank: no room under it either, the start (the tool's top at its bottom)
+    ball = 1
+    assert float(rests[box, ball, 150]) == pytest.approx(159.5 - 20.0)
+    prior = ObjectPrior(level, 3.0, 10.0, support=0.9, sigma_support=1.0)
+    raw = prior.sample_raw(4000, np.random.default_rng(30))
+    # box clicks under the plank clear of the pillars and the ledge (the ball's lie within 276-324)
+    between = (raw[:, 0] == box) & (raw[:, 1] > 245) & (raw[:, 1] < 272)
+    assert between.sum() > 50
+    assert np.mean((raw[between, 2] >= 21.0) & (raw[between, 2] < 26.0)) > 0.85  # at rest on the floor
+    with pytest.raises(ValueError, match="support weight"):
+        ObjectPrior(level, 5.0, 5.0, uniform=0.3, top=0.3, support=0.4)
+
+
+def test_support_density_matches_its_samples_for_each_tool() -> None:
+    prior = ObjectPrior(bridge_level(), 20.0, 60.0, uniform=0.1, edge=0.3, top=0.1, support=0.5, sigma_support=6.0)
+    rng = np.random.default_rng(31)
+    # the rests change from one support column (2 units) to the next and the clicks pile up just
+    # above them, so integrate on a fine grid: 1 unit in x, half a unit in y
+    xs, ys = np.arange(0.5, 600, 1.0), np.arange(0.25, 600, 0.5)
+    fine = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
+    for tool in range(3):
+        dens = prior.density(fine, tool)
+        assert 0.97 < dens.sum() * 0.5 < 1.01
+        expected = (dens * 0.5).reshape(10, 60, 10, 120).sum(axis=(1, 3)) * 20000
+        xy = prior._positions(np.full(20000, tool), rng)
+        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
+        blocks = (xy[inside] // 60).astype(int)
+        counts = np.bincount(blocks[:, 0] * 10 + blocks[:, 1], minlength=100).reshape(10, 10)
+        busy = expected > 400
+        assert busy.sum() >= 6
+        assert np.allclose(counts[busy], expected[busy], rtol=0.15)
 
 
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
