@@ -3,25 +3,28 @@
 Two stages, each a maximum-likelihood fit to what people did on the levels:
 
 1. **The prior** (``sigma_x``, ``sigma_y``, ``prior_uniform``, ``prior_contact``, ``sigma_contact``,
-   ``prior_edge``, ``prior_top``, ``sigma_top``):
+   ``prior_edge``, ``prior_top``, ``sigma_top``, ``prior_support``, ``sigma_support``):
    the log-likelihood of every participant's first placement under the object prior, in closed form
    on a legality grid (``analysis.model.likelihood``): a grid over the spreads and the uniform share
    over ranges wide enough to hold the optimum (spreads from 5 to 1,600 units, uniform shares from 0
    to 0.6) without the contact share, then a grid over the contact share (0-0.4) and its spread
    (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1), then
    over the share of drops from the top of the scene (0-0.6) and their spread (2-60 units), then
-   L-BFGS-B over all eight from the best grid point.
-   No simulation: on the 20 original levels about a second a level for the legality grids and half
-   a minute for the search (27 s of CPU on 2026-12-22, with the same result as the 10.5 minutes it
-   took before the density over a grid was computed as products of x and y terms).
-   The top share is the newest: 43 % of people's first placements there lie in the top 100 units
-   of the scene and 30 % in the top 50, which the other shares could only cover by a near-uniform
-   sigma_y. With it the mean log-likelihood per first placement rose from -12.403 to -12.186 nats
-   (uniform -12.983); the shipped stage-2 point (act threshold 1.0, the same noise) then scored
-   -20,896 under the full model, against -20,837 for the prior without it -- the new prior's
-   clicks change every rollout, so that 59-nat difference is not a paired one (see the ties
-   below) -- while 40 runs per level (seed 3) moved the RMSE of attempts from 2.48 to 2.39 and
-   the accuracy r from 0.63 to 0.65 (attempts r 0.65 to 0.63).
+   over the share of tools resting under an object (0-0.45) and their spread (1-50 units), then
+   L-BFGS-B over all ten from the best grid point.
+   No simulation: on the 20 original levels about 4 minutes on the idle machine (the legality grids
+   and where each tool rests under each object, then the search). The density over the grid is
+   each cell's exact mean, so a spread narrower than a cell cannot win by falling between cell
+   centres (at the centres' values a planted prior lost to a spurious 1-unit support spread).
+   The newest shares and what they bought, in mean log-likelihood per first placement (uniform
+   -12.983): drops from the top (43 % of people's first placements lie in the top 100 units of the
+   scene) -12.403 -> -12.186; tools resting under an object (people put a tool within 5 units of a
+   surface in 32 % of first placements; a prop in Bridge's pit, a strut under Table_A's end, a bar
+   across Prevention_A's gap) -12.186 -> -11.908, with 0.43 of the clicks, most of the contact
+   share's 0.18 going to it (0.04 left). The full-model objective at the shipped stage-2 point
+   (act threshold 1.0, the same noise; 20 runs, seed 1) went -20,837 -> -20,896 -> -20,675: the
+   support share's gain is far beyond the up to 35 nats of unpaired ties (see below), the top
+   share's was not.
 2. **The simulation and the act rule** (``act_threshold``, ``collision_direction``,
    ``collision_elasticity``), the prior held at stage 1's values; with ``--grid prior_contact=...``
    and ``--grid sigma_contact=...`` the contact share and its spread are searched here too, under
