@@ -20,14 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.model.prior import (
-    Prior,
-    object_boxes,
-    object_densities,
-    object_densities_on_grid,
-    support_heights,
-    tool_boxes,
-)
+from analysis.model.prior import Prior
+from analysis.model.prior_density import object_densities, object_densities_on_grid
+from analysis.model.scene_boxes import object_boxes, support_heights, tool_boxes
 from game.level import Level
 
 Placement = tuple[str, float, float]  # tool name, x, y
@@ -42,10 +37,10 @@ class LegalGrid:
     cell: float
     centres: np.ndarray  # (n, 2) cell centres: every x of ``xs`` with every y of ``ys``, x-major
     legal: np.ndarray  # (n_tools, n) bool
-    boxes: np.ndarray  # the movable objects' boxes (analysis.model.prior.object_boxes)
+    boxes: np.ndarray  # the movable objects' boxes (analysis.model.scene_boxes.object_boxes)
     scene: tuple[float, float]  # width, height
-    tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.prior.tool_boxes)
-    supports: np.ndarray  # where each tool rests under each object (analysis.model.prior.support_heights)
+    tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.scene_boxes.tool_boxes)
+    supports: np.ndarray  # where each tool rests under each object (analysis.model.scene_boxes.support_heights)
 
     @property
     def xs(self) -> np.ndarray:

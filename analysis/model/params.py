@@ -118,7 +118,7 @@ class ModelParams:
     prior_support, sigma_support: share of the object prior's clicks that put the tool under an
                       object, resting on what is below it (x as around the object's extent; y where
                       the tool, let down from the object's underside, would come to rest, plus a
-                      half-normal of spread sigma_support; analysis.model.prior.support_heights).
+                      half-normal of spread sigma_support; analysis.model.scene_boxes.support_heights).
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.

@@ -6,16 +6,9 @@ import numpy as np
 import pytest
 
 from analysis.model.params import ModelParams
-from analysis.model.prior import (
-    SUPPORT_STEP,
-    NoLegalPlacement,
-    ObjectPrior,
-    UniformPrior,
-    model_prior,
-    object_densities,
-    object_densities_on_grid,
-    support_heights,
-)
+from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior
+from analysis.model.prior_density import object_densities, object_densities_on_grid
+from analysis.model.scene_boxes import SUPPORT_STEP, support_heights
 from game import check_placement
 from tests.analysis.model_helpers import boxed_level, bridge_level, full_level, one_blas_thread, push_level
 
