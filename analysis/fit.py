@@ -85,12 +85,30 @@ from analysis.attempts import HumanAttempt
 from analysis.compare.outcomes import human_outcomes
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import LegalGrid, Placement, legal_grid, score_prior, total
-from analysis.model.params import DEFAULT_PARAMS, FITTED_FILE, FITTED_NAMES, PRIOR_NAMES, ModelParams
+from analysis.model.params import (
+    DEFAULT_PARAMS,
+    FITTED_FILE,
+    FITTED_NAMES,
+    PRIOR_NAMES,
+    ModelParams,
+    check_object_prior,
+)
 from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
+# check_object_prior's arguments, in its order
+SHARE_ORDER = (
+    "prior_uniform",
+    "prior_contact",
+    "prior_edge",
+    "prior_top",
+    "sigma_contact",
+    "sigma_top",
+    "prior_support",
+    "sigma_support",
+)
 # stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
 FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
@@ -209,7 +227,9 @@ def fit_prior(
     """The prior's spreads and shares of highest first-placement likelihood (two grids, then L-BFGS-B)."""
 
     def mean_ll(point: Mapping[str, float]) -> float:
-        if point["prior_uniform"] + point["prior_contact"] + point["prior_top"] + point["prior_support"] >= 1:
+        try:  # the prior's own check: shares that sum to 1 or more leave nothing around the objects
+            check_object_prior(*(point[n] for n in SHARE_ORDER))
+        except ValueError:
             return -1e9
         value = total(score_prior(grids, firsts, *(point[n] for n in PRIOR_PARAMS)))
         return value if np.isfinite(value) else -1e9  # a spread too narrow to reach some placement

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -42,11 +43,12 @@ class LegalGrid:
     tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.scene_boxes.tool_boxes)
     supports: np.ndarray  # where each tool rests under each object (analysis.model.scene_boxes.support_heights)
 
-    @property
+    # derived once per grid (cached_property writes the instance __dict__, which a frozen dataclass allows)
+    @cached_property
     def xs(self) -> np.ndarray:
         return np.asarray(np.unique(self.centres[:, 0]))
 
-    @property
+    @cached_property
     def ys(self) -> np.ndarray:
         return np.asarray(np.unique(self.centres[:, 1]))
 

@@ -35,8 +35,6 @@ def object_density(
     """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` or
     ``top`` > 0; its rests under the objects ``supports`` (objects, columns), needed when ``support``
     > 0) at each (x, y) row, from the objects' boxes (see the module doc)."""
-    if (contact > 0 or top > 0 or support > 0) and tool_box is None and len(boxes):
-        raise ValueError("the contact, top and support shares' densities depend on the tool: give tool_box")
     tools = None if tool_box is None else np.asarray(tool_box, dtype=float).reshape(1, 4)
     rests = None if supports is None else np.asarray(supports, dtype=float)[None]
     shares = dict(contact=contact, sigma_contact=sigma_contact, edge=edge, top=top, sigma_top=sigma_top)
@@ -124,7 +122,7 @@ def _densities(
     if contact <= 0 and top <= 0 and support <= 0:
         return out
     if tool_boxes is None:
-        raise ValueError("the contact, top and support shares' densities depend on the tool: give the tools' boxes")
+        raise ValueError("the contact, top and support shares' densities depend on the tool: give its box")
     if support > 0 and supports is None:
         raise ValueError("the support share's density needs where the tools rest (support_heights)")
     for t, tool_box in enumerate(np.asarray(tool_boxes, dtype=float)):
