@@ -8,7 +8,7 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    on a legality grid (``analysis.model.likelihood``): a grid over the spreads and the uniform share
    over ranges wide enough to hold the optimum (spreads from 5 to 1,600 units, uniform shares from 0
    to 0.6) without the contact share, then a grid over the contact share (0-0.4) and its spread
-   (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1), then
+   (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1) together with sigma_x (their spread), then
    over the share of drops from the top of the scene (0-0.6) and their spread (2-60 units), then
    over the share of tools resting under an object (0-0.45) and their spread (1-50 units), then
    L-BFGS-B over all ten from the best grid point.
@@ -43,6 +43,9 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    differences are at most 35 nats and not monotone (0.1 below both its neighbours), against the
    390 nats that a change of 0.09 units in sigma_contact made at 6 runs: ties, so the shipped 0.05
    and 0.2 stay; too little noise (direction 0.02, elasticity 0.1) is clearly worse.
+   With the imagined rollouts on the original engine, as the real attempts (2026-12-23; the support
+   share's prior, same budget and seed), the shipped point scored -20,582 against -20,675 on
+   Chipmunk 7's contacts, and the threshold again preferred 1.0 (0.9 -20,618, 0.95 -20,667).
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
@@ -249,7 +252,9 @@ def fit_prior(
         """The best point so far without ``names`` (the values a sweep of them holds fixed)."""
         return {n: start[n] for n in PRIOR_PARAMS if n not in names}
 
-    contact, edge, top = ("prior_contact", "sigma_contact"), ("prior_edge",), ("prior_top", "sigma_top")
+    # the ends' clicks have the spread sigma_x: swept together, since spreads fitted without them can be
+    # wider than theirs (a planted 0.7 at 10 units was lost to 0 at 20 when sigma_x was held)
+    contact, edge, top = ("prior_contact", "sigma_contact"), ("sigma_x", "prior_edge"), ("prior_top", "sigma_top")
     support = ("prior_support", "sigma_support")
     off = {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0, "prior_top": 0.0}
     off |= {"sigma_top": grid["sigma_top"][0], "prior_support": 0.0, "sigma_support": grid["sigma_support"][0]}
