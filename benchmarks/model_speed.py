@@ -2,7 +2,7 @@
 
     python benchmarks/model_speed.py                        # the original 20 levels if present
     python benchmarks/model_speed.py --levels levels --runs 10 --variant full
-    python benchmarks/model_speed.py --param imagine_original_contacts=true   # another parameter set
+    python benchmarks/model_speed.py --param imagine_original_contacts=false  # another parameter set
 
 Per run it measures CPU time of this process (``time.process_time``: one core, insensitive to
 other work on the machine) and wall time, plus attempts and imagined rollouts. The estimate for
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="for the estimate only (default 2)")
     ap.add_argument(
         "--param", action="append", default=[], metavar="NAME=VALUE",
-        help="a model parameter other than the shipped default (e.g. imagine_original_contacts=true)",
+        help="a model parameter other than the shipped default (e.g. imagine_original_contacts=false)",
     )
     args = ap.parse_args(argv)
     single_thread()

@@ -199,6 +199,16 @@ def _markdown(
         f"a real failure at {params.real_failure_discount:g} of its reward, correcting imagination over "
         f"{params.failure_reach:g} units, {params.n_local_candidates} local EI candidates and "
         f"{params.explore_share:g} of memory-guided proposals fresh from the prior.",
+        "",
+        "Engine: the real attempts run the original engine (`ORIGINAL_ENGINE`, as the server runs a participant's "
+        "placement); the imagined rollouts run "
+        + (
+            "it too"
+            if params.imagined_settings.original_narrow_phase
+            else "Chipmunk 7's own contacts (`imagine_original_contacts=false`)"
+        )
+        + f", with bodies sleeping after {params.sleep_time:g} s and a rollout ending {params.rest_time:g} s after "
+        "the scene comes to rest.",
     ]
     lines += ["", "## Ablations", ""]
     header = ["variant", "levels", "mean attempts", "RMSE attempts", "attempts r", "accuracy r", "AUCCESS"]

@@ -145,10 +145,9 @@ class ModelParams:
                       times faster on busy levels (benchmarks/physics.py); real attempts never sleep.
     settings:         engine settings of the real attempts: the original engine, as the server runs a
                       participant's placement; the imagined rollouts run ``imagined_settings``.
-    imagine_original_contacts: whether imagined rollouts also use the original engine's contacts.
-                      Off by default: imagination is noisy by design, Chipmunk 7's own contacts give a
-                      rollout at 1.4 times the speed (288 against 200 per second per core on
-                      benchmarks/levels/TenBodies.json), and the shipped parameters were fitted so.
+    imagine_original_contacts: whether imagined rollouts use the original engine's contacts, as the
+                      real attempts do (the default: the model imagines the physics people saw).
+                      False gives Chipmunk 7's own contacts, about 1.3 times as fast per model run.
     ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
                       imagined prior samples per tool to initialise it, probability of a prior
                       proposal, learning rate, weight of a real outcome, initial spread (units).
@@ -192,7 +191,7 @@ class ModelParams:
     ssup_real_weight: float = 2.0
     ssup_sigma_init: float = 50.0
     settings: WorldSettings = field(default=ORIGINAL_ENGINE)
-    imagine_original_contacts: bool = False
+    imagine_original_contacts: bool = True
 
     @property
     def noise(self) -> NoiseParams:
@@ -201,8 +200,8 @@ class ModelParams:
 
     @cached_property
     def imagined_settings(self) -> WorldSettings:
-        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``, and
-        Chipmunk 7's own contacts unless ``imagine_original_contacts``."""
+        """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``, on
+        Chipmunk 7's own contacts when ``imagine_original_contacts`` is off."""
         # cached_property writes the instance __dict__ directly, which a frozen dataclass allows
         contacts = self.settings.original_narrow_phase and self.imagine_original_contacts
         return self.settings.with_(sleep_time_threshold=self.sleep_time, original_narrow_phase=contacts)

@@ -78,14 +78,14 @@ def test_parameters_are_stored_unchanged_and_validated() -> None:
 def test_sleep_time_is_validated_and_only_the_imagined_settings_sleep() -> None:
     p = ModelParams()
     assert p.sleep_time == 0.5 and p.settings.sleep_time_threshold == math.inf
-    # real attempts run the original engine; imagination sleeps and uses Chipmunk 7's own contacts
-    assert p.settings.original_narrow_phase
-    assert p.imagined_settings == p.settings.with_(sleep_time_threshold=0.5, original_narrow_phase=False)
+    # real attempts and imagination both run the original engine; imagination also sleeps
+    assert p.settings.original_narrow_phase and p.imagined_settings.original_narrow_phase
+    assert p.imagined_settings == p.settings.with_(sleep_time_threshold=0.5)
     assert p.imagined_settings is p.imagined_settings  # built once
-    original = p.with_(imagine_original_contacts=True)
-    assert original.imagined_settings == p.settings.with_(sleep_time_threshold=0.5)
+    chipmunk7 = p.with_(imagine_original_contacts=False)
+    assert chipmunk7.imagined_settings == p.settings.with_(sleep_time_threshold=0.5, original_narrow_phase=False)
     never = p.with_(sleep_time=math.inf)
-    assert never.imagined_settings == never.settings.with_(original_narrow_phase=False)
+    assert never.imagined_settings == never.settings
     assert never.as_dict()["sleep_time"] is None
     json.dumps(never.as_dict(), allow_nan=False)  # a cache key must be plain JSON
     for bad in (0.0, -1.0, float("nan"), -math.inf):
