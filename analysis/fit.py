@@ -9,9 +9,9 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    over ranges wide enough to hold the optimum (spreads from 5 to 1,600 units, uniform shares from 0
    to 0.6) without the contact share, then a grid over the contact share (0-0.4) and its spread
    (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1)
-   together with sigma_x (their spread), then over the share of drops from the top of the scene (0-0.6) and their spread (2-60 units), then
-   over the share of tools resting under an object (0-0.45) and their spread (1-50 units), then
-   L-BFGS-B over all ten from the best grid point.
+   together with sigma_x (their spread), then over the share of drops from the top of the scene
+   (0-0.6) and their spread (2-60 units), then over the share of tools resting under an object
+   (0-0.45) and their spread (1-50 units), then L-BFGS-B over all ten from the best grid point.
    No simulation: on the 20 original levels about 4 minutes on the idle machine (the legality grids
    and where each tool rests under each object, then the search). The density over the grid is
    each cell's exact mean, so a spread narrower than a cell cannot win by falling between cell
