@@ -36,6 +36,7 @@ from analysis.model.records import ModelRecord, write_records
 from analysis.model.runner import run_many
 from analysis.model.variants import VARIANTS
 from game.level import Level
+from game.settings import WorldSettings
 
 VARIANT_ORDER = ("full", "ps", "pm", "sm", "prior", "guess", "ssup")
 # the published runs (../shared/vt-data/original/models) and what each is in the paper's terms
@@ -165,6 +166,13 @@ def _pictures(
     return pics
 
 
+def _engine(settings: WorldSettings) -> str:
+    """Which contacts a run's settings use, as the doc names them."""
+    if settings.original_narrow_phase:
+        return "the original engine (`ORIGINAL_ENGINE`)"
+    return "Chipmunk 7's own contacts (`CHIPMUNK7_CONTACTS`)"
+
+
 def _est(e: Estimate | None) -> str:
     return "" if e is None else e.fmt()
 
@@ -200,15 +208,9 @@ def _markdown(
         f"{params.failure_reach:g} units, {params.n_local_candidates} local EI candidates and "
         f"{params.explore_share:g} of memory-guided proposals fresh from the prior.",
         "",
-        "Engine: the real attempts run the original engine (`ORIGINAL_ENGINE`, as the server runs a participant's "
-        "placement); the imagined rollouts run "
-        + (
-            "it too"
-            if params.imagined_settings.original_narrow_phase
-            else "Chipmunk 7's own contacts (`imagine_original_contacts=false`)"
-        )
-        + f", with bodies sleeping after {params.sleep_time:g} s and a rollout ending {params.rest_time:g} s after "
-        "the scene comes to rest.",
+        f"Engine: the real attempts run {_engine(params.settings)}; the imagined rollouts run "
+        f"{_engine(params.imagined_settings)}, with bodies sleeping after {params.sleep_time:g} s and a rollout "
+        f"ending {params.rest_time:g} s after the scene comes to rest.",
     ]
     lines += ["", "## Ablations", ""]
     header = ["variant", "levels", "mean attempts", "RMSE attempts", "attempts r", "accuracy r", "AUCCESS"]

@@ -58,6 +58,8 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     (row,) = [line for line in ablations.splitlines() if line.startswith("| Guess |")]
     assert row.split("|")[3].strip().startswith(f"{mean:.2f}")
     assert "| people | 50.0 % | 1 / 2 |" in text
+    # the engines it states are those of the shipped parameters (both the original engine)
+    assert "the real attempts run the original engine (`ORIGINAL_ENGINE`); the imagined rollouts run the original" in text
     pictures = sorted(p.name for p in (tmp_path / "docs" / "model").iterdir())
     assert "cumulative.png" in pictures
     for name in pictures:
