@@ -203,7 +203,8 @@ def _markdown(
     lines += [f"- {k}: {v}" for k, v in prov.items() if k not in ("command", "levels")]
     lines += [
         "",
-        "Structural values that are not fitted (`analysis/model/params.py`): T = 5 proposals, 5 rollouts, "
+        f"Structural values that are not fitted (`analysis/model/params.py`): T = {params.n_proposals} proposals, "
+        f"{params.n_rollouts} rollouts, "
         f"a real failure at {params.real_failure_discount:g} of its reward, correcting imagination over "
         f"{params.failure_reach:g} units, {params.n_local_candidates} local EI candidates and "
         f"{params.explore_share:g} of memory-guided proposals fresh from the prior.",
