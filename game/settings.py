@@ -14,7 +14,10 @@ from typing import Any
 
 import pymunk
 
-ENGINE_VERSION = f"vtlab-engine/1 pymunk-{pymunk.version}"
+# recorded with every attempt; raised when the same settings can give different physics: 2 (2026-12-23), the
+# original engine's candidate pairs from Chipmunk 7's tree instead of its spatial hash (runs without sleeping
+# are unchanged bit for bit; with sleeping, or collision noise, they differ)
+ENGINE_VERSION = f"vtlab-engine/2 pymunk-{pymunk.version}"
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,6 @@ from game.original_contacts import _native
 from game.original_contacts.shapes import add_shapes
 from game.world import World
 
-SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS = 150.0, 31  # cell size (world units) and table size: a small
-# table is much cheaper to re-hash every step (any size finds the same pairs; Chipmunk's order of them, which
-# the collision noise follows, changes with it)
 DETECTION_MARGIN = 1e-9  # world units; only decides which pairs Chipmunk 7 hands to the engine
 
 
@@ -41,10 +38,9 @@ class OriginalContacts:
                                      bias_coef=1 - space.collision_bias ** substep,  # as both engines compute it
                                      persistence=int(space.collision_persistence), margin=DETECTION_MARGIN)
         add_shapes(self.engine, level, world)  # in the original's order, which decides the late pairs
-        # Chipmunk 7's tree caches pairs and misses some that the original reports (a ball resting
-        # on a lever at the start); its spatial hash tests every overlapping pair every step, and
-        # its order no longer matters, as the arbiters are put into the original's order
-        space.use_spatial_hash(SPATIAL_HASH_CELL, SPATIAL_HASH_CELLS)
+        # Chipmunk 7's own tree finds the candidate pairs (``missed_pairs`` counts any the original collides
+        # that it did not hand over). Without sleeping its order does not matter, as the arbiters are put into
+        # the original's order; it does decide the order of the collision noise's draws, and what sleeps when
         # the C callbacks find the engine through the space; the space keeps the engine alive
         lib.cpSpaceSetUserData(space._space, ffi.cast("void *", self.engine.address))
         space._vtlab_original_contacts = self  # type: ignore[attr-defined]
@@ -100,6 +96,12 @@ class OriginalContacts:
     def first_pairs(self) -> list[tuple[int, int]]:
         """This step's broad phase now: the pairs the tree reports, as hash ids (for tests)."""
         return self.engine.prepare()
+
+    @property
+    def missed_pairs(self) -> int:
+        """Pair-steps so far that the original collided but Chipmunk 7 did not hand to the pre-solve: zero in a
+        run without sleeping (a pair of sleeping bodies is not collided by Chipmunk)."""
+        return self.engine.missed_pairs
 
     def check(self) -> None:
         error = self.engine.error

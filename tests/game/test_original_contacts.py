@@ -245,3 +245,43 @@ def test_position_noise_runs_the_original_engine_where_it_crashed(monkeypatch: p
         result = simulate(level, Placement(tool, x, y), settings=ORIGINAL_ENGINE, noise=NoiseParams(position=5.0),
                           rng=np.random.default_rng(seed), check_legality=False, record_every=0)
         assert result.outcome in (Outcome.SOLVED, Outcome.NOT_SOLVED)
+
+
+def test_chipmunks_broad_phase_hands_over_every_pair_the_original_collides(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Chipmunk 7's tree finds the candidate pairs: in runs without sleeping, every pair the original collides
+    in a step reaches the pre-solve. With sleeping the count rises (Chipmunk does not collide two sleeping
+    bodies), which shows it counts."""
+    import json
+
+    root = Path(__file__).resolve().parents[2]
+    runs = json.loads((Path(__file__).parent / "data" / "original_engine_runs.json").read_text())["runs"]
+    made: list[OriginalContacts] = []
+    real_init = OriginalContacts.__init__
+
+    def spy(self: OriginalContacts, *args: Any, **kwargs: Any) -> None:
+        real_init(self, *args, **kwargs)
+        made.append(self)
+
+    monkeypatch.setattr(OriginalContacts, "__init__", spy)
+    levels = {name: load_level(root / "levels" / f"{name}.json") for name in {r["level"] for r in runs}}
+    for run in runs[::2]:
+        made.clear()
+        simulate(levels[run["level"]], Placement(run["tool"], run["x"], run["y"]), settings=ORIGINAL_ENGINE,
+                 check_legality=False)
+        assert made and sum(c.missed_pairs for c in made) == 0, run
+    made.clear()
+    simulate(levels["Unsupport"], Placement("obj1", 90.0, 400.0), check_legality=False,
+             settings=ORIGINAL_ENGINE.with_(sleep_time_threshold=0.2))
+    assert sum(c.missed_pairs for c in made) > 0
+
+
+def test_a_pair_chipmunk_does_not_collide_is_counted_as_missed() -> None:
+    """The control for the test above: a box on a pedestal in one filter group, which Chipmunk 7 never collides
+    and the original engine (which has no filters) does, is missed at every step it touches."""
+    space, _, counts = _resting_box(first_moves=True)
+    for shape in space.shapes:
+        shape.filter = pymunk.ShapeFilter(group=1)
+    contacts: OriginalContacts = space._vtlab_original_contacts  # type: ignore[attr-defined]
+    for _ in range(50):
+        space.step(0.01)
+    assert not counts and contacts.missed_pairs > 0

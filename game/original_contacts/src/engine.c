@@ -482,6 +482,9 @@ static void after_pre_step(Engine *e)
         for (int j = 0; j < r->count; j++) r->arr[j].bias = r->biases[j];
     }
     e->npending = 0;
+    /* a pair the original collides this step whose arbiter Chipmunk 7 did not pre-solve: a sleeping
+     * body's (Chipmunk does not collide two sleeping bodies), otherwise a pair its broad phase missed */
+    for (int i = 0; i < e->nframe; i++) e->missed_pairs += e->frame[i].kept < 0;
     int n = e->nkept;
     e->nsolved = 0;
     while (n > e->cap_solved)

@@ -78,6 +78,7 @@ typedef struct Engine {
     int record_raw;          /* tests: keep the raw pairs the tree reports */
     long *raw;
     int nraw, cap_raw;
+    long missed_pairs;       /* pairs the original collided that Chipmunk 7 never handed to the pre-solve */
     char error[200];         /* set once; the run must then fail */
 } Engine;
 

@@ -479,6 +479,12 @@ static PyObject *Engine_get_step(EngineObject *self, void *closure)
     return PyLong_FromLong(self->engine->step);
 }
 
+static PyObject *Engine_get_missed_pairs(EngineObject *self, void *closure)
+{
+    (void)closure;
+    return PyLong_FromLong(self->engine->missed_pairs);
+}
+
 static PyMethodDef Engine_methods[] = {
     {"add", (PyCFunction)Engine_add, METH_VARARGS,
      "add(spec, positioned): a shape (kind, hashid, body, shape, sensor, r, c, a, b, n, verts, planes), in the "
@@ -513,6 +519,9 @@ static PyGetSetDef Engine_getset[] = {
     {"address", (getter)Engine_get_address, NULL, "the engine's address (the space's user data)", NULL},
     {"error", (getter)Engine_get_error, NULL, "the first error of the run, or None", NULL},
     {"step", (getter)Engine_get_step, NULL, "steps completed", NULL},
+    {"missed_pairs", (getter)Engine_get_missed_pairs, NULL,
+     "pair-steps the original collided whose arbiter Chipmunk 7 did not hand to the pre-solve (a sleeping "
+     "body's, or a broad-phase miss)", NULL},
     {"late_begins", (getter)Engine_get_late_begins, (setter)Engine_set_late_begins,
      "called with the arbiter's address when a held late pair begins (None: nothing to call)", NULL},
     {NULL, NULL, NULL, NULL, NULL},
