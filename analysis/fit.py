@@ -99,6 +99,7 @@ from analysis.model.params import (
 from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
 from game.level import Level
+from game.settings import ENGINE_VERSION, contacts_name
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
 # check_object_prior's arguments, in its order
@@ -627,6 +628,9 @@ def main(args: argparse.Namespace) -> int:
             "uniform_mean_log_lik": None if prior_fit is None else round(prior_fit.uniform_log_lik, 4),
             "runs": args.runs,
             "samples": args.samples,
+            "engine": ENGINE_VERSION,
+            "real_attempts": contacts_name(base.settings),
+            "imagined_rollouts": contacts_name(base.imagined_settings),
             "fitted_at": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         }
         print(f"wrote {ship(result, base, provenance, FITTED_FILE)} (the model's defaults from now on)")

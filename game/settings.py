@@ -115,3 +115,9 @@ DEFAULT = ORIGINAL_ENGINE
 # semantics on Chipmunk 7's contacts (not the original engine), FAITHFUL the original engine.
 ORIGINAL = CHIPMUNK7_CONTACTS
 FAITHFUL = ORIGINAL_ENGINE
+
+
+def contacts_name(settings: WorldSettings) -> str:
+    """Which contact handling these settings run, by the name of its preset (``original_engine`` or
+    ``chipmunk7_contacts``), whatever else they change."""
+    return "original_engine" if settings.original_narrow_phase else "chipmunk7_contacts"

@@ -29,6 +29,7 @@ from analysis.model.likelihood import legal_grid, score_prior
 from analysis.model.params import FITTED_NAMES, ModelParams, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
+from game.settings import ENGINE_VERSION
 from tests.analysis import compare_data as data
 from tests.analysis.model_helpers import bridge_level
 from vtlab.cli import main as vtlab_main
@@ -241,6 +242,8 @@ def test_outputs_cli_and_shipping(
     prov = saved["provenance"]
     assert prov["seed"] == 3 and prov["objective"] == "both" and prov["levels"] == ["Shelf"]
     assert len(prov["data_sha256"]) == 64 and prov["command"].startswith("vtlab model fit --human")
+    assert prov["engine"] == ENGINE_VERSION
+    assert prov["real_attempts"] == prov["imagined_rollouts"] == "original_engine"
 
 
 def test_the_shipped_fit_is_the_models_default() -> None:
@@ -248,7 +251,7 @@ def test_the_shipped_fit_is_the_models_default() -> None:
     assert set(shipped["params"]) == set(FITTED_NAMES)
     for name, value in shipped["params"].items():
         assert getattr(ModelParams(), name) == value
-    for key in ("data_sha256", "command", "seed", "objective_value"):
+    for key in ("data_sha256", "command", "seed", "objective_value", "engine", "imagined_rollouts"):
         assert key in shipped["provenance"], key
 
 

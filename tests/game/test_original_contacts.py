@@ -264,11 +264,11 @@ def test_chipmunks_broad_phase_hands_over_every_pair_the_original_collides(monke
 
     monkeypatch.setattr(OriginalContacts, "__init__", spy)
     levels = {name: load_level(root / "levels" / f"{name}.json") for name in {r["level"] for r in runs}}
-    for run in runs[::2]:
+    for ref in runs[::2]:
         made.clear()
-        simulate(levels[run["level"]], Placement(run["tool"], run["x"], run["y"]), settings=ORIGINAL_ENGINE,
+        simulate(levels[ref["level"]], Placement(ref["tool"], ref["x"], ref["y"]), settings=ORIGINAL_ENGINE,
                  check_legality=False)
-        assert made and sum(c.missed_pairs for c in made) == 0, run
+        assert made and sum(c.missed_pairs for c in made) == 0, ref
     made.clear()
     simulate(levels["Unsupport"], Placement("obj1", 90.0, 400.0), check_legality=False,
              settings=ORIGINAL_ENGINE.with_(sleep_time_threshold=0.2))
