@@ -94,7 +94,7 @@ from analysis.model.params import (
     FITTED_NAMES,
     PRIOR_NAMES,
     ModelParams,
-    check_object_prior,
+    PriorShape,
 )
 from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
@@ -102,17 +102,6 @@ from game.level import Level
 from game.settings import ENGINE_VERSION, contacts_name
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
-# check_object_prior's arguments, in its order
-SHARE_ORDER = (
-    "prior_uniform",
-    "prior_contact",
-    "prior_edge",
-    "prior_top",
-    "sigma_contact",
-    "sigma_top",
-    "prior_support",
-    "sigma_support",
-)
 # stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
 FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
@@ -232,10 +221,10 @@ def fit_prior(
 
     def mean_ll(point: Mapping[str, float]) -> float:
         try:  # the prior's own check: shares that sum to 1 or more leave nothing around the objects
-            check_object_prior(*(point[n] for n in SHARE_ORDER))
+            shape = PriorShape(*(point[n] for n in PRIOR_PARAMS))
         except ValueError:
             return -1e9
-        value = total(score_prior(grids, firsts, *(point[n] for n in PRIOR_PARAMS)))
+        value = total(score_prior(grids, firsts, shape))
         return value if np.isfinite(value) else -1e9  # a spread too narrow to reach some placement
 
     surface: list[dict[str, float]] = []
@@ -281,7 +270,7 @@ def fit_prior(
         best = {n: start[n] for n in PRIOR_PARAMS}
     best = {n: round(v, 3) for n, v in best.items()}
     ll = mean_ll(best)
-    uniform = total(score_prior(grids, firsts, 1.0, 1.0, 0.0), "uniform")
+    uniform = total(score_prior(grids, firsts, PriorShape(1.0, 1.0)), "uniform")
     return PriorFit(best, ll, uniform, surface)
 
 

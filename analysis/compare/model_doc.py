@@ -31,7 +31,7 @@ from analysis.compare.report import md_table, slug
 from analysis.compare.stats import Comparison, Estimate, compare
 from analysis.fit import first_placements
 from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
-from analysis.model.params import DEFAULT_PARAMS, PRIOR_NAMES, fitted_file
+from analysis.model.params import DEFAULT_PARAMS, fitted_file
 from analysis.model.records import ModelRecord, write_records
 from analysis.model.runner import run_many
 from analysis.model.variants import VARIANTS
@@ -119,7 +119,7 @@ def build_model_doc(
     params = DEFAULT_PARAMS
     firsts = first_placements([r for r in human_rows if r.Trial in played])
     grids = {lv: legal_grid(levels[lv]) for lv in firsts}
-    prior = score_prior(grids, firsts, *(getattr(params, n) for n in PRIOR_NAMES))
+    prior = score_prior(grids, firsts, params.prior_shape)
     repeats = {"people": repeat_counts(human_runs([r for r in human_rows if r.Trial in played]))}
     repeats.update({name: repeat_counts(model_runs(rows)) for name, rows in model_rows.items()})
     assets = out.parent / out.stem

@@ -21,6 +21,7 @@ from functools import cached_property
 
 import numpy as np
 
+from analysis.model.params import PriorShape
 from analysis.model.prior import Prior
 from analysis.model.prior_density import object_densities, object_densities_on_grid
 from analysis.model.scene_boxes import object_boxes, support_heights, tool_boxes
@@ -93,32 +94,16 @@ class PriorScore:
         return self.prior - self.uniform
 
 
-def prior_log_likelihoods(
-    grid: LegalGrid,
-    placements: Sequence[Placement],
-    sigma_x: float,
-    sigma_y: float,
-    uniform: float,
-    contact: float = 0.0,
-    sigma_contact: float = 15.0,
-    edge: float = 0.0,
-    top: float = 0.0,
-    sigma_top: float = 10.0,
-    support: float = 0.0,
-    sigma_support: float = 3.0,
-) -> np.ndarray:
+def prior_log_likelihoods(grid: LegalGrid, placements: Sequence[Placement], shape: PriorShape) -> np.ndarray:
     """log p(tool, x, y) of each placement under the object prior truncated to legal clicks."""
-    sigma = np.array([sigma_x, sigma_y], dtype=float)
     tools = np.array([grid.tools.index(t) for t, _, _ in placements], dtype=int)
     xy = np.array([(x, y) for _, x, y in placements], dtype=float).reshape(-1, 2)
     if len(grid.xs) * len(grid.ys) != len(grid.centres):
         raise ValueError(f"level {grid.level_id}: the legality grid's centres are not a full x-by-y grid")
-    shares = dict(contact=contact, sigma_contact=sigma_contact, edge=edge, top=top, sigma_top=sigma_top)
-    shares |= dict(support=support, sigma_support=sigma_support)
-    rests = grid.supports if support > 0 else None
-    cells = object_densities_on_grid(grid.xs, grid.ys, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, rests, **shares)
+    rests = grid.supports if shape.support > 0 else None
+    cells = object_densities_on_grid(grid.xs, grid.ys, grid.boxes, shape, grid.scene, grid.tool_boxes, rests)
     masses = (grid.legal * cells.reshape(len(grid.tools), -1)).sum(axis=1) * grid.cell**2  # Z of each tool
-    at = object_densities(xy, grid.boxes, sigma, uniform, grid.scene, grid.tool_boxes, rests, **shares)
+    at = object_densities(xy, grid.boxes, shape, grid.scene, grid.tool_boxes, rests)
     with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
         out = np.log(at[tools, np.arange(len(tools))]) - np.log(masses[tools]) - math.log(len(grid.tools))
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
@@ -132,26 +117,13 @@ def uniform_log_likelihoods(grid: LegalGrid, placements: Sequence[Placement]) ->
 
 
 def score_prior(
-    grids: Mapping[str, LegalGrid],
-    firsts: Mapping[str, Sequence[Placement]],
-    sigma_x: float,
-    sigma_y: float,
-    uniform: float,
-    contact: float = 0.0,
-    sigma_contact: float = 15.0,
-    edge: float = 0.0,
-    top: float = 0.0,
-    sigma_top: float = 10.0,
-    support: float = 0.0,
-    sigma_support: float = 3.0,
+    grids: Mapping[str, LegalGrid], firsts: Mapping[str, Sequence[Placement]], shape: PriorShape
 ) -> list[PriorScore]:
     """Per level (in name order), the prior's and the uniform density's mean log-likelihood."""
     out = []
     for lv in sorted(set(firsts) & set(grids)):
         pts = firsts[lv]
-        p = prior_log_likelihoods(
-            grids[lv], pts, sigma_x, sigma_y, uniform, contact, sigma_contact, edge, top, sigma_top, support, sigma_support
-        )
+        p = prior_log_likelihoods(grids[lv], pts, shape)
         u = uniform_log_likelihoods(grids[lv], pts)
         out.append(PriorScore(lv, len(pts), float(p.mean()), float(u.mean())))
     return out

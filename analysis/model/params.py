@@ -22,6 +22,8 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from game.noise import NoiseParams
 from game.settings import ORIGINAL_ENGINE, WorldSettings
 
@@ -53,45 +55,61 @@ def fitted_file() -> dict[str, Any]:
 _FITTED: dict[str, float] = {n: float(v) for n, v in fitted_file()["params"].items()}
 
 
-def check_object_prior(
-    uniform: float,
-    contact: float,
-    edge: float,
-    top: float,
-    sigma_contact: float,
-    sigma_top: float,
-    support: float = 0.0,
-    sigma_support: float = 3.0,
-) -> None:
-    """Raise ValueError unless the object prior's shares and spreads are usable: the uniform, contact,
-    top and support weights are >= 0 and sum below 1, the edge share is in [0, 1], the spreads > 0.
-    The message names the model parameter (``prior_uniform``, ...) and what it is."""
+@dataclass(frozen=True)
+class PriorShape:
+    """The object prior's spreads and shares (``analysis.model.prior``), as ``ModelParams`` names them without
+    the ``prior_`` prefix, in ``PRIOR_NAMES``' order: the spread (world units) around an object's extent, the
+    shares drawn uniformly, against an object, at an extent's ends, dropped from the top and resting under an
+    object, and those clicks' spreads. Checked when made: the uniform, contact, top and support weights are
+    >= 0 and sum below 1, the edge share is in [0, 1], every spread > 0; the message names the model
+    parameter (``prior_uniform``, ...) and what it is."""
 
-    def number(v: float) -> bool:
-        return isinstance(v, (int, float)) and math.isfinite(v)
+    sigma_x: float
+    sigma_y: float
+    uniform: float = 0.0
+    contact: float = 0.0
+    sigma_contact: float = 15.0
+    edge: float = 0.0
+    top: float = 0.0
+    sigma_top: float = 10.0
+    support: float = 0.0
+    sigma_support: float = 3.0
 
-    if not (number(uniform) and 0 <= uniform < 1):
-        raise ValueError(f"the object prior's uniform weight (prior_uniform) must be in [0, 1), got {uniform!r}")
-    if not (number(contact) and 0 <= contact and contact + uniform < 1):
-        raise ValueError(
-            "the object prior's contact weight (prior_contact) must be >= 0 with prior_contact + prior_uniform < 1, "
-            f"got {contact!r} (prior_uniform {uniform!r})"
-        )
-    if not (number(top) and 0 <= top and top + contact + uniform < 1):
-        raise ValueError(
-            "the object prior's top weight (prior_top) must be >= 0 with prior_top + prior_contact + prior_uniform "
-            f"< 1, got {top!r} (prior_contact + prior_uniform {contact + uniform!r})"
-        )
-    if not (number(support) and 0 <= support and support + top + contact + uniform < 1):
-        raise ValueError(
-            "the object prior's support weight (prior_support) must be >= 0 with prior_support + prior_top + "
-            f"prior_contact + prior_uniform < 1, got {support!r} (the others {top + contact + uniform!r})"
-        )
-    if not (number(edge) and 0 <= edge <= 1):
-        raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {edge!r}")
-    for name, value in (("sigma_contact", sigma_contact), ("sigma_top", sigma_top), ("sigma_support", sigma_support)):
-        if not (number(value) and value > 0):
-            raise ValueError(f"the object prior's {name} must be a finite number > 0, got {value!r}")
+    def __post_init__(self) -> None:
+        def number(v: float) -> bool:
+            return isinstance(v, (int, float)) and math.isfinite(v)
+
+        uniform, contact, top, support = self.uniform, self.contact, self.top, self.support
+        if not (number(uniform) and 0 <= uniform < 1):
+            raise ValueError(f"the object prior's uniform weight (prior_uniform) must be in [0, 1), got {uniform!r}")
+        if not (number(contact) and 0 <= contact and contact + uniform < 1):
+            raise ValueError(
+                "the object prior's contact weight (prior_contact) must be >= 0 with prior_contact + prior_uniform "
+                f"< 1, got {contact!r} (prior_uniform {uniform!r})"
+            )
+        if not (number(top) and 0 <= top and top + contact + uniform < 1):
+            raise ValueError(
+                "the object prior's top weight (prior_top) must be >= 0 with prior_top + prior_contact + "
+                f"prior_uniform < 1, got {top!r} (prior_contact + prior_uniform {contact + uniform!r})"
+            )
+        if not (number(support) and 0 <= support and support + top + contact + uniform < 1):
+            raise ValueError(
+                "the object prior's support weight (prior_support) must be >= 0 with prior_support + prior_top + "
+                f"prior_contact + prior_uniform < 1, got {support!r} (the others {top + contact + uniform!r})"
+            )
+        if not (number(self.edge) and 0 <= self.edge <= 1):
+            raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {self.edge!r}")
+        for name in ("sigma_x", "sigma_y", "sigma_contact", "sigma_top", "sigma_support"):
+            value = getattr(self, name)
+            if not (number(value) and value > 0):
+                raise ValueError(f"the object prior's {name} must be a finite number > 0, got {value!r}")
+        for name in self.__dataclass_fields__:  # stored as floats whatever number type was given
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """(sigma_x, sigma_y) as an array."""
+        return np.array([self.sigma_x, self.sigma_y], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -198,6 +216,11 @@ class ModelParams:
         """The collision noise of an imagined rollout."""
         return NoiseParams(collision_direction=self.collision_direction, collision_elasticity=self.collision_elasticity)
 
+    @property
+    def prior_shape(self) -> PriorShape:
+        """The object prior's spreads and shares."""
+        return PriorShape(*(getattr(self, n) for n in PRIOR_NAMES))
+
     @cached_property
     def imagined_settings(self) -> WorldSettings:
         """The engine settings of an imagined rollout: ``settings`` with sleeping after ``sleep_time``, on
@@ -243,16 +266,7 @@ class ModelParams:
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
         if not (isinstance(self.explore_share, (int, float)) and 0 <= self.explore_share <= 1):
             raise ValueError(f"model parameter explore_share must be a share in [0, 1], got {self.explore_share!r}")
-        check_object_prior(
-            self.prior_uniform,
-            self.prior_contact,
-            self.prior_edge,
-            self.prior_top,
-            self.sigma_contact,
-            self.sigma_top,
-            self.prior_support,
-            self.sigma_support,
-        )
+        PriorShape(*(getattr(self, n) for n in PRIOR_NAMES))  # checks the object prior's shares and spreads
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"

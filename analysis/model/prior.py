@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from analysis.model.params import ModelParams, check_object_prior
+from analysis.model.params import ModelParams, PriorShape
 from analysis.model.prior_density import object_density
 from analysis.model.scene_boxes import contact_rectangles, object_boxes, support_column, support_heights, tool_boxes
 from game.legality import check_placement
@@ -164,33 +164,13 @@ class ObjectPrior(Prior):
 
     kind = "object"
 
-    def __init__(
-        self,
-        level: Level,
-        sigma_x: float,
-        sigma_y: float,
-        *,
-        uniform: float = 0.0,
-        contact: float = 0.0,
-        sigma_contact: float = 15.0,
-        edge: float = 0.0,
-        top: float = 0.0,
-        sigma_top: float = 10.0,
-        support: float = 0.0,
-        sigma_support: float = 3.0,
-        max_redraws: int = 200,
-    ):
+    def __init__(self, level: Level, shape: PriorShape, max_redraws: int = 200):
         super().__init__(level, max_redraws)
-        check_object_prior(uniform, contact, edge, top, sigma_contact, sigma_top, support, sigma_support)
-        self.sigma = np.array([sigma_x, sigma_y], dtype=float)
-        self.uniform = float(uniform)
-        self.contact = float(contact)
-        self.sigma_contact = float(sigma_contact)
-        self.edge = float(edge)
-        self.top = float(top)
-        self.sigma_top = float(sigma_top)
-        self.support = float(support)
-        self.sigma_support = float(sigma_support)
+        self.shape = shape
+        self.sigma = shape.sigma
+        self.uniform, self.contact, self.sigma_contact = shape.uniform, shape.contact, shape.sigma_contact
+        self.edge, self.top, self.sigma_top = shape.edge, shape.top, shape.sigma_top
+        self.support, self.sigma_support = shape.support, shape.sigma_support
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
         self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
         # where each tool comes to rest under each object (tools, objects, columns); only when used
@@ -232,22 +212,8 @@ class ObjectPrior(Prior):
 
     def density(self, xy: np.ndarray, tool: int = 0) -> np.ndarray:
         """The density of the prior's clicks of ``tool`` at each (x, y) row (per unit area, over the plane)."""
-        return object_density(
-            xy,
-            self.boxes,
-            self.sigma,
-            self.uniform,
-            (self.width, self.height),
-            contact=self.contact,
-            sigma_contact=self.sigma_contact,
-            tool_box=self.tool_boxes[tool],
-            edge=self.edge,
-            top=self.top,
-            sigma_top=self.sigma_top,
-            support=self.support,
-            sigma_support=self.sigma_support,
-            supports=None if self.supports is None else self.supports[tool],
-        )
+        supports = None if self.supports is None else self.supports[tool]
+        return object_density(xy, self.boxes, self.shape, (self.width, self.height), self.tool_boxes[tool], supports)
 
 
 def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
@@ -265,20 +231,7 @@ def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng:
 def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:
     """The prior of a model with these parameters (``kind``: its variant's prior, "object" or "uniform")."""
     if kind == "object":
-        return ObjectPrior(
-            level,
-            params.sigma_x,
-            params.sigma_y,
-            uniform=params.prior_uniform,
-            contact=params.prior_contact,
-            sigma_contact=params.sigma_contact,
-            edge=params.prior_edge,
-            top=params.prior_top,
-            sigma_top=params.sigma_top,
-            support=params.prior_support,
-            sigma_support=params.sigma_support,
-            max_redraws=params.max_redraws,
-        )
+        return ObjectPrior(level, params.prior_shape, params.max_redraws)
     if kind == "uniform":
         return UniformPrior(level, params.max_redraws)
     raise ValueError(f"unknown prior {kind!r}; use 'object' or 'uniform'")

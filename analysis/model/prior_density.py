@@ -12,63 +12,48 @@ from collections.abc import Callable
 import numpy as np
 from scipy.special import ndtr
 
+from analysis.model.params import PriorShape
 from analysis.model.scene_boxes import SUPPORT_STEP, contact_rectangles, support_column
 
 
 def object_density(
     xy: np.ndarray,
     boxes: np.ndarray,
-    sigma: np.ndarray,
-    uniform: float,
+    shape: PriorShape,
     scene: tuple[float, float],
-    *,
-    contact: float = 0.0,
-    sigma_contact: float = 15.0,
     tool_box: np.ndarray | None = None,
-    edge: float = 0.0,
-    top: float = 0.0,
-    sigma_top: float = 10.0,
-    support: float = 0.0,
-    sigma_support: float = 3.0,
     supports: np.ndarray | None = None,
 ) -> np.ndarray:
-    """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when ``contact`` or
-    ``top`` > 0; its rests under the objects ``supports`` (objects, columns), needed when ``support``
+    """``ObjectPrior``'s click density of one tool (its box ``tool_box``, needed when the contact or top
+    share > 0; its rests under the objects ``supports`` (objects, columns), needed when the support share
     > 0) at each (x, y) row, from the objects' boxes (see the module doc)."""
     tools = None if tool_box is None else np.asarray(tool_box, dtype=float).reshape(1, 4)
     rests = None if supports is None else np.asarray(supports, dtype=float)[None]
-    shares = dict(contact=contact, sigma_contact=sigma_contact, edge=edge, top=top, sigma_top=sigma_top)
-    shares |= dict(support=support, sigma_support=sigma_support)
-    return np.asarray(object_densities(xy, boxes, sigma, uniform, scene, tools, supports=rests, **shares)[0])
+    return np.asarray(object_densities(xy, boxes, shape, scene, tools, rests)[0])
 
 
 def object_densities(
     xy: np.ndarray,
     boxes: np.ndarray,
-    sigma: np.ndarray,
-    uniform: float,
+    shape: PriorShape,
     scene: tuple[float, float],
     tool_boxes: np.ndarray | None,
     supports: np.ndarray | None = None,
-    **shares: float,
 ) -> np.ndarray:
     """``object_density`` of every tool (a row per box of ``tool_boxes``; ``supports`` as
-    ``support_heights`` gives them) at each (x, y) row: an array (tools, points). ``shares``:
-    ``object_density``'s share and spread keywords."""
+    ``support_heights`` gives them) at each (x, y) row: an array (tools, points)."""
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
-    return _densities(xy[:, 0], xy[:, 1], None, boxes, sigma, uniform, scene, tool_boxes, supports, **shares)
+    return _densities(xy[:, 0], xy[:, 1], None, boxes, shape, scene, tool_boxes, supports)
 
 
 def object_densities_on_grid(
     xs: np.ndarray,
     ys: np.ndarray,
     boxes: np.ndarray,
-    sigma: np.ndarray,
-    uniform: float,
+    shape: PriorShape,
     scene: tuple[float, float],
     tool_boxes: np.ndarray | None,
     supports: np.ndarray | None = None,
-    **shares: float,
 ) -> np.ndarray:
     """``object_densities`` averaged over each cell of the grid of cell centres ``xs`` x ``ys``
     (evenly spaced): an array (tools, len(xs), len(ys)). Averages, not the values at the centres, so
@@ -78,7 +63,7 @@ def object_densities_on_grid(
     column, not per cell."""
     xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
     cell = (_spacing(xs), _spacing(ys))
-    return _densities(xs, ys, cell, boxes, sigma, uniform, scene, tool_boxes, supports, **shares)
+    return _densities(xs, ys, cell, boxes, shape, scene, tool_boxes, supports)
 
 
 def _densities(
@@ -86,24 +71,17 @@ def _densities(
     y: np.ndarray,
     cell: tuple[float, float] | None,
     boxes: np.ndarray,
-    sigma: np.ndarray,
-    uniform: float,
+    shape: PriorShape,
     scene: tuple[float, float],
     tool_boxes: np.ndarray | None,
     supports: np.ndarray | None,
-    *,
-    contact: float = 0.0,
-    sigma_contact: float = 15.0,
-    edge: float = 0.0,
-    top: float = 0.0,
-    sigma_top: float = 10.0,
-    support: float = 0.0,
-    sigma_support: float = 3.0,
 ) -> np.ndarray:
     """The object prior's density of each tool, every term written as ``product(f(x), g(y))``:
     elementwise at points (``cell`` None), the outer product of cell averages for a grid of cells
     ``cell`` = (width, height). The clicks around the objects' extents do not depend on the tool, so
     they are computed once; the top, contact and support shares are computed per tool."""
+    sigma, uniform, contact, sigma_contact = shape.sigma, shape.uniform, shape.contact, shape.sigma_contact
+    edge, top, sigma_top, support, sigma_support = shape.edge, shape.top, shape.sigma_top, shape.support, shape.sigma_support
     product: Callable[[np.ndarray, np.ndarray], np.ndarray] = np.multiply.outer if cell else np.multiply
     ax, ay = (_Axis(cell[0]), _Axis(cell[1])) if cell is not None else (_Axis(0.0), _Axis(0.0))
     n_tools = 1 if tool_boxes is None else len(tool_boxes)

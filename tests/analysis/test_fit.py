@@ -26,7 +26,7 @@ from analysis.fit import (
 )
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import legal_grid, score_prior
-from analysis.model.params import FITTED_NAMES, ModelParams, fitted_file
+from analysis.model.params import FITTED_NAMES, ModelParams, PriorShape, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
 from game.settings import ENGINE_VERSION
@@ -117,8 +117,8 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
     assert fit.best["prior_uniform"] == pytest.approx(0.25, abs=0.08)
     assert fit.log_lik > fit.uniform_log_lik + 0.3  # the planted prior is far from uniform
     # the fitted point beats the planted one only by what sampling allows, and both beat a far-off one
-    (planted_score,) = score_prior(grids, firsts, 12.0, 90.0, 0.25)
-    (far,) = score_prior(grids, firsts, 150.0, 10.0, 0.0)
+    (planted_score,) = score_prior(grids, firsts, PriorShape(12.0, 90.0, 0.25))
+    (far,) = score_prior(grids, firsts, PriorShape(150.0, 10.0, 0.0))
     assert planted_score.prior <= fit.log_lik + 1e-9 and far.prior < planted_score.prior - 0.2
 
 
@@ -133,8 +133,8 @@ def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -
     pts = state.sample_next(400, np.random.default_rng(9))
     firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
     grids = {"Shelf": legal_grid(level, cell=10.0)}
-    (planted,) = score_prior(grids, firsts, 12.0, 90.0, 0.1, 0.4, 8.0)
-    (without,) = score_prior(grids, firsts, 12.0, 90.0, 0.1, 0.0, 8.0)
+    (planted,) = score_prior(grids, firsts, PriorShape(12.0, 90.0, 0.1, 0.4, 8.0))
+    (without,) = score_prior(grids, firsts, PriorShape(12.0, 90.0, 0.1, 0.0, 8.0))
     assert planted.prior > without.prior + 0.1
     fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["prior_contact"] == pytest.approx(0.4, abs=0.12)
@@ -149,8 +149,8 @@ def test_fit_recovers_a_planted_edge_share_from_the_full_models_first_placements
     pts = state.sample_next(400, np.random.default_rng(13))
     firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
     grids = {"Shelf": legal_grid(level, cell=10.0)}
-    (planted,) = score_prior(grids, firsts, 10.0, 90.0, 0.1, 0.0, 15.0, 0.7)
-    (across,) = score_prior(grids, firsts, 10.0, 90.0, 0.1, 0.0, 15.0, 0.0)
+    (planted,) = score_prior(grids, firsts, PriorShape(10.0, 90.0, 0.1, 0.0, 15.0, 0.7))
+    (across,) = score_prior(grids, firsts, PriorShape(10.0, 90.0, 0.1, 0.0, 15.0, 0.0))
     assert planted.prior > across.prior + 0.05
     fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["prior_edge"] == pytest.approx(0.7, abs=0.2)
@@ -164,8 +164,8 @@ def test_fit_recovers_a_planted_top_share_from_the_full_models_first_placements(
     pts = state.sample_next(400, np.random.default_rng(17))
     firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
     grids = {"Shelf": legal_grid(level, cell=10.0)}
-    (planted,) = score_prior(grids, firsts, 10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.3, 10.0)
-    (without,) = score_prior(grids, firsts, 10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0)
+    (planted,) = score_prior(grids, firsts, PriorShape(10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.3, 10.0))
+    (without,) = score_prior(grids, firsts, PriorShape(10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0))
     assert planted.prior > without.prior + 0.2
     fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["prior_top"] == pytest.approx(0.3, abs=0.1)
@@ -183,8 +183,8 @@ def test_fit_recovers_a_planted_support_share_from_the_full_models_first_placeme
     firsts = {level.id: [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
     grids = {level.id: legal_grid(level, cell=5.0)}
     shares = (15.0, 80.0, 0.1, 0.1, truth.sigma_contact, 0.2, 0.0, 10.0)
-    (planted,) = score_prior(grids, firsts, *shares, 0.4, 4.0)
-    (without,) = score_prior(grids, firsts, *shares, 0.0, 4.0)
+    (planted,) = score_prior(grids, firsts, PriorShape(*shares, 0.4, 4.0))
+    (without,) = score_prior(grids, firsts, PriorShape(*shares, 0.0, 4.0))
     assert planted.prior > without.prior + 0.2
     fit = fit_prior(grids, firsts)
     assert fit.best["prior_support"] == pytest.approx(0.4, abs=0.1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.model.params import ModelParams
+from analysis.model.params import ModelParams, PriorShape
 from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior
 from analysis.model.prior_density import object_densities, object_densities_on_grid
 from analysis.model.scene_boxes import SUPPORT_STEP, support_heights
@@ -14,14 +14,14 @@ from tests.analysis.model_helpers import boxed_level, bridge_level, full_level, 
 
 
 def _nearest_object_distance(prior: ObjectPrior | UniformPrior, samples: np.ndarray) -> np.ndarray:
-    boxes = ObjectPrior(prior.level, 1.0, 1.0).boxes
+    boxes = ObjectPrior(prior.level, PriorShape(1.0, 1.0)).boxes
     centres = np.column_stack([(boxes[:, 0] + boxes[:, 1]) / 2, (boxes[:, 2] + boxes[:, 3]) / 2])
     d = np.linalg.norm(samples[:, None, 1:] - centres[None, :, :], axis=2)
     return np.asarray(d.min(axis=1))
 
 
 def test_object_prior_boxes_are_the_movable_objects() -> None:
-    prior = ObjectPrior(push_level(ball_x=240.0), 20.0, 20.0)
+    prior = ObjectPrior(push_level(ball_x=240.0), PriorShape(20.0, 20.0))
     # the ball's and the block's bounding boxes; static objects and the goal are not candidates
     assert prior.boxes.tolist() == [[225.0, 255.0, 251.0, 281.0], [470.0, 500.0, 250.0, 290.0]]
 
@@ -29,20 +29,20 @@ def test_object_prior_boxes_are_the_movable_objects() -> None:
 def test_object_prior_reaches_above_and_below_an_object_as_its_spread_says() -> None:
     # sigma_y 150: drops from high above the ball and supports far below it are within reach;
     # sigma_x 10 keeps the clicks over the objects' width
-    prior = ObjectPrior(push_level(block=False), 10.0, 150.0)
+    prior = ObjectPrior(push_level(block=False), PriorShape(10.0, 150.0))
     xy = prior.sample_raw(4000, np.random.default_rng(2))[:, 1:]
     assert np.mean(xy[:, 1] > 281 + 150) > 0.1 and np.mean(xy[:, 1] < 251 - 150) > 0.1
     assert np.mean(np.abs(xy[:, 0] - 240) < 15 + 25) > 0.9
 
 
 def test_uniform_share_of_the_object_prior() -> None:
-    prior = ObjectPrior(push_level(block=False), 5.0, 5.0, uniform=0.3)
+    prior = ObjectPrior(push_level(block=False), PriorShape(5.0, 5.0, uniform=0.3))
     xy = prior.sample_raw(4000, np.random.default_rng(3))[:, 1:]
     far = np.hypot(xy[:, 0] - 240, xy[:, 1] - 266) > 60
     # a uniform click lands within 60 units of the ball with probability pi 60^2 / 600^2 ~ 3 %
     assert 0.3 * 0.9 < far.mean() < 0.3 + 0.02  # 0.29 expected; 4000 samples: +-0.007
     with pytest.raises(ValueError, match="uniform weight"):
-        ObjectPrior(push_level(), 5.0, 5.0, uniform=1.0)
+        ObjectPrior(push_level(), PriorShape(5.0, 5.0, uniform=1.0))
 
 
 CELL = 10.0  # the density tests' grid: 60 x 60 cells over the 600 x 600 scene
@@ -66,7 +66,7 @@ def _assert_density_matches_samples(dens: np.ndarray, xy: np.ndarray) -> None:
 
 
 def test_object_prior_density_matches_its_samples() -> None:
-    prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1)
+    prior = ObjectPrior(push_level(), PriorShape(30.0, 80.0, uniform=0.1))
     xy = prior.sample_raw(20000, np.random.default_rng(4))[:, 1:]
     _assert_density_matches_samples(prior.density(CENTRES), xy)
 
@@ -81,7 +81,7 @@ def _separation(tool_box: np.ndarray, xy: np.ndarray, box: np.ndarray) -> np.nda
 
 def test_contact_share_puts_the_tool_against_an_object() -> None:
     level = push_level(block=False)
-    touching, apart = (ObjectPrior(level, 30.0, 30.0, contact=c, sigma_contact=2.0) for c in (0.9, 0.0))
+    touching, apart = (ObjectPrior(level, PriorShape(30.0, 30.0, contact=c, sigma_contact=2.0)) for c in (0.9, 0.0))
     rng = np.random.default_rng(6)
     for prior, low, high in ((touching, 0.85, 1.0), (apart, 0.0, 0.3)):
         raw = prior.sample_raw(3000, rng)
@@ -94,11 +94,11 @@ def test_contact_share_puts_the_tool_against_an_object() -> None:
     below = np.mean(raw[:, 2] < bottom - 10)
     assert 0.15 < below < 0.35
     with pytest.raises(ValueError, match="contact weight"):
-        ObjectPrior(level, 5.0, 5.0, uniform=0.5, contact=0.5)
+        ObjectPrior(level, PriorShape(5.0, 5.0, uniform=0.5, contact=0.5))
 
 
 def test_contact_density_matches_its_samples_for_each_tool() -> None:
-    prior = ObjectPrior(push_level(), 30.0, 80.0, uniform=0.1, contact=0.4, sigma_contact=10.0)
+    prior = ObjectPrior(push_level(), PriorShape(30.0, 80.0, uniform=0.1, contact=0.4, sigma_contact=10.0))
     rng = np.random.default_rng(8)
     for tool in range(3):
         _assert_density_matches_samples(prior.density(CENTRES, tool), prior._positions(np.full(20000, tool), rng))
@@ -106,22 +106,22 @@ def test_contact_density_matches_its_samples_for_each_tool() -> None:
 
 def test_edge_density_matches_its_samples_and_puts_clicks_at_the_ends() -> None:
     level = push_level()
-    prior = ObjectPrior(level, 8.0, 40.0, uniform=0.05, contact=0.1, sigma_contact=10.0, edge=0.8)
+    prior = ObjectPrior(level, PriorShape(8.0, 40.0, uniform=0.05, contact=0.1, sigma_contact=10.0, edge=0.8))
     rng = np.random.default_rng(12)
     _assert_density_matches_samples(prior.density(CENTRES, 1), prior._positions(np.full(20000, 1), rng))
     # with a narrow spread, an object's ends hold more clicks than its middle, unlike the prior without ends
     left, right, bottom, top = prior.boxes[0]
     mid, end = np.array([[(left + right) / 2, (bottom + top) / 2]]), np.array([[left, (bottom + top) / 2]])
-    ends, flat = (ObjectPrior(level, 2.0, 40.0, edge=e) for e in (0.8, 0.0))
+    ends, flat = (ObjectPrior(level, PriorShape(2.0, 40.0, edge=e)) for e in (0.8, 0.0))
     assert ends.density(end, 1)[0] > 4 * ends.density(mid, 1)[0]
     assert flat.density(end, 1)[0] < flat.density(mid, 1)[0]
     with pytest.raises(ValueError, match="edge share"):
-        ObjectPrior(level, 5.0, 5.0, edge=1.5)
+        ObjectPrior(level, PriorShape(5.0, 5.0, edge=1.5))
 
 
 def test_top_share_drops_the_tool_from_the_top_of_the_scene_above_an_object() -> None:
     level = push_level(block=False)
-    dropping = ObjectPrior(level, 5.0, 40.0, top=0.9, sigma_top=4.0)
+    dropping = ObjectPrior(level, PriorShape(5.0, 40.0, top=0.9, sigma_top=4.0))
     rng = np.random.default_rng(21)
     raw = dropping.sample_raw(4000, rng)
     highest = dropping.height - dropping.tool_boxes[raw[:, 0].astype(int), 3]
@@ -132,18 +132,20 @@ def test_top_share_drops_the_tool_from_the_top_of_the_scene_above_an_object() ->
     left, right = dropping.boxes[0, :2]
     x = raw[near_top, 1]
     assert np.mean((x > left - 15) & (x < right + 15)) > 0.95  # over the ball, as its x spread says
-    without = ObjectPrior(level, 5.0, 40.0)
+    without = ObjectPrior(level, PriorShape(5.0, 40.0))
     raw = without.sample_raw(4000, rng)
     assert np.mean(without.height - without.tool_boxes[raw[:, 0].astype(int), 3] - raw[:, 2] < 12.0) < 0.02
     with pytest.raises(ValueError, match="top weight"):
-        ObjectPrior(level, 5.0, 5.0, uniform=0.3, contact=0.3, top=0.4)
+        ObjectPrior(level, PriorShape(5.0, 5.0, uniform=0.3, contact=0.3, top=0.4))
     with pytest.raises(ValueError, match="sigma_top"):
-        ObjectPrior(level, 5.0, 5.0, top=0.2, sigma_top=0.0)
+        ObjectPrior(level, PriorShape(5.0, 5.0, top=0.2, sigma_top=0.0))
 
 
 def test_top_density_matches_its_samples_for_each_tool() -> None:
     # the drops pile up against the highest click that fits, so integrate on a 2-unit grid, not CELL
-    prior = ObjectPrior(push_level(), 20.0, 60.0, uniform=0.1, contact=0.1, edge=0.5, top=0.3, sigma_top=15.0)
+    prior = ObjectPrior(
+        push_level(), PriorShape(20.0, 60.0, uniform=0.1, contact=0.1, edge=0.5, top=0.3, sigma_top=15.0)
+    )
     rng = np.random.default_rng(22)
     fine = np.array([(x, y) for x in np.arange(1, 600, 2.0) for y in np.arange(1, 600, 2.0)])
     for tool in range(3):
@@ -163,13 +165,15 @@ def test_density_on_a_grid_is_the_mean_density_over_each_cell() -> None:
     # the fit scores the prior on the legality grid through the x-by-y product form of cell means:
     # for every tool, with every share on, they are the means of the density at points in the cell
     prior = ObjectPrior(
-        bridge_level(), 20.0, 60.0, uniform=0.1, contact=0.2, edge=0.5, top=0.2, sigma_top=15.0, support=0.2
+        bridge_level(), PriorShape(20.0, 60.0, uniform=0.1, contact=0.2, edge=0.5, top=0.2, sigma_top=15.0, support=0.2)
     )
     xs, ys = np.arange(5, 600, CELL), np.arange(5, 600, CELL)
     shares = dict(contact=0.2, sigma_contact=15.0, edge=0.5, top=0.2, sigma_top=15.0, support=0.2, sigma_support=3.0)
     assert prior.supports is not None
     scene = (600.0, 600.0)
-    grid = object_densities_on_grid(xs, ys, prior.boxes, prior.sigma, 0.1, scene, prior.tool_boxes, prior.supports, **shares)
+    grid = object_densities_on_grid(
+        xs, ys, prior.boxes, PriorShape(*prior.sigma, 0.1, **shares), scene, prior.tool_boxes, prior.supports
+    )
     assert grid.shape == (3, len(xs), len(ys))
     # 10 x 40 points per 10-unit cell (the rests are constant across a 2-unit column, so x at its centre)
     sub_x = (np.arange(0, 600, 2.0) + 1.0)[:, None] + np.array([-0.5, 0.5])[None, :]
@@ -182,9 +186,13 @@ def test_density_on_a_grid_is_the_mean_density_over_each_cell() -> None:
     # with spreads far narrower than a cell, the cell means still hold the prior's mass; the values at
     # the cell centres do not
     sharp = dict(shares, sigma_top=0.5, sigma_support=0.5, sigma_contact=1.0)
-    grid = object_densities_on_grid(xs, ys, prior.boxes, prior.sigma, 0.1, scene, prior.tool_boxes, prior.supports, **sharp)
+    grid = object_densities_on_grid(
+        xs, ys, prior.boxes, PriorShape(*prior.sigma, 0.1, **sharp), scene, prior.tool_boxes, prior.supports
+    )
     centres = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
-    at_centres = object_densities(centres, prior.boxes, prior.sigma, 0.1, scene, prior.tool_boxes, prior.supports, **sharp)
+    at_centres = object_densities(
+        centres, prior.boxes, PriorShape(*prior.sigma, 0.1, **sharp), scene, prior.tool_boxes, prior.supports
+    )
     assert np.allclose(grid.reshape(3, -1).sum(axis=1) * CELL**2, 1.0, atol=0.03)
     assert np.abs(at_centres.sum(axis=1) * CELL**2 - 1.0).max() > 0.05
 
@@ -205,18 +213,20 @@ def test_a_tool_let_down_under_an_object_rests_on_what_is_below() -> None:
     # the ball lies on the plank: no room under it either, the start (the tool's top at its bottom)
     ball = 1
     assert float(rests[box, ball, 150]) == pytest.approx(159.5 - 20.0)
-    prior = ObjectPrior(level, 3.0, 10.0, support=0.9, sigma_support=1.0)
+    prior = ObjectPrior(level, PriorShape(3.0, 10.0, support=0.9, sigma_support=1.0))
     raw = prior.sample_raw(4000, np.random.default_rng(30))
     # box clicks under the plank clear of the pillars and the ledge (the ball's lie within 276-324)
     between = (raw[:, 0] == box) & (raw[:, 1] > 245) & (raw[:, 1] < 272)
     assert between.sum() > 50
     assert np.mean((raw[between, 2] >= 21.0) & (raw[between, 2] < 26.0)) > 0.85  # at rest on the floor
     with pytest.raises(ValueError, match="support weight"):
-        ObjectPrior(level, 5.0, 5.0, uniform=0.3, top=0.3, support=0.4)
+        ObjectPrior(level, PriorShape(5.0, 5.0, uniform=0.3, top=0.3, support=0.4))
 
 
 def test_support_density_matches_its_samples_for_each_tool() -> None:
-    prior = ObjectPrior(bridge_level(), 20.0, 60.0, uniform=0.1, edge=0.3, top=0.1, support=0.5, sigma_support=6.0)
+    prior = ObjectPrior(
+        bridge_level(), PriorShape(20.0, 60.0, uniform=0.1, edge=0.3, top=0.1, support=0.5, sigma_support=6.0)
+    )
     rng = np.random.default_rng(31)
     # the rests change from one support column (2 units) to the next and the clicks pile up just
     # above them, so integrate on a fine grid: 1 unit in x, half a unit in y
@@ -237,7 +247,7 @@ def test_support_density_matches_its_samples_for_each_tool() -> None:
 
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
     level = push_level()
-    prior = ObjectPrior(level, 20.0, 20.0)
+    prior = ObjectPrior(level, PriorShape(20.0, 20.0))
     rng = np.random.default_rng(1)
     samples = np.array([prior.sample(rng) for _ in range(200)])
     for tool, x, y in samples[:50]:
@@ -250,7 +260,10 @@ def test_object_prior_samples_are_legal_and_near_objects() -> None:
 
 def test_object_prior_follows_the_objects() -> None:
     rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
-    prior_a, prior_b = ObjectPrior(push_level(ball_x=230.0), 20, 20), ObjectPrior(push_level(ball_x=400.0), 20, 20)
+    prior_a, prior_b = (
+        ObjectPrior(push_level(ball_x=230.0), PriorShape(20, 20)),
+        ObjectPrior(push_level(ball_x=400.0), PriorShape(20, 20)),
+    )
     left = np.array([prior_a.sample(rng_a) for _ in range(100)])
     right = np.array([prior_b.sample(rng_b) for _ in range(100)])
     # about half the samples centre on the ball, which moved 170 units right
@@ -270,7 +283,7 @@ def test_uniform_prior_ignores_the_objects() -> None:
 
 def test_illegal_object_samples_fall_back_to_uniform_legal() -> None:
     level = boxed_level()
-    prior = ObjectPrior(level, 5.0, 5.0, max_redraws=20)
+    prior = ObjectPrior(level, PriorShape(5.0, 5.0), max_redraws=20)
     rng = np.random.default_rng(0)
     for _ in range(10):
         tool, x, y = prior.sample(rng)
@@ -278,7 +291,7 @@ def test_illegal_object_samples_fall_back_to_uniform_legal() -> None:
 
 
 def test_no_legal_placement_is_reported_not_looped_forever() -> None:
-    prior = ObjectPrior(full_level(), 20.0, 20.0, max_redraws=5)
+    prior = ObjectPrior(full_level(), PriorShape(20.0, 20.0), max_redraws=5)
     prior.uniform_tries = 300
     with pytest.raises(NoLegalPlacement, match="no legal placement"):
         prior.sample(np.random.default_rng(0))
@@ -287,7 +300,7 @@ def test_no_legal_placement_is_reported_not_looped_forever() -> None:
 def test_fast_legality_prefilter_agrees_with_the_game() -> None:
     level = push_level()
     prior = UniformPrior(level)
-    near = ObjectPrior(level, 30.0, 30.0).sample_raw(400, np.random.default_rng(4))  # many near misses
+    near = ObjectPrior(level, PriorShape(30.0, 30.0)).sample_raw(400, np.random.default_rng(4))  # many near misses
     candidates = np.vstack([prior.sample_raw(400, np.random.default_rng(3)), near])
     for tool, x, y in candidates:
         expected = check_placement(level, prior.tools[int(tool)], x, y).legal
@@ -322,6 +335,15 @@ def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict
     p |= {"sigma_contact": 15.0, "sigma_top": 10.0} | changes
     with pytest.raises(ValueError, match=message):
         ObjectPrior(
-            push_level(), 20.0, 20.0, uniform=p["prior_uniform"], contact=p["prior_contact"], edge=p["prior_edge"],
-            top=p["prior_top"], sigma_contact=p["sigma_contact"], sigma_top=p["sigma_top"],
+            push_level(),
+            PriorShape(
+                20.0,
+                20.0,
+                uniform=p["prior_uniform"],
+                contact=p["prior_contact"],
+                edge=p["prior_edge"],
+                top=p["prior_top"],
+                sigma_contact=p["sigma_contact"],
+                sigma_top=p["sigma_top"],
+            ),
         )

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from analysis.model.agent import ModelState, run_model
-from analysis.model.params import ModelParams
+from analysis.model.params import ModelParams, PriorShape
 from analysis.model.policy import PolicyMemory
 from analysis.model.prior import ObjectPrior
 from game import NO_NOISE, Placement, Result, simulate
@@ -16,7 +16,7 @@ from tests.analysis.model_helpers import FAST, one_blas_thread, push_level
 
 
 def test_policy_moves_towards_rewarded_actions_and_away_from_failures() -> None:
-    prior = ObjectPrior(push_level(), 20.0, 20.0)
+    prior = ObjectPrior(push_level(), PriorShape(20.0, 20.0))
     policy = PolicyMemory(prior, ModelParams())
     start = policy.mu[0].copy()
     policy.add(1, 300.0, 300.0, 0.0, real=False)  # sets the baseline near 0
