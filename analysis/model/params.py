@@ -165,7 +165,7 @@ class ModelParams:
                       participant's placement; the imagined rollouts run ``imagined_settings``.
     imagine_original_contacts: whether imagined rollouts use the original engine's contacts, as the
                       real attempts do (the default: the model imagines the physics people saw).
-                      False gives Chipmunk 7's own contacts, about 1.2-1.3 times as fast per model run.
+                      False gives Chipmunk 7's own contacts (a model run's CPU about the same: mean 0.66 s, 0.70 s).
     ssup_*:           the SSUP variant's policy (analysis.model.policy): rollouts per proposal,
                       imagined prior samples per tool to initialise it, probability of a prior
                       proposal, learning rate, weight of a real outcome, initial spread (units).
