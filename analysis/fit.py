@@ -46,6 +46,12 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    With the imagined rollouts on the original engine, as the real attempts (2026-12-23; the support
    share's prior, same budget and seed), the shipped point scored -20,582 against -20,675 on
    Chipmunk 7's contacts, and the threshold again preferred 1.0 (0.9 -20,618, 0.95 -20,667).
+   The same fit after the original engine's broad phase moved to Chipmunk 7's tree (which changes the
+   collision noise's random stream, not the physics) gave 0.9 -20,667, 0.95 -21,027 and 1.0 -20,749:
+   a new stream moves the same points by 85-360 nats at 20 runs, more than the thresholds differ, so
+   the threshold was fitted again at 40 runs per level (25 minutes on 2 cores): 0.8 -20,478,
+   0.85 -20,362, 0.9 -20,357 (shipped) and 1.0 -20,422; the first-placement term decides (-17,735 at
+   0.85 to -17,887 at 0.8), the attempts term is nearly flat (-2,592 to -2,627).
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
