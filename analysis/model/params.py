@@ -266,7 +266,7 @@ class ModelParams:
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
         if not (isinstance(self.explore_share, (int, float)) and 0 <= self.explore_share <= 1):
             raise ValueError(f"model parameter explore_share must be a share in [0, 1], got {self.explore_share!r}")
-        PriorShape(*(getattr(self, n) for n in PRIOR_NAMES))  # checks the object prior's shares and spreads
+        _ = self.prior_shape  # made, and so checked: the object prior's shares and spreads
         if not (isinstance(self.real_failure_discount, (int, float)) and 0 <= self.real_failure_discount <= 1):
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"
