@@ -36,7 +36,7 @@ from analysis.model.records import ModelRecord, write_records
 from analysis.model.runner import run_many
 from analysis.model.variants import VARIANTS
 from game.level import Level
-from game.settings import WorldSettings
+from game.settings import WorldSettings, contacts_name
 
 VARIANT_ORDER = ("full", "ps", "pm", "sm", "prior", "guess", "ssup")
 # the published runs (../shared/vt-data/original/models) and what each is in the paper's terms
@@ -166,11 +166,15 @@ def _pictures(
     return pics
 
 
+_ENGINE_PROSE = {
+    "original_engine": "the original engine (`ORIGINAL_ENGINE`)",
+    "chipmunk7_contacts": "Chipmunk 7's own contacts (`CHIPMUNK7_CONTACTS`)",
+}
+
+
 def _engine(settings: WorldSettings) -> str:
     """Which contacts a run's settings use, as the doc names them."""
-    if settings.original_narrow_phase:
-        return "the original engine (`ORIGINAL_ENGINE`)"
-    return "Chipmunk 7's own contacts (`CHIPMUNK7_CONTACTS`)"
+    return _ENGINE_PROSE[contacts_name(settings)]
 
 
 def _est(e: Estimate | None) -> str:

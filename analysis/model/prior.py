@@ -167,17 +167,14 @@ class ObjectPrior(Prior):
     def __init__(self, level: Level, shape: PriorShape, max_redraws: int = 200):
         super().__init__(level, max_redraws)
         self.shape = shape
-        self.sigma = shape.sigma
-        self.uniform, self.contact, self.sigma_contact = shape.uniform, shape.contact, shape.sigma_contact
-        self.edge, self.top, self.sigma_top = shape.edge, shape.top, shape.sigma_top
-        self.support, self.sigma_support = shape.support, shape.sigma_support
+        self.sigma = shape.sigma  # (sigma_x, sigma_y), made once for the sampler
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
         self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
         # where each tool comes to rest under each object (tools, objects, columns); only when used
-        self.supports = support_heights(level) if self.support > 0 else None
+        self.supports = support_heights(level) if shape.support > 0 else None
 
     def _positions(self, tools: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        n = len(tools)
+        n, shape = len(tools), self.shape
         if len(self.boxes) == 0:  # nothing movable: the object prior has nothing to centre on
             return self._uniform_positions(n, rng)
         chosen = rng.integers(0, len(self.boxes), size=n)
@@ -186,28 +183,28 @@ class ObjectPrior(Prior):
         out = np.column_stack(
             [box[:, 0] + inside[:, 0] * (box[:, 1] - box[:, 0]), box[:, 2] + inside[:, 1] * (box[:, 3] - box[:, 2])]
         )
-        if self.edge > 0:  # at the object's left or right end instead of anywhere across it
-            at_end = rng.uniform(0.0, 1.0, size=n) < self.edge
+        if shape.edge > 0:  # at the object's left or right end instead of anywhere across it
+            at_end = rng.uniform(0.0, 1.0, size=n) < shape.edge
             side = rng.integers(0, 2, size=n)
             out[at_end, 0] = box[at_end, side[at_end]]
         out += rng.normal(0.0, 1.0, size=(n, 2)) * self.sigma
         which = rng.uniform(0.0, 1.0, size=n)
-        if self.contact > 0:
-            touch = which < self.contact
-            out[touch] = _contact_positions(box[touch], self.tool_boxes[tools[touch]], self.sigma_contact, rng)
-        if self.uniform > 0:
-            flat = (which >= self.contact) & (which < self.contact + self.uniform)
+        if shape.contact > 0:
+            touch = which < shape.contact
+            out[touch] = _contact_positions(box[touch], self.tool_boxes[tools[touch]], shape.sigma_contact, rng)
+        if shape.uniform > 0:
+            flat = (which >= shape.contact) & (which < shape.contact + shape.uniform)
             out[flat] = self._uniform_positions(int(flat.sum()), rng)
-        if self.top > 0:  # x as around the extent (drawn above, spread included), y from the top down
-            shares = self.contact + self.uniform
-            drop = (which >= shares) & (which < shares + self.top)
+        if shape.top > 0:  # x as around the extent (drawn above, spread included), y from the top down
+            shares = shape.contact + shape.uniform
+            drop = (which >= shares) & (which < shares + shape.top)
             highest = self.height - self.tool_boxes[tools[drop], 3]
-            out[drop, 1] = highest - np.abs(rng.normal(0.0, self.sigma_top, size=int(drop.sum())))
+            out[drop, 1] = highest - np.abs(rng.normal(0.0, shape.sigma_top, size=int(drop.sum())))
         if self.supports is not None:  # x as around the extent, y where the tool rests under the object
-            shares = self.contact + self.uniform + self.top
-            under = (which >= shares) & (which < shares + self.support)
+            shares = shape.contact + shape.uniform + shape.top
+            under = (which >= shares) & (which < shares + shape.support)
             rest = self.supports[tools[under], chosen[under], support_column(out[under, 0], self.supports.shape[2])]
-            out[under, 1] = rest + np.abs(rng.normal(0.0, self.sigma_support, size=int(under.sum())))
+            out[under, 1] = rest + np.abs(rng.normal(0.0, shape.sigma_support, size=int(under.sum())))
         return out
 
     def density(self, xy: np.ndarray, tool: int = 0) -> np.ndarray:
