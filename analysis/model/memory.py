@@ -22,8 +22,10 @@ called -- the agent does it once per real attempt -- and stay fixed in between, 
 imagined point costs a Cholesky of a few dozen points instead of an optimisation (3-6 ms instead
 of 40-900 ms with scikit-learn; see the engineering notes of the model reference).
 
-Expected Improvement (Jones, Schonlau & Welch 1998) is taken against the incumbent, the best
-posterior mean at any remembered point (robust to the noise of imagined rewards).
+Expected Improvement (Jones, Schonlau & Welch 1998) works on what the memory *knows*
+(``known_values``): the posterior mean plus that correction, so the search, not only the act rule,
+turns away from a near miss that really failed. It is taken against the incumbent, the best known
+value at any remembered point (robust to the noise of imagined rewards).
 """
 
 from __future__ import annotations
@@ -183,24 +185,39 @@ class GPMemory:
         return float(self.predict(np.asarray(action, dtype=float).reshape(1, 3))[0][0])
 
     def local_candidates(self, n: int, rng: np.random.Generator, top: int = 3) -> np.ndarray:
-        """``n`` actions around the ``top`` remembered points of highest posterior mean (same tool).
+        """``n`` actions around the ``top`` remembered points of highest value (same tool).
 
         Expected Improvement over prior samples alone rarely lands within a few units of a promising
         spot; these candidates let it refine one (Bayesian optimisation's usual local candidates).
-        The spread is half the tool's fitted length scale: the distance over which the memory
-        expects the value to change.
+        The value is the posterior mean corrected by the real outcomes nearby (``known_values``), so a
+        near miss that really failed is not where the refinement goes. The spread is half the tool's
+        fitted length scale: the distance over which the memory expects the value to change.
         """
         if n <= 0 or len(self) == 0:
             return np.empty((0, 3))
-        remembered = np.array(
-            [(t, x, y) for t in range(self.n_tools) for x, y in self._points[t]], dtype=float
-        ).reshape(-1, 3)
-        mean = np.concatenate([self.point_means(t) for t in range(self.n_tools)])
-        best = remembered[np.argsort(-mean, kind="stable")[:top]]
+        remembered, value = self._remembered()
+        best = remembered[np.argsort(-value, kind="stable")[:top]]
         out = best[rng.integers(0, len(best), size=n)].copy()
         spread = np.array([0.5 * float(self._kernels[int(t)].k2.length_scale) for t in out[:, 0]])
         out[:, 1:] += rng.normal(0.0, 1.0, size=(n, 2)) * spread[:, None]
         return out
+
+    def _remembered(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every remembered (tool, x, y) and what the memory knows it is worth there (``known_values``)."""
+        remembered = np.array(
+            [(t, x, y) for t in range(self.n_tools) for x, y in self._points[t]], dtype=float
+        ).reshape(-1, 3)
+        mean = np.concatenate([np.empty(0)] + [self.point_means(t) for t in range(self.n_tools)])
+        return remembered, mean + self.correction(remembered)
+
+    def known_values(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the memory knows each (tool, x, y) row is worth, and how unsure it is: the GP's
+        posterior mean plus the correction real outcomes nearby teach (``correction``), and its
+        standard deviation. The posterior alone stays high around a near miss that really failed,
+        because the imagined rollouts around it (several, each a near miss) outweigh the one real
+        outcome; the correction is what makes that neighbourhood worth little to the search too."""
+        mean, std = self.predict(actions)
+        return mean + self.correction(actions), std
 
     def correction(self, actions: np.ndarray) -> np.ndarray:
         """What real outcomes teach at each (tool, x, y) row, on the reward scale (0 far from all of them).
@@ -240,12 +257,15 @@ class GPMemory:
         return cached[1]
 
     def incumbent(self) -> float:
-        """The best posterior mean at a remembered point (0, doing nothing, when empty)."""
-        return max([0.0] + [float(m.max()) for t in range(self.n_tools) if len(m := self.point_means(t))])
+        """The best known value (``known_values``) at a remembered point (0, doing nothing, when empty)."""
+        if len(self) == 0:
+            return 0.0
+        return max(0.0, float(self._remembered()[1].max()))
 
     def expected_improvement(self, actions: np.ndarray) -> np.ndarray:
-        """EI of each action over the incumbent, with exploration margin ``ei_xi``."""
-        mean, std = self.predict(actions)
+        """EI of each action's known value (``known_values``) over the incumbent, with exploration margin
+        ``ei_xi``: the search avoids what real outcomes condemned, not only what imagination did."""
+        mean, std = self.known_values(actions)
         gain = mean - self.incumbent() - self.params.ei_xi
         std = np.maximum(std, 1e-12)
         z = gain / std

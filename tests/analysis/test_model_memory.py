@@ -157,3 +157,24 @@ def test_hyper_parameter_fits_in_threads_stay_quiet() -> None:
     for t in threads:
         t.join()
     assert not errors, errors[:1]
+
+
+def test_the_search_turns_away_from_a_near_miss_that_really_failed() -> None:
+    # imagination rates the whole basin around (300, 400) at 0.93; one real attempt there failed.
+    # The search's next candidate -- the best Expected Improvement among scene-wide and local
+    # candidates, as the agent draws them -- must leave the basin, not refine it.
+    m = _near_miss_memory()
+    m.add(0, 300, 400, real_value(0.93, False, m.params.real_failure_discount), real=True)
+    m.refit()
+    assert m.incumbent() < 0.8  # the failed basin is no longer the best the memory knows
+    inside = 0
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        scene = np.column_stack([rng.integers(0, 2, 300), rng.uniform(0, 600, (300, 2))])
+        candidates = np.vstack([scene, m.local_candidates(60, rng)])
+        best = candidates[int(np.argmax(m.expected_improvement(candidates)))]
+        inside += bool(best[0] == 0 and np.hypot(best[1] - 300, best[2] - 400) < 50)
+    assert inside <= 4
+    # what the memory knows at the failed spot is little, whatever the imagined rollouts there said
+    known, _ = m.known_values(np.array([[0, 300, 400], [0, 305, 403]]))
+    assert (known < 0.3).all()
