@@ -52,6 +52,13 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    the threshold was fitted again at 40 runs per level (25 minutes on 2 cores): 0.8 -20,478,
    0.85 -20,362, 0.9 -20,357 (shipped) and 1.0 -20,422; the first-placement term decides (-17,735 at
    0.85 to -17,887 at 0.8), the attempts term is nearly flat (-2,592 to -2,627).
+   The memory's share of fresh proposals (``explore_share``, until then a fixed 0.5) is fitted here
+   too since 2026-12-23, after Expected Improvement began to work on what the memory knows
+   (``GPMemory.known_values``); same budget, threshold 0.9, the prior kept (``--keep-prior``):
+   0.25 -20,381, 0.5 -20,428, 0.75 -20,358 (shipped) and 1.0 -20,421. The two terms disagree: first
+   placements prefer 0.75 and 0.25 (-17,731, -17,739; 1.0 -17,858), attempts prefer 1.0 (-2,563;
+   0.75 -2,627), and the spread (70 nats) is within a stream's noise, so 0.75 is the likeliest
+   value, not a sharply identified one.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
@@ -101,6 +108,7 @@ from analysis.model.params import (
     PRIOR_NAMES,
     ModelParams,
     PriorShape,
+    fitted_file,
 )
 from analysis.parallel import progress_bar, run_tasks
 from analysis.sessions.density import DEFAULT_DENSITY, DensitySettings, PlacementDensity
@@ -108,8 +116,15 @@ from game.level import Level
 from game.settings import ENGINE_VERSION, contacts_name
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
-# stage 2: the act rule and the noise, and (given a --grid) the prior's contact share, under the full model
-FIT_PARAMS = ("act_threshold", "collision_direction", "collision_elasticity", "prior_contact", "sigma_contact")
+# stage 2: the act rule, the noise, the memory's share of fresh proposals and (given a --grid) the prior's contact share, under the full model
+FIT_PARAMS = (
+    "act_threshold",
+    "collision_direction",
+    "collision_elasticity",
+    "explore_share",
+    "prior_contact",
+    "sigma_contact",
+)
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "sigma_x": (5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0),
     "sigma_y": (10.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0),
@@ -126,6 +141,7 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
     "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
     "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
+    "explore_share": (0.25, 0.5, 0.75, 1.0),
 }  # prior_contact and sigma_contact: stage 1's values unless given a --grid (see the module doc)
 OBJECTIVES = ("both", "first")
 UNSOLVED = 11  # the attempts category of "not solved within 10"
@@ -507,6 +523,14 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _kept_prior(base: ModelParams) -> dict[str, Any] | None:
+    """The shipped fit's provenance when ``base`` holds exactly its prior (what ``--keep-prior`` keeps), else None."""
+    shipped = fitted_file()
+    if any(float(getattr(base, n)) != float(shipped["params"][n]) for n in PRIOR_NAMES):
+        return None
+    return dict(shipped["provenance"])
+
+
 def ship(result: FitResult, base: ModelParams, provenance: dict[str, Any], path: Path) -> Path:
     """Write the fitted values as the model's defaults (``fitted_params.json``) with their provenance."""
     values = {n: float(getattr(base, n)) for n in FITTED_NAMES}
@@ -611,6 +635,7 @@ def main(args: argparse.Namespace) -> int:
     for path in write_fit(result, args.out):
         print(f"wrote {path}")
     if args.ship:
+        kept = _kept_prior(base) if prior_fit is None else None
         provenance = {
             "data": args.human.name,
             "data_sha256": file_sha256(args.human),
@@ -619,8 +644,10 @@ def main(args: argparse.Namespace) -> int:
             "seed": args.seed,
             "objective": args.objective,
             "objective_value": round(result.best_log_lik, 3),
-            "prior_mean_log_lik": None if prior_fit is None else round(prior_fit.log_lik, 4),
-            "uniform_mean_log_lik": None if prior_fit is None else round(prior_fit.uniform_log_lik, 4),
+            "prior_mean_log_lik": round(prior_fit.log_lik, 4) if prior_fit else (kept or {}).get("prior_mean_log_lik"),
+            "uniform_mean_log_lik": (
+                round(prior_fit.uniform_log_lik, 4) if prior_fit else (kept or {}).get("uniform_mean_log_lik")
+            ),
             "runs": args.runs,
             "samples": args.samples,
             "engine": ENGINE_VERSION,
@@ -628,5 +655,7 @@ def main(args: argparse.Namespace) -> int:
             "imagined_rollouts": contacts_name(base.imagined_settings),
             "fitted_at": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         }
+        if kept is not None:  # --keep-prior with the shipped prior: say which fit it came from
+            provenance["prior_fitted_by"] = kept.get("prior_fitted_by", kept.get("command"))
         print(f"wrote {ship(result, base, provenance, FITTED_FILE)} (the model's defaults from now on)")
     return 0

@@ -210,8 +210,7 @@ def _markdown(
         f"Structural values that are not fitted (`analysis/model/params.py`): T = {params.n_proposals} proposals, "
         f"{params.n_rollouts} rollouts, "
         f"a real failure at {params.real_failure_discount:g} of its reward, correcting imagination over "
-        f"{params.failure_reach:g} units, {params.n_local_candidates} local EI candidates and "
-        f"{params.explore_share:g} of memory-guided proposals fresh from the prior.",
+        f"{params.failure_reach:g} units and {params.n_local_candidates} local EI candidates.",
         "",
         f"Engine: the real attempts run {_engine(params.settings)}; the imagined rollouts run "
         f"{_engine(params.imagined_settings)}, with bodies sleeping after {params.sleep_time:g} s and a rollout "

@@ -40,7 +40,7 @@ PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.li
     "prior_support",
     "sigma_support",
 )
-FITTED_NAMES = ("act_threshold", *PRIOR_NAMES, "collision_direction", "collision_elasticity")
+FITTED_NAMES = ("act_threshold", *PRIOR_NAMES, "collision_direction", "collision_elasticity", "explore_share")
 
 
 def fitted_file() -> dict[str, Any]:
@@ -142,9 +142,11 @@ class ModelParams:
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
     n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
-    explore_share:    share of memory-guided proposals that are fresh prior samples instead. 0.5, not
-                      fitted: against 0 on the 20 original levels (20 runs each) attempts r rose from
-                      0.49 to 0.58 and accuracy r from 0.37 to 0.54 (EI alone kept refining near misses).
+    explore_share:    share of the proposals after the first that are fresh prior samples rather than
+                      the best Expected Improvement among prior samples; fitted (``vtlab model fit``,
+                      0.25-1: see ``analysis.fit``). Against 0 on the 20 original levels (20 runs each)
+                      0.5 raised attempts r from 0.49 to 0.58 and accuracy r from 0.37 to 0.54 (EI
+                      alone kept refining near misses).
     ei_xi:            exploration margin of Expected Improvement (reward units).
     gp_length_scale, gp_amplitude: starting kernel hyper-parameters (world units; reward variance).
     gp_length_bounds, gp_amplitude_bounds: ranges the hyper-parameter fit may explore.
@@ -190,7 +192,7 @@ class ModelParams:
     max_redraws: int = 200
     n_candidates: int = 500
     n_local_candidates: int = 100
-    explore_share: float = 0.5
+    explore_share: float = _FITTED["explore_share"]
     ei_xi: float = 0.01
     gp_length_scale: float = 50.0
     gp_amplitude: float = 0.25

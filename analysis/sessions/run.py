@@ -13,8 +13,8 @@ processes or a Dask cluster):
    (``looks_factor x n_samples`` fresh prior samples, each imagined ``n_rollouts`` times;
    ``analysis.model.agent.ImaginedLooks``): a fresh prior proposal and its rollouts do not depend on
    the memory, so every prediction of the level takes its fresh proposals from there, distinct
-   within one prediction. About half of the proposals after the first placement are fresh
-   (``explore_share``), so this halves the imagined rollouts of round 2.
+   within one prediction. A share ``explore_share`` (0.75 fitted) of the proposals after the first
+   placement are fresh, so round 2 imagines only the rest.
 2. *batches* of a few sessions of one level and variant: each placement after the first (of a
    variant with memory) gets ``n_samples`` fresh draws from the state holding exactly that
    participant's earlier outcomes.
@@ -52,7 +52,7 @@ SESSIONS_PER_BATCH = 4  # sessions of one level per task: enough to amortise a t
 # by about -0.6 nats per placement instead of -0.2 (prior variant, benchmarks/sessions_density.py)
 DEFAULT_SAMPLES = 20
 DEFAULT_POOL_FACTOR = 8  # a level's shared pool holds this many times n_samples draws
-# a level's looks: this many times n_samples; a prediction takes about n_samples x T x explore_share (50 at
+# a level's looks: this many times n_samples; a prediction takes about n_samples x T x explore_share (75 at
 # the defaults) of them
 DEFAULT_LOOKS_FACTOR = 20
 

@@ -228,6 +228,7 @@ def test_outputs_cli_and_shipping(
     argv += ["--rounds", "1", "--workers", "1", "--no-progress", "--out", str(out), "--seed", "3", "--ship"]
     argv += ["--grid", "act_threshold=0.5,0.9", "--grid", "collision_direction=0.2"]
     argv += ["--grid", "collision_elasticity=0.2", "--grid", "prior_contact=0.1", "--grid", "sigma_contact=15"]
+    argv += ["--grid", "explore_share=0.5", "--param", "explore_share=0.5"]
     argv += ["--param", "n_rollouts=1", "--param", "n_proposals=1"]
     argv += ["--param", "max_time=4", "--param", "act_threshold=0.5"]  # the sweep is then exactly 0.5, 0.9
     assert vtlab_main(argv) == 0  # through the real command line: vtlab model fit
@@ -244,6 +245,14 @@ def test_outputs_cli_and_shipping(
     assert len(prov["data_sha256"]) == 64 and prov["command"].startswith("vtlab model fit --human")
     assert prov["engine"] == ENGINE_VERSION
     assert prov["real_attempts"] == prov["imagined_rollouts"] == "original_engine"
+    assert prov["prior_mean_log_lik"] < 0 and "prior_fitted_by" not in prov  # this fit fitted its prior
+    # keeping the shipped prior: the provenance says which fit it came from, and its likelihoods
+    argv = [a for a in argv if a != "--ship"] + ["--keep-prior", "--ship"]
+    assert vtlab_main(argv) == 0
+    assert "prior: sigma_x" not in capsys.readouterr().out
+    kept, real = json.loads(shipped.read_text())["provenance"], fitted_file()["provenance"]
+    assert kept["prior_fitted_by"] == real.get("prior_fitted_by", real["command"])
+    assert kept["prior_mean_log_lik"] == real["prior_mean_log_lik"]
 
 
 def test_the_shipped_fit_is_the_models_default() -> None:

@@ -293,7 +293,8 @@ def test_cli_sessions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
 
 
 def test_a_predictions_fresh_proposals_come_from_the_looks_distinct_and_unimagined(level: Level) -> None:
-    params = FAST.with_(act_threshold=2.0)  # nothing is acted on early: every draw considers T proposals
+    # nothing is acted on early: every draw considers T proposals, half of them fresh
+    params = FAST.with_(act_threshold=2.0, explore_share=0.5)
     state = ModelState(level, "full", params)
     looks = state.draw_looks(40, np.random.default_rng(3))
     assert looks.rewards.shape == (40, params.n_rollouts) and np.all((looks.rewards >= 0) & (looks.rewards <= 1))
