@@ -116,7 +116,8 @@ from game.level import Level
 from game.settings import ENGINE_VERSION, contacts_name
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
-# stage 2: the act rule, the noise, the memory's share of fresh proposals and (given a --grid) the prior's contact share, under the full model
+# stage 2, under the full model: the act rule, the noise, the memory's share of fresh proposals and (given a
+# --grid) the prior's contact share
 FIT_PARAMS = (
     "act_threshold",
     "collision_direction",
