@@ -527,7 +527,7 @@ def file_sha256(path: Path) -> str:
 def _kept_prior(base: ModelParams) -> dict[str, Any] | None:
     """The shipped fit's provenance when ``base`` holds exactly its prior (what ``--keep-prior`` keeps), else None."""
     shipped = fitted_file()
-    if any(float(getattr(base, n)) != float(shipped["params"][n]) for n in PRIOR_NAMES):
+    if base.prior_shape != ModelParams(**shipped["params"]).prior_shape:
         return None
     return dict(shipped["provenance"])
 

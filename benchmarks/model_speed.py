@@ -7,7 +7,7 @@
 Per run it measures CPU time of this process (``time.process_time``: one core, insensitive to
 other work on the machine) and wall time, plus attempts and imagined rollouts. What a process does
 once per level and then keeps (the legality scene, where each tool rests under each object: up to
-1.4 s on Unsupport) is measured before the runs, in the ``set-up`` column, and is not part of any
+1.5 s on Unsupport) is measured before the runs, in the ``set-up`` column, and is not part of any
 run's time: 250 runs on a level pay it once per worker. The estimate for
 the full experiment is mean CPU per run x runs x levels / workers (the runs are independent, so
 a pool of 2 processes on 2 cores divides the work by 2).

@@ -162,7 +162,9 @@ def test_hyper_parameter_fits_in_threads_stay_quiet() -> None:
 def test_the_search_turns_away_from_a_near_miss_that_really_failed() -> None:
     # imagination rates the whole basin around (300, 400) at 0.93; one real attempt there failed.
     # The search's next candidate -- the best Expected Improvement among scene-wide and local
-    # candidates, as the agent draws them -- must leave the basin, not refine it.
+    # candidates, as the agent draws them -- must leave the basin, not refine it. (In this small
+    # basin the posterior alone already lets EI leave it; what only the known value gets right is
+    # the last check: the failed spot itself is worth little.)
     m = _near_miss_memory()
     m.add(0, 300, 400, real_value(0.93, False, m.params.real_failure_discount), real=True)
     m.refit()
