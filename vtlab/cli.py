@@ -34,11 +34,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     args.command_line = " ".join(["vtlab", *argv])  # as typed, for provenance records (model fit, report)
+    from analysis.attempts import TableError
     from game.level import LevelError
 
     try:
         code = args.func(args)
-    except (CommandError, LevelError) as exc:
+    except (CommandError, LevelError, TableError) as exc:  # bad input: one line naming what is wrong
         print(f"vtlab: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from analysis.attempts import HumanAttempt, ModelAttempt, read_human, read_model
+from analysis.attempts import HumanAttempt, ModelAttempt, TableError, read_human, read_model
 from analysis.compare import plots
 from analysis.compare.outcomes import (
     Outcomes,
@@ -33,7 +33,7 @@ from analysis.fit import first_placements
 from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
 from analysis.model.params import DEFAULT_PARAMS, fitted_file
 from analysis.model.records import ModelRecord, write_records
-from analysis.model.runner import run_many
+from analysis.model.runner import run_many, run_seed
 from analysis.model.variants import VARIANTS
 from game.level import Level
 from game.settings import WorldSettings, contacts_name
@@ -94,8 +94,9 @@ def build_model_doc(
 ) -> ModelDoc:
     """Run the variants, compare everything with people, write ``out`` (markdown) and its pictures.
 
-    reuse: take a variant's runs from ``work`` when an earlier report left them there (same runs and seed
-    assumed: the caller's promise), e.g. to rewrite the text without running the models again.
+    reuse: take a variant's runs from ``work`` when an earlier report (or ``vtlab model run`` with the same
+    runs and seed) left them there, e.g. to rewrite the text without running the models again. They are
+    checked to be this report's runs (``reused_runs``): a file of other runs is an error, not a silent mix.
     """
     human_rows = read_human(human_path)
     played = sorted({r.Trial for r in human_rows} & set(levels))
@@ -105,7 +106,7 @@ def build_model_doc(
     for v in variants:
         path = work / f"{v}.csv"
         if reuse and path.exists():  # the runs of an earlier report with the same arguments
-            model_rows[VARIANTS[v].label] = [r for r in read_model(path) if r.Trial in played]
+            model_rows[VARIANTS[v].label] = reused_runs(path, v, played, runs, seed)
             continue
         records = run_many([levels[lv] for lv in played], v, DEFAULT_PARAMS, runs, seed, workers=workers, progress=progress)
         write_records(path, records)
@@ -128,6 +129,33 @@ def build_model_doc(
     doc.pictures = _pictures(assets, human, human_rows, groups, model_rows, comparisons, levels, played)
     out.write_text(_markdown(doc, command, runs, seed, reps, human_path, sessions_markdown), encoding="utf-8")
     return doc
+
+
+def reused_runs(path: Path, variant: str, played: Sequence[str], runs: int, seed: int) -> list[ModelAttempt]:
+    """The rows of ``path`` on the ``played`` levels, if they are exactly the runs this report would make.
+
+    Each run is a pure function of (level, variant, parameters, run seed) and its seed is in the file, so
+    a file is this report's when it holds runs 0..runs-1 of every played level, of this variant, each with
+    ``run_seed(seed, level, run)``. Raises TableError naming the first mismatch otherwise (40 runs reused
+    as 250, another seed, another variant's file): a report must not describe runs it did not make.
+    The parameters are not in the file; that they are the shipped ones stays the caller's promise.
+    """
+    rows = [r for r in read_model(path) if r.Trial in played]
+    fix = f"; run the report without --reuse, or give it --runs and --seed of the runs in {path.parent}"
+    seeds: dict[tuple[str, int], int | None] = {}
+    for r in rows:
+        if r.variant is not None and r.variant != variant:
+            raise TableError(f"{path}: run {r.Idx} on {r.Trial!r} is of variant {r.variant!r}, not {variant!r}{fix}")
+        seeds.setdefault((r.Trial, r.Idx), r.seed)
+    for (level, idx), run in seeds.items():
+        if run is None or run != run_seed(seed, level, idx):
+            raise TableError(f"{path}: run {idx} on {level!r} was not made with --seed {seed}{fix}")
+    have = set(seeds)
+    for level in played:
+        got = sorted(i for lv, i in have if lv == level)
+        if got != list(range(runs)):
+            raise TableError(f"{path}: {len(got)} runs of {level!r}, not runs 0..{runs - 1} (--runs {runs}){fix}")
+    return rows
 
 
 def _pictures(

@@ -8,8 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis.attempts import read_model
+from analysis.attempts import TableError, read_model
+from analysis.compare.model_doc import reused_runs
 from analysis.compare.repeats import repeat_counts, repeat_rate
+from analysis.model.params import DEFAULT_PARAMS
+from analysis.model.records import write_records
+from analysis.model.runner import run_many
+from game.level import parse_level
 from tests.analysis import compare_data as data
 from vtlab.cli import main as vtlab_main
 
@@ -64,3 +69,31 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     assert "cumulative.png" in pictures
     for name in pictures:
         assert f"(model/{name})" in text
+
+
+def test_reused_runs_must_be_the_runs_the_report_would_make(tmp_path: Path) -> None:
+    level = parse_level(data.ball_level("Shelf"), "Shelf")
+    path = tmp_path / "guess.csv"
+    write_records(path, run_many([level], "guess", DEFAULT_PARAMS, 3, seed=1))
+    rows = reused_runs(path, "guess", ["Shelf"], runs=3, seed=1)
+    assert {r.Idx for r in rows} == {0, 1, 2}
+    with pytest.raises(TableError, match=r"3 runs of 'Shelf', not runs 0\.\.3 \(--runs 4\)"):
+        reused_runs(path, "guess", ["Shelf"], runs=4, seed=1)  # 3 runs reused as 4
+    with pytest.raises(TableError, match="was not made with --seed 2"):
+        reused_runs(path, "guess", ["Shelf"], runs=3, seed=2)
+    with pytest.raises(TableError, match="is of variant 'guess', not 'prior'"):
+        reused_runs(path, "prior", ["Shelf"], runs=3, seed=1)
+
+
+def test_report_names_a_bad_table_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    levels = tmp_path / "levels"
+    levels.mkdir()
+    (levels / "Shelf.json").write_text(json.dumps(data.ball_level("Shelf")), encoding="utf-8")
+    bad = tmp_path / "people.csv"
+    bad.write_text("a,b\n1,2\n", encoding="utf-8")
+    argv = ["model", "report", "--human", str(bad), "--levels", str(levels), "--runs", "1", "--variant", "guess"]
+    argv += ["--out", str(tmp_path / "model.md"), "--work", str(tmp_path / "work"), "--no-progress"]
+    assert vtlab_main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vtlab: error: ") and "missing column(s) ID, Trial" in err
+    assert "Traceback" not in err and not (tmp_path / "model.md").exists()
