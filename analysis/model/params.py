@@ -146,7 +146,11 @@ class ModelParams:
                       the best Expected Improvement among prior samples; fitted (``vtlab model fit``,
                       0.25-1: see ``analysis.fit``). Against 0 on the 20 original levels (20 runs each)
                       0.5 raised attempts r from 0.49 to 0.58 and accuracy r from 0.37 to 0.54 (EI
-                      alone kept refining near misses).
+                      alone kept refining near misses). The other way, 0.25 against the shipped
+                      0.75 (250 runs, seed 1, 2026-12-24) raised mean attempts on Catapult 6.24 ->
+                      7.02, Chaining 6.00 -> 6.54, Prevention_A 4.54 -> 5.85 and Bridge 4.76 -> 6.42
+                      (people 3.90, 4.22, 2.85, 4.64) and lowered them only on Launch_B (3.78 -> 3.05;
+                      people 1.98): EI's proposals are worse than fresh prior samples there.
     ei_xi:            exploration margin of Expected Improvement (reward units).
     gp_length_scale, gp_amplitude: starting kernel hyper-parameters (world units; reward variance).
     gp_length_bounds, gp_amplitude_bounds: ranges the hyper-parameter fit may explore.
@@ -155,8 +159,14 @@ class ModelParams:
     real_failure_discount: a real failure enters the memory at this share of its (bounded) reward:
                       it did not solve the level, however close it came, so its neighbourhood for
                       that tool is worth less than imagination said (0 = as little as doing nothing).
+                      Not fitted. It sets the repeat rate more than anything else measured: 0.8 against
+                      0.5 (Full, 250 runs x 20 original levels, seed 1, 2026-12-24) gave repeats 9.7 %
+                      against 5.2 % (people 12.2 %), RMSE 2.13 against 2.16, attempts r 0.69 against
+                      0.68, accuracy r 0.645 against 0.637.
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
-                      nearby placements of the same tool (a Gaussian fall-off of this length).
+                      nearby placements of the same tool (a Gaussian fall-off of this length). Not
+                      fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
+                      refining around a real near miss is not what the model lacks.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
