@@ -148,7 +148,9 @@ def reused_runs(path: Path, variant: str, played: Sequence[str], runs: int, seed
             raise TableError(f"{path}: run {r.Idx} on {r.Trial!r} is of variant {r.variant!r}, not {variant!r}{fix}")
         seeds.setdefault((r.Trial, r.Idx), r.seed)
     for (level, idx), run in seeds.items():
-        if run is None or run != run_seed(seed, level, idx):
+        if run is None:
+            raise TableError(f"{path}: run {idx} on {level!r} has no seed, so it cannot be checked{fix}")
+        if run != run_seed(seed, level, idx):
             raise TableError(f"{path}: run {idx} on {level!r} was not made with --seed {seed}{fix}")
     have = set(seeds)
     for level in played:

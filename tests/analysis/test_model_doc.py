@@ -83,6 +83,11 @@ def test_reused_runs_must_be_the_runs_the_report_would_make(tmp_path: Path) -> N
         reused_runs(path, "guess", ["Shelf"], runs=3, seed=2)
     with pytest.raises(TableError, match="is of variant 'guess', not 'prior'"):
         reused_runs(path, "prior", ["Shelf"], runs=3, seed=1)
+    published = tmp_path / "published.csv"  # the published layout: no seeds to check
+    lines = path.read_text(encoding="utf-8").splitlines()
+    published.write_text("\n".join(",".join(line.split(",")[:7]) for line in lines) + "\n", encoding="utf-8")
+    with pytest.raises(TableError, match="run 0 on 'Shelf' has no seed"):
+        reused_runs(published, "guess", ["Shelf"], runs=3, seed=1)
 
 
 def test_report_names_a_bad_table_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
