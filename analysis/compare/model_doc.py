@@ -152,9 +152,8 @@ def reused_runs(path: Path, variant: str, played: Sequence[str], runs: int, seed
             raise TableError(f"{path}: run {idx} on {level!r} has no seed, so it cannot be checked{fix}")
         if run != run_seed(seed, level, idx):
             raise TableError(f"{path}: run {idx} on {level!r} was not made with --seed {seed}{fix}")
-    have = set(seeds)
     for level in played:
-        got = sorted(i for lv, i in have if lv == level)
+        got = sorted(i for lv, i in seeds if lv == level)
         if got != list(range(runs)):
             raise TableError(f"{path}: {len(got)} runs of {level!r}, not runs 0..{runs - 1} (--runs {runs}){fix}")
     return rows

@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from analysis.attempts import TableError
 from analysis.compare.report import build_report
 from analysis.compare.stats import ablation_rows
 from vtlab.cli import CommandError
@@ -63,20 +62,17 @@ def run(args: argparse.Namespace) -> int:
     for folder in args.levels or []:
         if not folder.is_dir():
             raise CommandError(f"--levels {folder}: not a folder")
-    try:
-        report = build_report(
-            args.human,
-            args.model,
-            args.out,
-            levels_dirs=args.levels,
-            heatmap_levels=args.heatmap,
-            reps=args.reps,
-            seed=args.seed,
-            pictures=not args.no_pictures,
-            kinds=args.session_kind,
-        )
-    except TableError as exc:
-        raise CommandError(str(exc)) from None
+    report = build_report(  # a bad table (TableError) is reported in one line by vtlab.cli
+        args.human,
+        args.model,
+        args.out,
+        levels_dirs=args.levels,
+        heatmap_levels=args.heatmap,
+        reps=args.reps,
+        seed=args.seed,
+        pictures=not args.no_pictures,
+        kinds=args.session_kind,
+    )
     for row in ablation_rows(report.comparisons):
         cells = [f"{row['variant']}:", f"placements {_text(row.get('mean_attempts'))}"]
         if row["variant"] != "Human":
