@@ -85,7 +85,7 @@ def propose(
     if fresh is None:
         fresh = explores(memory, params, rng)
     if fresh or memory is None:
-        return prior.sample(rng)
+        return prior.sample(rng, fresh_tool(memory, rng))
     candidates = prior.sample_raw(params.n_candidates, rng)
     if params.n_local_candidates:
         candidates = np.vstack([candidates, memory.local_candidates(params.n_local_candidates, rng)])
@@ -99,15 +99,24 @@ def propose(
     return prior.sample(rng)
 
 
+def fresh_tool(memory: Memory | None, rng: np.random.Generator) -> int | None:
+    """The tool of a fresh prior sample: learned by the GP memory when it learns tools, else the
+    prior's uniform choice (None)."""
+    if memory is None or isinstance(memory, PolicyMemory) or not memory.learns_tools():
+        return None
+    return memory.sample_tool(rng)
+
+
 class ImaginedLooks:
     """Fresh prior samples with their imagined rewards, drawn once and shared by many predictions.
 
     A fresh prior proposal and its rollouts depend neither on the memory nor on anything remembered
-    (the memory only decides *whether* a proposal is fresh, and what it is worth afterwards), so
-    predictions of one level that differ only in their history -- the replay of logged sessions --
-    can take them from one pool instead of imagining their own. Each prediction (``start``) takes
-    them in a new random order, so within it they are distinct, as fresh ones would be; only when a
-    prediction needs more than the pool holds does an order start again.
+    (the memory only decides *whether* a proposal is fresh, which tool it tries, and what it is worth
+    afterwards), so predictions of one level that differ only in their history -- the replay of
+    logged sessions -- can take them from one pool instead of imagining their own. Each prediction
+    (``start``) takes them in a new random order, so within it they are distinct, as fresh ones would
+    be; only when a prediction needs more than the pool holds (of the tool asked for) does an order
+    start again.
     """
 
     def __init__(self, actions: np.ndarray, rewards: np.ndarray):
@@ -115,20 +124,27 @@ class ImaginedLooks:
         self.rewards = np.asarray(rewards, dtype=float).reshape(len(self.actions), -1)
         if not len(self.actions):
             raise ValueError("a pool of imagined looks needs at least one")
+        self._tools = self.actions[:, 0].astype(int)
         self._order = np.arange(len(self.actions))
-        self._next = 0
+        self._used = np.zeros(len(self.actions), dtype=bool)
 
     def start(self, rng: np.random.Generator) -> None:
         """Begin one prediction: the looks in a new random order."""
         self._order = rng.permutation(len(self.actions))
-        self._next = 0
+        self._used[:] = False
 
-    def take(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """The next look: (action, its rollouts' rewards)."""
-        if self._next >= len(self._order):
+    def take(self, rng: np.random.Generator, tool: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The next look (of ``tool``, if given and the pool holds one): (action, its rollouts' rewards)."""
+        if tool is not None and not (self._tools == tool).any():
+            tool = None  # the tool fits nowhere the prior looked: any look will do
+        wanted = ~self._used[self._order]
+        if tool is not None:
+            wanted &= self._tools[self._order] == tool
+        if not wanted.any():
             self.start(rng)
-        i = int(self._order[self._next])
-        self._next += 1
+            return self.take(rng, tool)
+        i = int(self._order[int(np.argmax(wanted))])
+        self._used[i] = True
         return self.actions[i].copy(), self.rewards[i].copy()
 
 
@@ -233,7 +249,7 @@ class ModelState:
         if self.looks is not None and not isinstance(memory, PolicyMemory):
             fresh = explores(memory, self.params, rng)
             if fresh:
-                return self.looks.take(rng)
+                return self.looks.take(rng, fresh_tool(memory, rng))
         action = propose(self.prior, memory, self.params, rng, fresh=fresh)
         return action, self.imagine(action, rng)
 

@@ -42,6 +42,7 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Kernel
 
 from analysis.model.params import ModelParams
+from analysis.model.tool_preference import ToolPreference
 
 # scikit-learn swaps the process-wide warning filters inside its own calls (check_array's
 # catch_warnings), and so does GPMemory.refit: in threads (vtlab bots) one call's exit can restore
@@ -90,6 +91,7 @@ class GPMemory:
         self._fitted_size = [0] * n_tools  # points each tool had at its last hyper-parameter fit
         self._real_points: list[list[tuple[float, float]]] = [[] for _ in range(n_tools)]
         self._residuals: list[list[float]] = [[] for _ in range(n_tools)]
+        self.tool_weights = ToolPreference(n_tools)  # which tool a fresh look tries (sample_tool)
         self.n_fits = 0  # hyper-parameter optimisations done (for tests and benchmarks)
 
     def __len__(self) -> int:
@@ -109,6 +111,7 @@ class GPMemory:
         other._fitted_size = list(self._fitted_size)
         other._real_points = [list(p) for p in self._real_points]
         other._residuals = [list(r) for r in self._residuals]
+        other.tool_weights = self.tool_weights.copy()
         other.n_fits = self.n_fits
         return other
 
@@ -122,6 +125,16 @@ class GPMemory:
         self._rewards[t].append(float(reward))
         self._noise[t].append(self.params.noise_real if real else self.params.noise_imagined)
         self._models.pop(t, None)
+        if self.params.tool_lr > 0:
+            self.tool_weights.update(t, float(reward), self.params.tool_lr)
+
+    def learns_tools(self) -> bool:
+        """Whether fresh looks draw their tool from ``tool_weights`` (``tool_lr`` > 0) rather than uniformly."""
+        return self.params.tool_lr > 0 and len(self) > 0
+
+    def sample_tool(self, rng: np.random.Generator) -> int:
+        """The tool of a fresh look: drawn from the weights every remembered value has taught."""
+        return self.tool_weights.sample(rng)
 
     def refit(self) -> None:
         """Re-optimise each tool's kernel hyper-parameters on its points (maximum marginal likelihood)."""

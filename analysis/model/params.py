@@ -167,6 +167,16 @@ class ModelParams:
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
                       refining around a real near miss is not what the model lacks.
+    tool_lr:          learning rate of the GP memory's tool weights (``analysis.model.tool_preference``):
+                      every remembered value takes a REINFORCE step on softmax weights over the tools,
+                      and a fresh prior sample draws its tool from them; 0 = tools stay uniform (the
+                      default). Not fitted: it does not help. SSUP's policy learns which tool works this
+                      way, but the distance reward hardly tells tools apart where people do (Catapult:
+                      mean real reward of obj1 0.71, obj2 0.74, and only obj2 solves). On Catapult,
+                      Chaining, Launch_A/B, Prevention_A, Bridge, Table_B and Towers_B (Full, 100 runs
+                      each, seed 1, 2026-12-24), tool_lr 0 / 0.5 / 2 gave mean attempts 5.70 / 5.79 /
+                      5.88 (people 5.53), RMSE 2.60 / 2.41 / 2.57, attempts r 0.64 / 0.72 / 0.67, and
+                      Catapult 5.96 / 5.82 / 6.04 (people 3.90).
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
@@ -212,6 +222,7 @@ class ModelParams:
     noise_real: float = 0.005
     real_failure_discount: float = 0.5
     failure_reach: float = 25.0
+    tool_lr: float = 0.0
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4
@@ -283,6 +294,8 @@ class ModelParams:
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"
             )
+        if not (isinstance(self.tool_lr, (int, float)) and math.isfinite(self.tool_lr) and self.tool_lr >= 0):
+            raise ValueError(f"model parameter tool_lr must be a finite number >= 0, got {self.tool_lr!r}")
         if not (0 <= self.ssup_epsilon <= 1):
             raise ValueError(f"model parameter ssup_epsilon must be a probability in [0, 1], got {self.ssup_epsilon!r}")
         for name in ("gp_length_bounds", "gp_amplitude_bounds"):

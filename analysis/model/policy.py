@@ -16,6 +16,7 @@ import numpy as np
 
 from analysis.model.params import ModelParams
 from analysis.model.prior import Prior
+from analysis.model.tool_preference import ToolPreference
 
 # Spreads kept within these bounds (world units): a policy that collapses cannot explore any more,
 # one wider than the scene is no policy at all.
@@ -30,34 +31,29 @@ class PolicyMemory:
         n = len(prior.tools)
         centres = getattr(prior, "centres", np.empty((0, 2)))
         centre = centres.mean(axis=0) if len(centres) else np.array([prior.width / 2, prior.height / 2])
-        self.logits = np.zeros(n)
+        self.tool_weights = ToolPreference(n)
         self.mu = np.tile(centre, (n, 1)).astype(float)
         self.log_sigma = np.full((n, 2), np.log(params.ssup_sigma_init))
-        self.baseline = 0.0
-        self.n_seen = 0
         self.initialised = False
 
     def __len__(self) -> int:
-        return self.n_seen
+        return self.tool_weights.n_seen
 
     def copy(self) -> PolicyMemory:
         other = PolicyMemory.__new__(PolicyMemory)
         other.params = self.params
-        other.logits = self.logits.copy()
+        other.tool_weights = self.tool_weights.copy()
         other.mu = self.mu.copy()
         other.log_sigma = self.log_sigma.copy()
-        other.baseline = self.baseline
-        other.n_seen = self.n_seen
         other.initialised = self.initialised
         return other
 
     def tool_probabilities(self) -> np.ndarray:
-        w = np.exp(self.logits - self.logits.max())
-        return np.asarray(w / w.sum())
+        return self.tool_weights.probabilities()
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """One action from the policy (legal or not)."""
-        t = int(rng.choice(len(self.logits), p=self.tool_probabilities()))
+        t = self.tool_weights.sample(rng)
         xy = self.mu[t] + rng.normal(0.0, 1.0, size=2) * np.exp(self.log_sigma[t])
         return np.array([t, xy[0], xy[1]])
 
@@ -73,14 +69,9 @@ class PolicyMemory:
 
     def add(self, tool: int, x: float, y: float, reward: float, *, real: bool) -> None:
         """One REINFORCE step towards (or away from) the action, weighted by its advantage."""
-        self.n_seen += 1
-        advantage = reward - self.baseline
-        self.baseline += (reward - self.baseline) / self.n_seen  # running mean of all rewards
         lr = self.params.ssup_lr * (self.params.ssup_real_weight if real else 1.0)
         t = int(tool)
-        onehot = np.zeros_like(self.logits)
-        onehot[t] = 1.0
-        self.logits += lr * advantage * (onehot - self.tool_probabilities())
+        advantage = self.tool_weights.update(t, reward, lr)
         sigma2 = np.exp(2 * self.log_sigma[t])
         diff = np.array([x, y]) - self.mu[t]
         self.mu[t] += lr * advantage * diff  # = sigma^2 * d log pi / d mu

@@ -226,3 +226,23 @@ def test_explore_share_keeps_a_share_of_fresh_prior_proposals(monkeypatch: pytes
         guided.propose(rng)
     with pytest.raises(ValueError, match="explore_share"):
         FAST.with_(explore_share=1.5)
+
+
+def test_fresh_proposals_try_the_tool_the_memory_learned_to_prefer() -> None:
+    level = push_level()
+    tools = list(level.tools)
+    assert len(tools) >= 2
+    rng = np.random.default_rng(4)
+    counts = {}
+    for rate in (0.0, 2.0):
+        state = ModelState(level, "full", FAST.with_(explore_share=1.0, tool_lr=rate))
+        assert isinstance(state.memory, GPMemory)
+        for k in range(10):  # the last tool's looks come close, the others' do not
+            tool = k % len(tools)
+            state.memory.add(tool, 100.0 + 30 * k, 300.0, 0.9 if tool == len(tools) - 1 else 0.0, real=False)
+        drawn = [int(state.propose(rng)[0]) for _ in range(200)]
+        counts[rate] = drawn.count(len(tools) - 1) / len(drawn)
+    assert abs(counts[0.0] - 1 / len(tools)) < 0.1  # no tool rate: the prior's uniform tools
+    assert counts[2.0] > 1 / len(tools) + 0.2
+    with pytest.raises(ValueError, match="tool_lr"):
+        FAST.with_(tool_lr=-1.0)

@@ -180,3 +180,27 @@ def test_the_search_turns_away_from_a_near_miss_that_really_failed() -> None:
     # what the memory knows at the failed spot is little, whatever the imagined rollouts there said
     known, _ = m.known_values(np.array([[0, 300, 400], [0, 305, 403]]))
     assert (known < 0.3).all()
+
+
+def test_tool_weights_follow_the_tool_whose_placements_do_well() -> None:
+    m = GPMemory(3, ModelParams(tool_lr=1.0))
+    assert not m.learns_tools()  # nothing remembered: the prior's uniform tools
+    rng = np.random.default_rng(0)
+    for k in range(12):  # tool 1's looks come close (0.9), the others' do not, one of them a real 0.9 failure
+        m.add(k % 3, 100.0 + 20 * k, 200.0, 0.9 if k % 3 == 1 else 0.1, real=False)
+    m.add(2, 400.0, 300.0, real_value(0.9, False, 0.5), real=True)
+    assert m.learns_tools()
+    p = m.tool_weights.probabilities()
+    assert p[1] > 0.6 and p[1] > 2 * max(p[0], p[2])
+    drawn = np.bincount([m.sample_tool(rng) for _ in range(400)], minlength=3) / 400
+    np.testing.assert_allclose(drawn, p, atol=0.07)
+    other = m.copy()
+    other.add(0, 50.0, 50.0, 1.0, real=True)
+    np.testing.assert_array_equal(m.tool_weights.probabilities(), p)  # the copy learns on its own
+
+
+def test_without_a_tool_rate_the_tools_stay_uniform() -> None:
+    m = GPMemory(3, ModelParams(tool_lr=0.0))
+    m.add(1, 100.0, 100.0, 1.0, real=False)
+    assert not m.learns_tools()
+    np.testing.assert_allclose(m.tool_weights.probabilities(), [1 / 3] * 3)

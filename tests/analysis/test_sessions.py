@@ -305,8 +305,8 @@ def test_a_predictions_fresh_proposals_come_from_the_looks_distinct_and_unimagin
     taken: list[tuple[float, ...]] = []
     take = looks.take
 
-    def spy_take(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        action, rewards = take(rng)
+    def spy_take(rng: np.random.Generator, tool: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        action, rewards = take(rng, tool)
         taken.append(tuple(action))
         return action, rewards
 
@@ -335,6 +335,19 @@ def test_looks_start_a_new_order_when_used_up_and_need_a_model_state(level: Leve
     first = {tuple(looks.take(rng)[0]) for _ in range(3)}
     assert first == {tuple(a) for a in looks.actions}
     assert tuple(looks.take(rng)[0]) in first  # a fourth: the order starts again
+
+
+def test_looks_of_one_tool_are_distinct_until_that_tools_are_used_up(level: Level) -> None:
+    looks = ModelState(level, "full", FAST).draw_looks(30, np.random.default_rng(0))
+    rng = np.random.default_rng(2)
+    looks.start(rng)
+    tool = int(looks.actions[0, 0])
+    of_tool = {tuple(a) for a in looks.actions if int(a[0]) == tool}
+    taken = [tuple(looks.take(rng, tool)[0]) for _ in range(len(of_tool))]
+    assert set(taken) == of_tool  # each look of that tool once, and only those
+    others = [tuple(looks.take(rng)[0]) for _ in range(30 - len(of_tool))]
+    assert not set(others) & of_tool  # untaken looks of any tool come next, then a new order
+    assert tuple(looks.take(rng, tool)[0]) in of_tool
     with pytest.raises(TypeError, match="looks need a ModelState"):
         score_session(
             level, _session(), "full", params=FAST, n_samples=4, rng=rng, looks=looks,
