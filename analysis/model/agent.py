@@ -12,6 +12,9 @@ Without simulation it acts on its first proposal. The real attempt is the noisel
 goes into the memory (hyper-parameters are refitted then), and the run ends on success or after
 ``max_attempts``.
 
+A fresh prior sample tries a tool drawn uniformly, or, with ``tool_lr`` > 0, from the tool weights
+the GP memory learns from every value it remembers (``GPMemory.sample_tool``; off by default).
+
 The SSUP variant swaps the GP for a policy (``analysis.model.policy``): proposals are policy
 samples (or, with probability ssup_epsilon, prior samples), 4 rollouts each, and every outcome
 is a policy-gradient step.
