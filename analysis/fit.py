@@ -59,6 +59,12 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    placements prefer 0.75 and 0.25 (-17,731, -17,739; 1.0 -17,858), attempts prefer 1.0 (-2,563;
    0.75 -2,627), and the spread (70 nats) is within a stream's noise, so 0.75 is the likeliest
    value, not a sharply identified one.
+   The memory's tool weights (``tool_lr``, 2026-12-24; the other values as shipped, same budget):
+   0 -20,358 (shipped: the same value as before the weights existed, as common random numbers
+   promise), 0.5 -20,440, 1 -20,459, 2 -20,426. First placements prefer 0 (-17,731 against
+   -17,801 to -17,878); attempts are flat except at 1 (-2,581 against -2,625). So the tools stay
+   uniform. Not in the default grid (``--grid tool_lr=...`` searches it): four more points of
+   stage 2 for a value the data do not want.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
@@ -117,12 +123,13 @@ from game.settings import ENGINE_VERSION, contacts_name
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
 # stage 2, under the full model: the act rule, the noise, the memory's share of fresh proposals and (given a
-# --grid) the prior's contact share
+# --grid) its tool weights' rate and the prior's contact share
 FIT_PARAMS = (
     "act_threshold",
     "collision_direction",
     "collision_elasticity",
     "explore_share",
+    "tool_lr",
     "prior_contact",
     "sigma_contact",
 )
@@ -143,7 +150,7 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
     "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
     "explore_share": (0.25, 0.5, 0.75, 1.0),
-}  # prior_contact and sigma_contact: stage 1's values unless given a --grid (see the module doc)
+}  # tool_lr, prior_contact and sigma_contact: the shipped values unless given a --grid (see the module doc)
 OBJECTIVES = ("both", "first")
 UNSOLVED = 11  # the attempts category of "not solved within 10"
 Point = tuple[float, ...]  # values of FIT_PARAMS, in that order

@@ -40,7 +40,14 @@ PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.li
     "prior_support",
     "sigma_support",
 )
-FITTED_NAMES = ("act_threshold", *PRIOR_NAMES, "collision_direction", "collision_elasticity", "explore_share")
+FITTED_NAMES = (
+    "act_threshold",
+    *PRIOR_NAMES,
+    "collision_direction",
+    "collision_elasticity",
+    "explore_share",
+    "tool_lr",
+)
 
 
 def fitted_file() -> dict[str, Any]:
@@ -169,10 +176,13 @@ class ModelParams:
                       refining around a real near miss is not what the model lacks.
     tool_lr:          learning rate of the GP memory's tool weights (``analysis.model.tool_preference``):
                       every remembered value takes a REINFORCE step on softmax weights over the tools,
-                      and a fresh prior sample draws its tool from them; 0 = tools stay uniform (the
-                      default). Not fitted: it does not help. SSUP's policy learns which tool works this
-                      way, but the distance reward hardly tells tools apart where people do (Catapult:
-                      mean real reward of obj1 0.71, obj2 0.74, and only obj2 solves). On Catapult,
+                      and a fresh prior sample draws its tool from them; 0 = tools stay uniform. Fitted
+                      (``vtlab model fit --grid tool_lr=0,0.5,1,2``): 0 (see ``analysis.fit``). SSUP's
+                      policy learns which tool works this way, but the distance reward hardly tells tools
+                      apart where people do (Catapult: mean real reward of obj1 0.71, obj2 0.74, and only
+                      obj2 solves). It does make the model keep its tool from one attempt to the next as
+                      often as people do (on the levels below: 0.37 at 0, 0.42 at 0.5, 0.52 at 2; people
+                      0.48). On Catapult,
                       Chaining, Launch_A/B, Prevention_A, Bridge, Table_B and Towers_B (Full, 100 runs
                       each, seed 1, 2026-12-24), tool_lr 0 / 0.5 / 2 gave mean attempts 5.70 / 5.79 /
                       5.88 (people 5.53), RMSE 2.60 / 2.41 / 2.57, attempts r 0.64 / 0.72 / 0.67, and
@@ -222,7 +232,7 @@ class ModelParams:
     noise_real: float = 0.005
     real_failure_discount: float = 0.5
     failure_reach: float = 25.0
-    tool_lr: float = 0.0
+    tool_lr: float = _FITTED["tool_lr"]
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4
