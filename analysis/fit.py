@@ -65,6 +65,12 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    -17,801 to -17,878); attempts are flat except at 1 (-2,581 against -2,625). So the tools stay
    uniform. Not in the default grid (``--grid tool_lr=...`` searches it): four more points of
    stage 2 for a value the data do not want.
+   How much a real failure counts in the memory (``real_failure_discount``, until then a fixed 0.5;
+   2026-12-24, same budget, tool_lr 0): 0.3 -20,374, 0.5 -20,358, 0.8 -20,317 (shipped) and 1.0
+   -20,334. The attempts term prefers every value above 0.5 (-2,571 to -2,578 against -2,627), the
+   first placements 0.5 and 0.8 (-17,731, -17,740; 0.3 -17,802). The margin (41 nats) is within a
+   stream's noise, as for explore_share, but agrees with 250 runs of both values (RMSE 2.13 against
+   2.16, repeats 9.7 % against 5.2 %, people 12.2 %). Searched with ``--grid``, not by default.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
@@ -112,6 +118,7 @@ from analysis.model.params import (
     FITTED_FILE,
     FITTED_NAMES,
     PRIOR_NAMES,
+    STAGE2_NAMES,
     ModelParams,
     PriorShape,
     fitted_file,
@@ -122,17 +129,9 @@ from game.level import Level
 from game.settings import ENGINE_VERSION, contacts_name
 
 PRIOR_PARAMS = PRIOR_NAMES  # stage 1
-# stage 2, under the full model: the act rule, the noise, the memory's share of fresh proposals and (given a
-# --grid) its tool weights' rate and the prior's contact share
-FIT_PARAMS = (
-    "act_threshold",
-    "collision_direction",
-    "collision_elasticity",
-    "explore_share",
-    "tool_lr",
-    "prior_contact",
-    "sigma_contact",
-)
+# stage 2, under the full model: the act rule, the noise, the memory's share of fresh proposals, (given a
+# --grid) its tool weights' rate and how much a real failure counts, and the prior's contact share
+FIT_PARAMS = (*STAGE2_NAMES, "prior_contact", "sigma_contact")
 PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "sigma_x": (5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0),
     "sigma_y": (10.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0),

@@ -222,8 +222,7 @@ def parameters_section() -> list[str]:
     lines += [
         "",
         f"Structural values that are not fitted (`analysis/model/params.py`): T = {params.n_proposals} proposals, "
-        f"{params.n_rollouts} rollouts, "
-        f"a real failure at {params.real_failure_discount:g} of its reward, correcting imagination over "
+        f"{params.n_rollouts} rollouts, correcting imagination over "
         f"{params.failure_reach:g} units and {params.n_local_candidates} local EI candidates.",
         "",
         f"Engine: the real attempts run {_engine(params.settings)}; the imagined rollouts run "

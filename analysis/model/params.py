@@ -40,14 +40,15 @@ PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.li
     "prior_support",
     "sigma_support",
 )
-FITTED_NAMES = (
+STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the order it searches them
     "act_threshold",
-    *PRIOR_NAMES,
     "collision_direction",
     "collision_elasticity",
     "explore_share",
     "tool_lr",
+    "real_failure_discount",
 )
+FITTED_NAMES = (*PRIOR_NAMES, *STAGE2_NAMES)  # what analysis/model/fitted_params.json holds
 
 
 def fitted_file() -> dict[str, Any]:
@@ -166,10 +167,11 @@ class ModelParams:
     real_failure_discount: a real failure enters the memory at this share of its (bounded) reward:
                       it did not solve the level, however close it came, so its neighbourhood for
                       that tool is worth less than imagination said (0 = as little as doing nothing).
-                      Not fitted. It sets the repeat rate more than anything else measured: 0.8 against
-                      0.5 (Full, 250 runs x 20 original levels, seed 1, 2026-12-24) gave repeats 9.7 %
-                      against 5.2 % (people 12.2 %), RMSE 2.13 against 2.16, attempts r 0.69 against
-                      0.68, accuracy r 0.645 against 0.637.
+                      Fitted (``vtlab model fit --grid real_failure_discount=...``; see ``analysis.fit``):
+                      0.8, until 2026-12-24 a fixed 0.5. It sets the repeat rate more than anything else
+                      measured: 0.8 against 0.5 (Full, 250 runs x 20 original levels, seed 1, 2026-12-24)
+                      gave repeats 9.7 % against 5.2 % (people 12.2 %), RMSE 2.13 against 2.16, attempts
+                      r 0.69 against 0.68, accuracy r 0.645 against 0.637.
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
@@ -230,7 +232,7 @@ class ModelParams:
     gp_amplitude_bounds: tuple[float, float] = (0.01, 4.0)
     noise_imagined: float = 0.02
     noise_real: float = 0.005
-    real_failure_discount: float = 0.5
+    real_failure_discount: float = _FITTED["real_failure_discount"]
     failure_reach: float = 25.0
     tool_lr: float = _FITTED["tool_lr"]
     rest_time: float = 1.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from analysis.model.memory import GPMemory, bounded_reward, real_value
 from analysis.model.params import ModelParams
@@ -64,40 +65,47 @@ def test_hyperparameters_change_only_on_refit() -> None:
     assert m.n_fits == 1  # nothing new since the last fit: no work
 
 
-def _near_miss_memory() -> GPMemory:
+def _near_miss_memory(discount: float = 0.5) -> GPMemory:
     """Imagined rollouts around (300, 400) all said 0.93 for tool 0: a near miss outside the goal."""
-    m = GPMemory(2, ModelParams())
+    m = GPMemory(2, ModelParams(real_failure_discount=discount))
     for dx, dy in [(0, 0), (15, 0), (0, 15), (-15, 0), (0, -15), (30, 30)]:
         m.add(0, 300 + dx, 400 + dy, 0.93, real=False)
     m.add(0, 100, 100, 0.4, real=False)
     return m
 
 
-def test_a_real_failure_scoring_09_lowers_its_neighbourhood_for_that_tool() -> None:
-    m = _near_miss_memory()
+@pytest.mark.parametrize("discount", [0.5, 0.8])  # the value fixed until 2026-12-24, and the fitted one
+def test_a_real_failure_scoring_09_lowers_its_neighbourhood_for_that_tool(discount: float) -> None:
+    m = _near_miss_memory(discount)
     spot, beside = np.array([0, 300, 400]), np.array([0, 310, 405])
     before_spot, before_beside = m.value(spot), m.value(beside)
-    m.add(0, 300, 400, real_value(0.93, False, m.params.real_failure_discount), real=True)
+    failed = real_value(0.93, False, m.params.real_failure_discount)
+    gap = before_spot - failed  # what the failure says the spot is worth less than imagined
+    assert gap > 0.15
+    m.add(0, 300, 400, failed, real=True)
     m.refit()
-    assert m.value(spot) < before_spot - 0.2
-    assert m.value(beside) < before_beside - 0.1
-    # the correction the agent adds to an imagined estimate: strong at the spot, nothing far away
-    # or for another tool
+    # the posterior moves a good part of the way: the imagined near misses around it still count
+    assert m.value(spot) < before_spot - 0.4 * gap
+    assert m.value(beside) < before_beside - 0.4 * gap
+    # the correction the agent adds to an imagined estimate: nearly the whole gap at the spot, nothing
+    # far away or for another tool
     fix = m.correction(np.array([[0, 300, 400], [0, 305, 403], [0, 560, 60], [1, 300, 400]]))
-    assert fix[0] < -0.3 and fix[1] < -0.25
+    assert fix[0] < -0.9 * gap and fix[1] < -0.85 * gap
     assert abs(fix[2]) < 0.01 and fix[3] == 0.0
     # the failed spot is no longer the incumbent's neighbourhood: EI prefers the unknown elsewhere
     ei = m.expected_improvement(np.array([[0, 300, 400], [0, 500, 250]]))
     assert ei[0] < ei[1]
 
 
-def test_a_real_failure_that_scores_1_still_counts_as_a_failure() -> None:
+@pytest.mark.parametrize("discount", [0.5, 0.8])
+def test_a_real_failure_that_scores_1_still_counts_as_a_failure(discount: float) -> None:
     # touching the goal without staying in it: distance 0, reward 1, not solved
-    assert real_value(1.0, False, 0.5) == 0.5
-    assert real_value(0.2, True, 0.5) == 1.0
-    m = _near_miss_memory()
+    assert real_value(1.0, False, discount) == discount
+    assert real_value(0.2, True, discount) == 1.0
+    m = _near_miss_memory(discount)
+    before = m.value(np.array([0, 300, 400]))
     m.add(0, 300, 400, real_value(1.0, False, m.params.real_failure_discount), real=True)
-    assert m.correction(np.array([[0, 300, 400]]))[0] < -0.3
+    assert m.correction(np.array([[0, 300, 400]]))[0] < -0.9 * (before - discount)
 
 
 def test_rewards_are_bounded() -> None:
