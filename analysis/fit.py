@@ -67,11 +67,11 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    stage 2 for a value the data do not want.
    How much a real failure counts in the memory (``real_failure_discount``, until then a fixed 0.5;
    2026-12-24, same budget, tool_lr 0): 0.3 -20,374, 0.5 -20,358 (shipped), 0.8 -20,317 (best; not
-   shipped yet, see ``analysis.model.params``) and 1.0
-   -20,334. The attempts term prefers every value above 0.5 (-2,571 to -2,578 against -2,627), the
-   first placements 0.5 and 0.8 (-17,731, -17,740; 0.3 -17,802). The margin (41 nats) is within a
-   stream's noise, as for explore_share, but agrees with 250 runs of both values (RMSE 2.13 against
-   2.16, repeats 9.7 % against 5.2 %, people 12.2 %). Searched with ``--grid``, not by default.
+   shipped yet, see ``analysis.model.params``) and 1.0 -20,334. The attempts term prefers every
+   value above 0.5 (-2,571 to -2,578 against -2,627), the first placements 0.5 and 0.8 (-17,731,
+   -17,740; 0.3 -17,802). The margin (41 nats) is within a stream's noise, as for explore_share,
+   but agrees with 250 runs of both values (RMSE 2.13 against 2.16, repeats 9.7 % against 5.2 %,
+   people 12.2 %). Searched with ``--grid``, not by default.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
@@ -150,7 +150,7 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
     "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
     "explore_share": (0.25, 0.5, 0.75, 1.0),
-}  # tool_lr, prior_contact and sigma_contact: the shipped values unless given a --grid (see the module doc)
+}  # tool_lr, real_failure_discount, prior_contact, sigma_contact: as shipped unless given a --grid (module doc)
 OBJECTIVES = ("both", "first")
 UNSOLVED = 11  # the attempts category of "not solved within 10"
 Point = tuple[float, ...]  # values of FIT_PARAMS, in that order
