@@ -187,11 +187,10 @@ class ModelParams:
                       apart where people do (Catapult: mean real reward of obj1 0.71, obj2 0.74, and only
                       obj2 solves). It does make the model keep its tool from one attempt to the next as
                       often as people do (on the levels below: 0.37 at 0, 0.42 at 0.5, 0.52 at 2; people
-                      0.48). On Catapult,
-                      Chaining, Launch_A/B, Prevention_A, Bridge, Table_B and Towers_B (Full, 100 runs
-                      each, seed 1, 2026-12-24), tool_lr 0 / 0.5 / 2 gave mean attempts 5.70 / 5.79 /
-                      5.88 (people 5.53), RMSE 2.60 / 2.41 / 2.57, attempts r 0.64 / 0.72 / 0.67, and
-                      Catapult 5.96 / 5.82 / 6.04 (people 3.90).
+                      0.48). On Catapult, Chaining, Launch_A/B, Prevention_A, Bridge, Table_B and
+                      Towers_B (Full, 100 runs each, seed 1, 2026-12-24), tool_lr 0 / 0.5 / 2 gave mean
+                      attempts 5.70 / 5.79 / 5.88 (people 5.53), RMSE 2.60 / 2.41 / 2.57, attempts r
+                      0.64 / 0.72 / 0.67, and Catapult 5.96 / 5.82 / 6.04 (people 3.90).
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
