@@ -114,6 +114,7 @@ from analysis.attempts import HumanAttempt
 from analysis.compare.outcomes import human_outcomes
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import LegalGrid, Placement, legal_grid, score_prior, total
+from analysis.model.numerics import numeric_stack
 from analysis.model.params import (
     DEFAULT_PARAMS,
     FITTED_FILE,
@@ -659,6 +660,7 @@ def main(args: argparse.Namespace) -> int:
             "runs": args.runs,
             "samples": args.samples,
             "engine": ENGINE_VERSION,
+            "numerics": numeric_stack(),
             "real_attempts": contacts_name(base.settings),
             "imagined_rollouts": contacts_name(base.imagined_settings),
             "fitted_at": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),

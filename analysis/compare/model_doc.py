@@ -31,6 +31,7 @@ from analysis.compare.report import md_table, slug
 from analysis.compare.stats import Comparison, Estimate, compare
 from analysis.fit import first_placements
 from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
+from analysis.model.numerics import numeric_stack
 from analysis.model.params import DEFAULT_PARAMS, fitted_file
 from analysis.model.records import ModelRecord, write_records
 from analysis.model.runner import run_many, run_seed
@@ -246,6 +247,9 @@ def _markdown(
         "people's = placements up to and including the first success (all if never solved); accuracy = "
         "share solved. The published runs are read from `../shared/vt-data/original/models` and scored by the "
         "same code.",
+        "",
+        f"Computed with {numeric_stack()}. The runs are reproducible from the seed with this stack; on another "
+        "CPU, OpenBLAS's kernels can send a run another way at a near tie (`analysis/model/numerics.py`).",
         "",
     ]
     lines += parameters_section()

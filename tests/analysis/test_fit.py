@@ -26,6 +26,7 @@ from analysis.fit import (
 )
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import legal_grid, score_prior
+from analysis.model.numerics import numeric_stack
 from analysis.model.params import FITTED_NAMES, ModelParams, PriorShape, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
@@ -243,7 +244,7 @@ def test_outputs_cli_and_shipping(
     prov = saved["provenance"]
     assert prov["seed"] == 3 and prov["objective"] == "both" and prov["levels"] == ["Shelf"]
     assert len(prov["data_sha256"]) == 64 and prov["command"].startswith("vtlab model fit --human")
-    assert prov["engine"] == ENGINE_VERSION
+    assert prov["engine"] == ENGINE_VERSION and prov["numerics"] == numeric_stack()
     assert prov["real_attempts"] == prov["imagined_rollouts"] == "original_engine"
     assert prov["prior_mean_log_lik"] < 0 and "prior_fitted_by" not in prov  # this fit fitted its prior
     # keeping the shipped prior: the provenance says which fit it came from, and its likelihoods
