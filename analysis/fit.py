@@ -66,12 +66,16 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    uniform. Not in the default grid (``--grid tool_lr=...`` searches it): four more points of
    stage 2 for a value the data do not want.
    How much a real failure counts in the memory (``real_failure_discount``, until then a fixed 0.5;
-   2026-12-24, same budget, tool_lr 0): 0.3 -20,374, 0.5 -20,358 (shipped), 0.8 -20,317 (best; not
-   shipped yet, see ``analysis.model.params``) and 1.0 -20,334. The attempts term prefers every
-   value above 0.5 (-2,571 to -2,578 against -2,627), the first placements 0.5 and 0.8 (-17,731,
-   -17,740; 0.3 -17,802). The margin (41 nats) is within a stream's noise, as for explore_share,
-   but agrees with 250 runs of both values (RMSE 2.13 against 2.16, repeats 9.7 % against 5.2 %,
-   people 12.2 %). Searched with ``--grid``, not by default.
+   2026-12-24, same budget, tool_lr 0): 0.3 -20,374, 0.5 -20,358, 0.8 -20,317 (best, shipped) and
+   1.0 -20,334. The attempts term prefers every value above 0.5 (-2,571 to -2,578 against -2,627),
+   the first placements 0.5 and 0.8 (-17,731, -17,740; 0.3 -17,802). The margin (41 nats) is
+   within a stream's noise, as for explore_share, but agrees with 250 runs of both values (RMSE 2.13
+   against 2.16, repeats 9.7 % against 5.2 %, people 12.2 %). Searched with ``--grid``, not by
+   default. The shipping fit (the same command with ``--grid real_failure_discount=0.5,0.8,1.0``,
+   on another machine the same day) gave 0.5 -20,335, 0.8 -20,294 (shipped) and 1.0 -20,404: the
+   same order, values moved by up to 70 nats because OpenBLAS picked other kernels for that CPU
+   (``analysis.model.numerics``; the provenance names the stack). Twice on one machine it gives the
+   same figures to the decimal.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:

@@ -168,13 +168,11 @@ class ModelParams:
                       it did not solve the level, however close it came, so its neighbourhood for
                       that tool is worth less than imagination said (0 = as little as doing nothing).
                       Searched by the fit (``vtlab model fit --grid real_failure_discount=...``; see
-                      ``analysis.fit``), which prefers 0.8; it still ships at 0.5, the value the
-                      published table in docs/model.md was run with, until that table is written again
-                      at 0.8 (four variants at 250 runs: more than this stop had). It sets the repeat
-                      rate more than anything else measured: 0.8 against 0.5 (Full, 250 runs x 20
-                      original levels, seed 1, 2026-12-24) gave repeats 9.7 % against 5.2 % (people
-                      12.2 %), RMSE 2.13 against 2.16, attempts r 0.69 against 0.68, accuracy r 0.645
-                      against 0.637.
+                      ``analysis.fit``), which prefers 0.8, and 0.8 ships. It sets the repeat rate more
+                      than anything else measured: 0.8 against 0.5 (Full, 250 runs x 20 original
+                      levels, seed 1, 2026-12-24) gave repeats 9.7 % against 5.2 % (people 12.2 %),
+                      RMSE 2.13 against 2.16, attempts r 0.69 against 0.68, accuracy r 0.645 against
+                      0.637.
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so

@@ -261,7 +261,7 @@ def test_the_shipped_fit_is_the_models_default() -> None:
     assert set(shipped["params"]) == set(FITTED_NAMES)
     for name, value in shipped["params"].items():
         assert getattr(ModelParams(), name) == value
-    for key in ("data_sha256", "command", "seed", "objective_value", "engine", "imagined_rollouts"):
+    for key in ("data_sha256", "command", "seed", "objective_value", "engine", "numerics", "imagined_rollouts"):
         assert key in shipped["provenance"], key
 
 
