@@ -73,9 +73,10 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    against 2.16, repeats 9.7 % against 5.2 %, people 12.2 %). Searched with ``--grid``, not by
    default. The shipping fit (the same command with ``--grid real_failure_discount=0.5,0.8,1.0``,
    on another machine the same day) gave 0.5 -20,335, 0.8 -20,294 (shipped) and 1.0 -20,404: the
-   same order, values moved by up to 70 nats because OpenBLAS picked other kernels for that CPU
-   (``analysis.model.numerics``; the provenance names the stack). Twice on one machine it gives the
-   same figures to the decimal.
+   same order, values moved by up to 70 nats. That machine's CPU differed (it ran the model twice
+   as fast), and the BLAS kernels OpenBLAS picks for a CPU change the runs
+   (``analysis.model.numerics``; the provenance now names the stack). Twice on one machine the fit
+   gives the same figures to the decimal.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise). The objective is the log-likelihood of the people's data under the model:
