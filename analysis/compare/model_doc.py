@@ -12,12 +12,20 @@ the docs.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from analysis.attempts import HumanAttempt, ModelAttempt, TableError, read_human, read_model
 from analysis.compare import plots
+from analysis.compare.first_tools import (
+    FirstToolFit,
+    compare_first_tools,
+    favourite,
+    model_first_tools,
+    people_first_tools,
+)
 from analysis.compare.outcomes import (
     Outcomes,
     first_actions,
@@ -57,6 +65,9 @@ class ModelDoc:
     comparisons: dict[str, Comparison]
     prior: list[PriorScore]
     repeats: dict[str, tuple[int, int]]
+    people_first: dict[str, Counter[str]] = field(default_factory=dict)  # level -> first tools of people
+    model_first: dict[str, dict[str, Counter[str]]] = field(default_factory=dict)  # model -> level -> tools
+    first_tools: dict[str, FirstToolFit] = field(default_factory=dict)
     pictures: list[Path] = field(default_factory=list)
 
 
@@ -126,7 +137,10 @@ def build_model_doc(
     repeats.update({name: repeat_counts(model_runs(rows)) for name, rows in model_rows.items()})
     assets = out.parent / out.stem
     assets.mkdir(parents=True, exist_ok=True)
-    doc = ModelDoc(out, comparisons, prior, repeats)
+    people_first = people_first_tools([r for r in human_rows if r.Trial in played])
+    model_first = {name: model_first_tools(rows) for name, rows in model_rows.items()}
+    first_tools = {name: compare_first_tools(people_first, counts) for name, counts in model_first.items()}
+    doc = ModelDoc(out, comparisons, prior, repeats, people_first, model_first, first_tools)
     doc.pictures = _pictures(assets, human, human_rows, groups, model_rows, comparisons, levels, played)
     out.write_text(_markdown(doc, command, runs, seed, reps, human_path, sessions_markdown), encoding="utf-8")
     return doc
@@ -330,9 +344,43 @@ def _markdown(
         [name, f"{100 * r / n:.1f} %" if n else "n/a", f"{r} / {n}"] for name, (r, n) in doc.repeats.items()
     ]
     lines += md_table(["who", "repeat rate", "repeats / later placements"], body) + [""]
+    lines += _first_tools_section(doc)
     if sessions:
         lines += ["## Participants replayed against the model", "", sessions.strip(), ""]
     lines += ["## Pictures", ""]
     for pic in doc.pictures:
         lines += [f"![{pic.stem}]({pic.parent.name}/{pic.name})", ""]
     return "\n".join(lines)
+
+
+FIRST_TOOL_COLUMNS = ("Full", "SSUP", "published SSUP")  # the per-level table's models, where present
+
+
+def _first_tools_section(doc: ModelDoc) -> list[str]:
+    """Which tool people and the models place first (``analysis.compare.first_tools``)."""
+    if not doc.first_tools:
+        return []
+    lines = ["## First tool", ""]
+    lines += [
+        "Which tool a first placement uses, people against each model. Total variation: the distance between "
+        "the two distributions over a level's tools (0 = the same shares), averaged over the levels. "
+        "\"Favourite less often\": the levels where the model picks the tool most people placed first less "
+        "often than people do.",
+        "",
+    ]
+    body = [
+        [name, f"{f.mean_total_variation:.3f}", f"{len(f.favourite_less_often)} of {len(f.levels)}"]
+        for name, f in doc.first_tools.items()
+    ]
+    lines += md_table(["model", "mean total variation", "favourite less often"], body) + [""]
+    shown = [n for n in FIRST_TOOL_COLUMNS if n in doc.model_first]
+    body = []
+    for lv in sorted(doc.people_first):
+        fav = favourite(doc.people_first[lv])
+        row = [lv, fav, f"{doc.people_first[lv][fav] / sum(doc.people_first[lv].values()):.2f}"]
+        for name in shown:
+            counts = doc.model_first[name].get(lv, Counter())
+            row.append(f"{counts[fav] / sum(counts.values()):.2f}" if counts else "")
+        body.append(row)
+    lines += md_table(["level", "people's favourite", "people", *shown], body) + [""]
+    return lines

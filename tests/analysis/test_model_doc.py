@@ -54,7 +54,7 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     argv += ["--no-progress"]
     assert vtlab_main(argv) == 0
     text = out.read_text()
-    for heading in ("## Parameters", "## Ablations", "## First placements under the prior", "## Repeats"):
+    for heading in ("## Parameters", "## Ablations", "## First placements under the prior", "## Repeats", "## First tool"):
         assert heading in text
     # the runs it made are what the table reports
     guess = read_model(tmp_path / "work" / "guess.csv")
@@ -63,6 +63,13 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     (row,) = [line for line in ablations.splitlines() if line.startswith("| Guess |")]
     assert row.split("|")[3].strip().startswith(f"{mean:.2f}")
     assert "| people | 50.0 % | 1 / 2 |" in text
+    # first tools: people tie 1-1, so their favourite is obj1; no per-level column for models not run
+    firsts = [r.Tool for r in guess if r.AttemptNum == 0]
+    first_tool = text.split("## First tool")[1].split("\n## ")[0]
+    assert "| Shelf | obj1 | 0.50 |" in first_tool and "| Guess |" in first_tool
+    (row,) = [line for line in first_tool.splitlines() if line.startswith("| Guess |")]
+    less = "1 of 1" if firsts.count("obj1") / len(firsts) < 0.5 else "0 of 1"
+    assert row.split("|")[3].strip() == less
     # the engines it states are those of the shipped parameters (both the original engine)
     assert "the real attempts run the original engine (`ORIGINAL_ENGINE`); the imagined rollouts run the original" in text
     pictures = sorted(p.name for p in (tmp_path / "docs" / "model").iterdir())
