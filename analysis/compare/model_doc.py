@@ -126,7 +126,9 @@ def build_model_doc(
     for stem, name in PUBLISHED.items():
         published = published_dir / f"{stem}.csv" if published_dir else None
         if published is not None and published.exists():
-            model_rows[name] = [r for r in read_model(published) if r.Trial in played]
+            rows = [r for r in read_model(published) if r.Trial in played]
+            if rows:  # runs of none of the levels played here: nothing to compare them with
+                model_rows[name] = rows
     groups = {name: model_outcomes(rows) for name, rows in model_rows.items()}
     comparisons = {name: compare(human, g, name, reps=reps, seed=seed) for name, g in groups.items()}
     params = DEFAULT_PARAMS

@@ -51,7 +51,11 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     out = tmp_path / "docs" / "model.md"
     argv = ["model", "report", "--human", str(human), "--levels", str(levels), "--runs", "3", "--reps", "20"]
     argv += ["--variant", "guess", "--variant", "prior", "--out", str(out), "--work", str(tmp_path / "work")]
-    argv += ["--no-progress"]
+    published = tmp_path / "published"  # published runs of a level this report does not play: left out
+    published.mkdir()
+    other = [dict(Trial="Other", Idx=0, AttemptNum=0, TotalAttempts=1, Tool="obj1", PosX=1.0, PosY=1.0)]
+    data.write_csv(published / "ssup_full.csv", other, data.MODEL_HEADER)
+    argv += ["--published", str(published), "--no-progress"]
     assert vtlab_main(argv) == 0
     text = out.read_text()
     for heading in ("## Parameters", "## Ablations", "## First placements under the prior", "## Repeats", "## First tool"):
@@ -67,6 +71,7 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     firsts = [r.Tool for r in guess if r.AttemptNum == 0]
     first_tool = text.split("## First tool")[1].split("\n## ")[0]
     assert "| Shelf | obj1 | 0.50 |" in first_tool and "| Guess |" in first_tool
+    assert "| published SSUP" not in text  # its runs are of no level played here
     (row,) = [line for line in first_tool.splitlines() if line.startswith("| Guess |")]
     less = "1 of 1" if firsts.count("obj1") / len(firsts) < 0.5 else "0 of 1"
     assert row.split("|")[3].strip() == less
