@@ -15,22 +15,19 @@ from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
-from analysis.attempts import HumanAttempt, ModelAttempt
-from analysis.fit import first_placements
+from analysis.attempts import ModelAttempt
+from analysis.compare.outcomes import first_actions
+from analysis.model.likelihood import Placement
 
 
-def people_first_tools(rows: Sequence[HumanAttempt]) -> dict[str, Counter[str]]:
-    """Per level: how many participants placed each tool first (``analysis.fit.first_placements``)."""
-    return {lv: Counter(tool for tool, _, _ in placements) for lv, placements in first_placements(rows).items()}
+def people_first_tools(firsts: Mapping[str, Sequence[Placement]]) -> dict[str, Counter[str]]:
+    """Per level: how many participants placed each tool first, from ``analysis.fit.first_placements``."""
+    return {lv: Counter(tool for tool, _, _ in placements) for lv, placements in firsts.items()}
 
 
 def model_first_tools(rows: Iterable[ModelAttempt]) -> dict[str, Counter[str]]:
-    """Per level: how many model runs placed each tool first (AttemptNum 0)."""
-    out: dict[str, Counter[str]] = {}
-    for r in rows:
-        if r.AttemptNum == 0:
-            out.setdefault(r.Trial, Counter())[r.Tool] += 1
-    return out
+    """Per level: how many model runs placed each tool first (``analysis.compare.outcomes.first_actions``)."""
+    return {lv: Counter(r.Tool for r in runs) for lv, runs in first_actions(rows).items()}
 
 
 def total_variation(a: Counter[str], b: Counter[str]) -> float:

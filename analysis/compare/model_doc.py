@@ -139,7 +139,7 @@ def build_model_doc(
     repeats.update({name: repeat_counts(model_runs(rows)) for name, rows in model_rows.items()})
     assets = out.parent / out.stem
     assets.mkdir(parents=True, exist_ok=True)
-    people_first = people_first_tools([r for r in human_rows if r.Trial in played])
+    people_first = people_first_tools(firsts)
     model_first = {name: model_first_tools(rows) for name, rows in model_rows.items()}
     first_tools = {name: compare_first_tools(people_first, counts) for name, counts in model_first.items()}
     doc = ModelDoc(out, comparisons, prior, repeats, people_first, model_first, first_tools)

@@ -14,6 +14,7 @@ from analysis.compare.first_tools import (
     people_first_tools,
     total_variation,
 )
+from analysis.fit import first_placements
 
 
 def human(pid: str, level: str, num: int, tool: str) -> HumanAttempt:
@@ -29,7 +30,7 @@ def model(idx: int, level: str, num: int, tool: str) -> ModelAttempt:
 
 def test_only_first_placements_count() -> None:
     rows = [human("p1", "A", 1, "obj3"), human("p1", "A", 0, "obj1"), human("p2", "A", 0, "obj2")]
-    assert people_first_tools(rows) == {"A": Counter(obj1=1, obj2=1)}
+    assert people_first_tools(first_placements(rows)) == {"A": Counter(obj1=1, obj2=1)}
     runs = [model(0, "A", 0, "obj2"), model(0, "A", 1, "obj1"), model(1, "A", 0, "obj2")]
     assert model_first_tools(runs) == {"A": Counter(obj2=2)}
 
