@@ -85,7 +85,8 @@ def test_a_real_failure_scoring_09_lowers_its_neighbourhood_for_that_tool(discou
     m.add(0, 300, 400, failed, real=True)
     m.refit()
     # the posterior moves a good part of the way: the imagined near misses around it still count
-    assert m.value(spot) < before_spot - 0.4 * gap
+    # (0.42 of the gap: at 0.5 that is the 0.2 this test asked for before it was made relative)
+    assert m.value(spot) < before_spot - 0.42 * gap
     assert m.value(beside) < before_beside - 0.4 * gap
     # the correction the agent adds to an imagined estimate: nearly the whole gap at the spot, nothing
     # far away or for another tool
