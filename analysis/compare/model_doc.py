@@ -261,8 +261,10 @@ def _markdown(
         f"level and variant, seed {seed}, with the shipped parameters. Intervals: 95 % bootstrap, participants "
         f"and runs resampled within each level, {reps} repetitions. Model attempts = min(TotalAttempts, 10); "
         "people's = placements up to and including the first success (all if never solved); accuracy = "
-        "share solved. The published runs are read from `../shared/vt-data/original/models` and scored by the "
-        "same code.",
+        "share solved (people: eventually, within their two minutes; a model run: within its 10 attempts). "
+        "\"people within 10\" counts a participant as solving only by their 10th placement, the model's cap "
+        "(ssr-model.md §3 asks for both). The published runs are read from `../shared/vt-data/original/models` "
+        "and scored by the same code.",
         "",
         f"Computed with {numeric_stack()}. The runs are reproducible from the seed with this stack; on another "
         "CPU, OpenBLAS's kernels can send a run another way at a near tie (`analysis/model/numerics.py`).",
@@ -270,11 +272,22 @@ def _markdown(
     ]
     lines += parameters_section()
     lines += ["", "## Ablations", ""]
-    header = ["variant", "levels", "mean attempts", "RMSE attempts", "attempts r", "accuracy r", "AUCCESS"]
+    header = [
+        "variant",
+        "levels",
+        "mean attempts",
+        "RMSE attempts",
+        "attempts r",
+        "accuracy r",
+        "accuracy r, people within 10",
+        "AUCCESS",
+    ]
     c0 = next(iter(doc.comparisons.values()), None)
     rows = []
     if c0 is not None:
-        rows.append(["people", str(len(c0.levels)), _est(c0.human_mean_attempts), "", "", "", f"{c0.human_auccess:.3f}"])
+        rows.append(
+            ["people", str(len(c0.levels)), _est(c0.human_mean_attempts), "", "", "", "", f"{c0.human_auccess:.3f}"]
+        )
     for name, c in doc.comparisons.items():
         rows.append(
             [
@@ -284,6 +297,7 @@ def _markdown(
                 _est(c.rmse.get("attempts")),
                 _est(c.r.get("attempts")),
                 _est(c.r.get("accuracy")),
+                _est(c.r.get("accuracy10")),
                 f"{c.auccess:.3f}",
             ]
         )
@@ -293,6 +307,7 @@ def _markdown(
         checks = [
             ("attempts r", full.r["attempts"].value, ">=", TARGETS["r_attempts"]),
             ("accuracy r", full.r["accuracy"].value, ">=", TARGETS["r_accuracy"]),
+            ("accuracy r, people within 10", full.r["accuracy10"].value, ">=", TARGETS["r_accuracy"]),
             ("RMSE attempts", full.rmse["attempts"].value, "<=", TARGETS["rmse_attempts"]),
         ]
         lines += ["Targets for Full:", ""]
@@ -318,11 +333,13 @@ def _markdown(
                 f"{full.human['attempts'][i]:.2f}",
                 f"{full.model['attempts'][i]:.2f}",
                 f"{full.human['accuracy'][i]:.2f}",
+                f"{full.human['accuracy10'][i]:.2f}",
                 f"{full.model['accuracy'][i]:.2f}",
             ]
             for i, lv in enumerate(full.levels)
         ]
-        lines += md_table(["level", "people attempts", "Full attempts", "people accuracy", "Full accuracy"], body)
+        header = ["level", "people attempts", "Full attempts", "people accuracy", "people within 10", "Full accuracy"]
+        lines += md_table(header, body)
         lines += [""]
     lines += ["## First placements under the prior", ""]
     lines += [

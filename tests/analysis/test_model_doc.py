@@ -66,6 +66,9 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     ablations = text.split("## Ablations")[1].split("\n## ")[0]
     (row,) = [line for line in ablations.splitlines() if line.startswith("| Guess |")]
     assert row.split("|")[3].strip().startswith(f"{mean:.2f}")
+    header = ablations.strip().splitlines()[0].split("|")
+    assert header[6].strip() == "accuracy r" and header[7].strip() == "accuracy r, people within 10"
+    assert len(row.split("|")) == len(header)
     assert "| people | 50.0 % | 1 / 2 |" in text
     # first tools: people tie 1-1, so their favourite is obj1; no per-level column for models not run
     firsts = [r.Tool for r in guess if r.AttemptNum == 0]
