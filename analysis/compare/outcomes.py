@@ -61,6 +61,13 @@ def human_outcomes(rows: Iterable[HumanAttempt]) -> dict[str, Outcomes]:
 
     Accuracy uses SuccessTrial ("eventually solved"); a participant with a successful placement
     counts as solved even if SuccessTrial says otherwise, because the placement is the evidence.
+
+    In the published table some participants are solved by SuccessTrial with no placement flagged as
+    the success (61 of 1,316 sessions on the 20 original levels; 14 of 46 on Towers_B), and none of
+    their logged placements solves when replayed on the original engine: the solving placement was
+    not logged. Their attempts stay all logged placements (the published definition, which the
+    published model comparison reproduces), but their solving placement is taken to be the one after
+    the last logged, so "solved within k" counts them (at k = logged + 1) instead of never.
     """
     by_player: dict[tuple[str, str], list[HumanAttempt]] = {}
     for r in rows:
@@ -75,7 +82,10 @@ def human_outcomes(rows: Iterable[HumanAttempt]) -> dict[str, Outcomes]:
         g[0].append(pid)
         g[1].append(float(n))
         g[2].append(solved)
-        g[3].append(float("inf") if first is None else float(first + 1))
+        if first is not None:
+            g[3].append(float(first + 1))
+        else:  # solved by SuccessTrial alone: by the unlogged placement after the last logged one
+            g[3].append(float(len(placements) + 1) if solved else float("inf"))
     return {level: _outcomes(*g) for level, g in grouped.items()}
 
 

@@ -139,3 +139,33 @@ def test_cumulative_curve_and_ablation_rows(groups: tuple[dict[str, Outcomes], d
     copy = rows[2]
     assert copy["rmse_attempts"].value == 0.0  # type: ignore[union-attr]
     assert copy["r_accuracy"].value == pytest.approx(1.0)  # type: ignore[union-attr]
+
+
+def test_success_without_a_flagged_placement_is_solved_after_the_last_logged(tmp_path: Path) -> None:
+    # p1 solved (SuccessTrial) but no placement is flagged: the solving one was not logged
+    seqs = {"p1": (3, True), "p2": (10, True), "p3": (2, False)}
+    rows = [
+        dict(
+            ID=pid,
+            Trial="A",
+            AttemptNum=k,
+            Tool="obj1",
+            PosX=100.0,
+            PosY=300.0,
+            Time=1000 * (k + 1),
+            SuccessTrial=solved,
+            TrialOrder=0,
+            SuccessPlace=False,
+        )
+        for pid, (n, solved) in seqs.items()
+        for k in range(n)
+    ]
+    o = human_outcomes(read_human(data.write_csv(tmp_path / "h.csv", rows, data.HUMAN_HEADER)))["A"]
+    by = dict(
+        zip(o.players, zip(o.attempts.tolist(), o.solved.tolist(), o.solved_at.tolist(), strict=True), strict=True)
+    )
+    assert by["p1"] == (3.0, True, 4.0)  # attempts stay the logged placements
+    assert by["p2"] == (10.0, True, 11.0)  # solved, but by its 11th placement
+    assert by["p3"] == (2.0, False, math.inf)
+    assert o.accuracy == pytest.approx(2 / 3)
+    assert o.accuracy_within == pytest.approx(1 / 3) and o.solved_within(3) == 0.0
