@@ -162,7 +162,9 @@ def test_fit_recovers_a_planted_top_share_from_the_full_models_first_placements(
     # prior fit, and scores higher than the same prior without drops
     truth = BASE.with_(sigma_x=10.0, sigma_y=60.0, prior_uniform=0.1, prior_edge=0.0, prior_top=0.3, sigma_top=10.0)
     state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
-    pts = state.sample_next(400, np.random.default_rng(17))
+    # 800 clicks: at 400 the top share and its spread trade off enough that one draw in five of the
+    # stream found 0.42 (spread 16) where the others found 0.25-0.34
+    pts = state.sample_next(800, np.random.default_rng(17))
     firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
     grids = {"Shelf": legal_grid(level, cell=10.0)}
     (planted,) = score_prior(grids, firsts, PriorShape(10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.3, 10.0))
