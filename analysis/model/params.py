@@ -170,11 +170,11 @@ class ModelParams:
                       Searched by the fit (``vtlab model fit --grid real_failure_discount=...``; see
                       ``analysis.fit``), which prefers 0.8, and 0.8 ships. It sets the repeat rate more
                       than anything else measured: 0.8 against 0.5 (Full, 250 runs x 20 original
-                      levels, seed 1, 2026-12-24) gave repeats 9.7 % against 5.2 % (people 12.2 %),
-                      RMSE 2.13 against 2.16, attempts r 0.69 against 0.68, accuracy r 0.645 against
-                      0.637. The replayed sessions (docs/model/sessions-all-participants.md) lean the
-                      other way: a participant's next placement scores -14.57 nats at 0.8 against
-                      -14.50 at 0.5.
+                      levels, seed 1, 2026-12-24, elasticity noise then 0.2) gave repeats 9.7 % against
+                      5.2 % (people 12.2 %), RMSE 2.13 against 2.16, attempts r 0.69 against 0.68,
+                      accuracy r 0.645 against 0.637. The replayed sessions lean the other way: a
+                      participant's next placement scored -14.57 nats at 0.8 against -14.50 at 0.5.
+                      With elasticity noise 0.4 (docs/model.md) Full's repeats are 7.0 %.
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
