@@ -38,6 +38,11 @@ def total_variation(a: Counter[str], b: Counter[str]) -> float:
     return 0.5 * sum(abs(a[t] / na - b[t] / nb) for t in set(a) | set(b))
 
 
+def share(counts: Counter[str], tool: str) -> float:
+    """The share of first placements that used ``tool`` (``counts`` must be non-empty)."""
+    return counts[tool] / sum(counts.values())
+
+
 def favourite(counts: Counter[str]) -> str:
     """The most frequent tool; a tie goes to the tool named first (obj1 before obj2)."""
     return min(counts, key=lambda t: (-counts[t], t))
@@ -60,6 +65,6 @@ def compare_first_tools(people: Mapping[str, Counter[str]], model: Mapping[str, 
     less = []
     for lv in levels:
         fav = favourite(people[lv])
-        if model[lv][fav] / sum(model[lv].values()) < people[lv][fav] / sum(people[lv].values()):
+        if share(model[lv], fav) < share(people[lv], fav):
             less.append(lv)
     return FirstToolFit(levels, sum(tvs) / len(tvs), tuple(less))

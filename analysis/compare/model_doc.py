@@ -25,6 +25,7 @@ from analysis.compare.first_tools import (
     favourite,
     model_first_tools,
     people_first_tools,
+    share,
 )
 from analysis.compare.outcomes import (
     Outcomes,
@@ -396,10 +397,10 @@ def _first_tools_section(doc: ModelDoc) -> list[str]:
     body = []
     for lv in sorted(doc.people_first):
         fav = favourite(doc.people_first[lv])
-        row = [lv, fav, f"{doc.people_first[lv][fav] / sum(doc.people_first[lv].values()):.2f}"]
+        row = [lv, fav, f"{share(doc.people_first[lv], fav):.2f}"]
         for name in shown:
             counts = doc.model_first[name].get(lv, Counter())
-            row.append(f"{counts[fav] / sum(counts.values()):.2f}" if counts else "")
+            row.append(f"{share(counts, fav):.2f}" if counts else "")
         body.append(row)
     lines += md_table(["level", "people's favourite", "people", *shown], body) + [""]
     return lines
