@@ -89,7 +89,15 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    gives the same figures to the decimal.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
-   are not seed noise). The objective is the log-likelihood of the people's data under the model:
+   are not seed noise): each run and the extra draws have a stream of their own (since 2026-12-24;
+   the figures above are from one stream per level, which every run drew from in turn). So a
+   parameter that acts only after a run's first attempt (``real_failure_discount``, for one)
+   leaves the first-placement term exactly as it was, and only the attempts term tells its values
+   apart. With one stream, what such a parameter changed in a run's later attempts moved every later
+   run's first placement, and with it the first-placement term, by 150 nats and more. The shipped
+   point itself scores -17,882 on the new streams at seed 2 against -17,650 on the old, so the
+   figures above are each one draw of a noise of that size. The objective is the log-likelihood of
+   the people's data under the model:
 
    - *first placements* (the paper's target): each person's first placement under a density
      estimated from the model's first placements (``analysis.sessions.density``);
@@ -225,17 +233,19 @@ def level_seed(seed: int, level_id: str) -> np.random.SeedSequence:
 
 def evaluate_level(task: EvalTask) -> LevelFit:
     """The full model's runs and first placements on one level, scored against the people's."""
-    rng = np.random.default_rng(level_seed(task.seed, task.level.id))
+    # a stream per run and one for the extra first placements, so that what a parameter changes
+    # after a run's first attempt leaves every first placement as it was
+    streams = [np.random.default_rng(s) for s in level_seed(task.seed, task.level.id).spawn(task.runs + 1)]
     p = task.params
     firsts, cats = [], []
     state = ModelState(task.level, "full", p)
-    for _ in range(task.runs):
+    for rng in streams[: task.runs]:
         attempts = run_model(task.level, "full", p, rng)
         firsts.append((state.tool_index(attempts[0].tool), attempts[0].x, attempts[0].y))
         cats.append(len(attempts) if attempts[-1].success else UNSOLVED)
     samples = np.array(firsts, dtype=float).reshape(-1, 3)
     if task.samples:
-        samples = np.vstack([samples, state.sample_next(task.samples, rng)])
+        samples = np.vstack([samples, state.sample_next(task.samples, streams[-1])])
     world = (task.level.world.width, task.level.world.height)
     density = PlacementDensity(samples, len(state.tools), world, task.density)
     first = float(sum(density.log_density(state.tool_index(t), x, y) for t, x, y in task.placements))

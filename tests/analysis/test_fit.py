@@ -217,6 +217,23 @@ def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt
     assert fitter.evaluate([bad]) == [-math.inf] and bad not in fitter.surface
 
 
+def test_a_parameter_of_later_attempts_leaves_the_first_placements_term_as_it_was(
+    level: Level, people: list[HumanAttempt]
+) -> None:
+    # how much a real failure counts acts only once a run has failed: every run's first placement and
+    # the extra draws stay the same, so only the attempts term may move
+    placements = tuple(first_placements(people)["Shelf"])
+    cats = attempt_categories(people)["Shelf"]
+    fits = [
+        evaluate_level(
+            EvalTask(level, BASE.with_(real_failure_discount=d), placements, cats, 6, 5, 3, DensitySettings())
+        )
+        for d in (0.0, 1.0)
+    ]
+    assert fits[0].first == fits[1].first
+    assert fits[0].mean_attempts > 1.5  # runs failed, so the discount had something to act on
+
+
 def test_outputs_cli_and_shipping(
     tmp_path: Path, people: list[HumanAttempt], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
