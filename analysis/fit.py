@@ -87,17 +87,28 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    as fast), and the BLAS kernels OpenBLAS picks for a CPU change the runs
    (``analysis.model.numerics``; the provenance now names the stack). Twice on one machine the fit
    gives the same figures to the decimal.
+   Gravity noise (``gravity_noise``, the factor on gravity of the original model's noise; 2026-12-24,
+   same budget, the other values as shipped), at two seeds: 0 -20,288 / -20,346 (seed 2 / seed 1),
+   0.1 -20,340 / -20,480, 0.2 -20,385 / -20,382 (the seed-1 value of 0 is the elasticity fit's, same
+   code and stream). At seed 2 the first-placement term decides (-17,650 against -17,741 and
+   -17,749); the attempts term prefers 0.1 there (-2,599 against -2,638). So it stays 0, fitted
+   rather than assumed; searched with ``--grid``, not by default.
+   Acting on an earlier attempt's proposal when none of this attempt's reaches the threshold
+   (``fallback_recall``, 2026-12-24, same budget, one stream per run as described next): 0 -20,512 /
+   -20,412 (seed 2 / seed 1), 1 -20,519 / -20,428. The first-placement term is the same at both
+   values (-17,882 / -17,789), so the attempts term decides, and it prefers 0 at both seeds
+   (-2,630 against -2,637; -2,623 against -2,639). So 0 ships; ``--grid fallback_recall=...``.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise): each run and the extra draws have a stream of their own (since 2026-12-24;
-   the figures above are from one stream per level, which every run drew from in turn). So a
-   parameter that acts only after a run's first attempt (``real_failure_discount``, for one)
-   leaves the first-placement term exactly as it was, and only the attempts term tells its values
-   apart. With one stream, what such a parameter changed in a run's later attempts moved every later
-   run's first placement, and with it the first-placement term, by 150 nats and more. The shipped
-   point itself scores -17,882 on the new streams at seed 2 against -17,650 on the old, so the
-   figures above are each one draw of a noise of that size. The objective is the log-likelihood of
-   the people's data under the model:
+   the figures above but ``fallback_recall``'s are from one stream per level, which every run drew
+   from in turn). So a parameter that acts only after a run's first attempt
+   (``real_failure_discount``, ``fallback_recall``) leaves the first-placement term exactly as it
+   was, and only the attempts term tells its values apart. With one stream, what such a parameter
+   changed in a run's later attempts moved every later run's first placement, and with it the
+   first-placement term, by 150 nats and more. The shipped point itself scores -17,882 on the new
+   streams at seed 2 against -17,650 on the old, so the figures above are each one draw of a noise
+   of that size. The objective is the log-likelihood of the people's data under the model:
 
    - *first placements* (the paper's target): each person's first placement under a density
      estimated from the model's first placements (``analysis.sessions.density``);
@@ -174,7 +185,8 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
     "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
     "explore_share": (0.25, 0.5, 0.75, 1.0),
-}  # tool_lr, real_failure_discount, prior_contact, sigma_contact: as shipped unless given a --grid (module doc)
+}  # tool_lr, real_failure_discount, gravity_noise, fallback_recall, prior_contact, sigma_contact: as shipped
+# unless given a --grid (module doc)
 OBJECTIVES = ("both", "first")
 UNSOLVED = 11  # the attempts category of "not solved within 10"
 Point = tuple[float, ...]  # values of FIT_PARAMS, in that order

@@ -6,7 +6,10 @@ memory holds something -- is the legal candidate with the highest Expected Impro
 collision noise and the mean (bounded) reward goes into the memory. The proposal's value is that
 estimate plus what the real outcomes nearby teach (``GPMemory.correction``) -- so a spot next to a
 real failure is worth little however well it is imagined. The model acts as soon as a value
-reaches the act threshold, otherwise on the proposal of highest value among the T of this attempt.
+reaches the act threshold, otherwise on the proposal of highest value among the T of this attempt
+-- or, with ``fallback_recall``, on a proposal of an earlier attempt, if what the memory now knows
+it is worth (``GPMemory.known_values``: imagined, then corrected by the real outcomes since) is
+higher: a good idea set aside for a better-looking one that then failed is taken up again.
 Without simulation it acts on its first proposal. The real attempt is the noiseless authoritative
 ``game.simulate``; its value (``memory.real_value``: 1 on success, a discounted reward on failure)
 goes into the memory (hyper-parameters are refitted then), and the run ends on success or after
@@ -55,7 +58,7 @@ class ModelAttempt:
     y: float
     success: bool
     reward: float
-    imagined_reward: float | None  # mean rollout reward of the chosen proposal; None without simulation
+    imagined_reward: float | None  # the proposal's mean rollout reward (recalled: its known value); None: no sims
     n_proposals: int  # proposals considered for this attempt
     n_rollouts: int  # noisy simulations run for this attempt
 
@@ -74,6 +77,13 @@ def explores(memory: Memory | None, params: ModelParams, rng: np.random.Generato
     """Whether the next (non-SSUP) proposal is a fresh prior sample: always with nothing remembered,
     otherwise with probability ``explore_share``."""
     return memory is None or len(memory) == 0 or (params.explore_share > 0 and rng.uniform() < params.explore_share)
+
+
+def recalls(params: ModelParams, rng: np.random.Generator) -> bool:
+    """Whether this attempt's fallback may take an earlier attempt's proposal: with probability
+    ``fallback_recall`` (no random draw at 0 or 1)."""
+    share = params.fallback_recall
+    return share >= 1 or (share > 0 and rng.uniform() < share)
 
 
 def propose(
@@ -231,6 +241,7 @@ class ModelState:
             return Choice(propose(self.prior, memory, p, rng), None, 1, 0)
         spent = self._initialise_policy(memory, rng)
         best: tuple[float, float, np.ndarray] | None = None  # value, estimate, action
+        earlier = memory.remembered() if recalls(p, rng) and isinstance(memory, GPMemory) else None
         for k in range(1, p.n_proposals + 1):
             action, rewards = self._proposal(memory, rng)
             estimate = float(np.mean(rewards))
@@ -244,6 +255,11 @@ class ModelState:
             if best is None or value > best[0]:
                 best = (value, estimate, action)
         assert best is not None
+        if earlier is not None and len(earlier) and isinstance(memory, GPMemory):
+            values = memory.known_values(earlier)[0]  # what earlier attempts imagined, as the memory knows it now
+            i = int(np.argmax(values))
+            if values[i] > best[0]:
+                best = (float(values[i]), float(values[i]), earlier[i])
         return Choice(best[2], best[1], p.n_proposals, spent + p.n_proposals * self.n_rollouts)
 
     def _proposal(self, memory: Memory | None, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

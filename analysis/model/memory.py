@@ -215,6 +215,12 @@ class GPMemory:
         out[:, 1:] += rng.normal(0.0, 1.0, size=(n, 2)) * spread[:, None]
         return out
 
+    def remembered(self) -> np.ndarray:
+        """Every remembered (tool, x, y), imagined or real, as an (n, 3) array."""
+        return np.array([(t, x, y) for t in range(self.n_tools) for x, y in self._points[t]], dtype=float).reshape(
+            -1, 3
+        )
+
     def _remembered(self) -> tuple[np.ndarray, np.ndarray]:
         """Every remembered (tool, x, y) and what the memory knows it is worth there (``known_values``)."""
         remembered = np.array(

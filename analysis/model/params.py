@@ -47,6 +47,8 @@ STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the
     "explore_share",
     "tool_lr",
     "real_failure_discount",
+    "gravity_noise",
+    "fallback_recall",
 )
 FITTED_NAMES = (*PRIOR_NAMES, *STAGE2_NAMES)  # what analysis/model/fitted_params.json holds
 
@@ -147,6 +149,12 @@ class ModelParams:
                       half-normal of spread sigma_support; analysis.model.scene_boxes.support_heights).
     collision_direction, collision_elasticity: sigmas of the imagined rollouts' collision noise
                       (radians; restitution units).
+    gravity_noise:    sigma of the imagined rollouts' factor on gravity (TruncNormal(1, sigma), >= 0;
+                      the original model's third noise source, 0.1 in its Python defaults). Fitted
+                      (``vtlab model fit --grid gravity_noise=...``, 2026-12-24, 40 runs, the other
+                      values as shipped): 0 scored -20,288 at seed 2 and -20,346 at seed 1, 0.1
+                      -20,340 and -20,480, 0.2 -20,385 and -20,382 (``analysis.fit``). So 0
+                      ships: the data do not want imagination unsure of how fast things fall.
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
     n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
@@ -179,6 +187,16 @@ class ModelParams:
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
                       refining around a real near miss is not what the model lacks.
+    fallback_recall:  probability that an attempt whose T proposals all fall short of the act
+                      threshold may act on a proposal of an earlier attempt instead, when the memory
+                      now knows it to be worth more (``GPMemory.known_values``: the imagined value
+                      corrected by the real outcomes since); 0 = the best of this attempt's T, as
+                      the paper. Fitted (2026-12-24, 40 runs, two seeds, one stream per run): the
+                      attempts term prefers 0 (seed 2: -2,630 against -2,637 at 1; seed 1: -2,623
+                      against -2,639; first placements unchanged, as they must be), so 0 ships. At
+                      60 runs x 20 levels (seed 7) 1 gave RMSE 2.11 (0: 2.09), attempts r 0.69
+                      (0.70), accuracy r 0.73 (0.68) and repeats 13.8 % (6.7 %; people 12.2 %): it
+                      takes up the near misses of earlier attempts again.
     tool_lr:          learning rate of the GP memory's tool weights (``analysis.model.tool_preference``):
                       every remembered value takes a REINFORCE step on softmax weights over the tools,
                       and a fresh prior sample draws its tool from them; 0 = tools stay uniform. Fitted
@@ -223,6 +241,7 @@ class ModelParams:
     sigma_support: float = _FITTED["sigma_support"]
     collision_direction: float = _FITTED["collision_direction"]
     collision_elasticity: float = _FITTED["collision_elasticity"]
+    gravity_noise: float = _FITTED["gravity_noise"]
     max_redraws: int = 200
     n_candidates: int = 500
     n_local_candidates: int = 100
@@ -236,6 +255,7 @@ class ModelParams:
     noise_real: float = 0.005
     real_failure_discount: float = _FITTED["real_failure_discount"]
     failure_reach: float = 25.0
+    fallback_recall: float = _FITTED["fallback_recall"]
     tool_lr: float = _FITTED["tool_lr"]
     rest_time: float = 1.0
     sleep_time: float = 0.5
@@ -250,8 +270,12 @@ class ModelParams:
 
     @property
     def noise(self) -> NoiseParams:
-        """The collision noise of an imagined rollout."""
-        return NoiseParams(collision_direction=self.collision_direction, collision_elasticity=self.collision_elasticity)
+        """The noise of an imagined rollout: on its collisions and on gravity."""
+        return NoiseParams(
+            collision_direction=self.collision_direction,
+            collision_elasticity=self.collision_elasticity,
+            gravity=self.gravity_noise,
+        )
 
     @property
     def prior_shape(self) -> PriorShape:
@@ -297,7 +321,7 @@ class ModelParams:
             raise ValueError(
                 f"model parameter sleep_time must be a number > 0 (s; inf = never sleep), got {self.sleep_time!r}"
             )
-        for name in ("act_threshold", "ei_xi", "collision_direction", "collision_elasticity"):
+        for name in ("act_threshold", "ei_xi", "collision_direction", "collision_elasticity", "gravity_noise"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
@@ -308,6 +332,8 @@ class ModelParams:
             raise ValueError(
                 f"model parameter real_failure_discount must be in [0, 1], got {self.real_failure_discount!r}"
             )
+        if not (isinstance(self.fallback_recall, (int, float)) and 0 <= self.fallback_recall <= 1):
+            raise ValueError(f"model parameter fallback_recall must be a share in [0, 1], got {self.fallback_recall!r}")
         if not (isinstance(self.tool_lr, (int, float)) and math.isfinite(self.tool_lr) and self.tool_lr >= 0):
             raise ValueError(f"model parameter tool_lr must be a finite number >= 0, got {self.tool_lr!r}")
         if not (0 <= self.ssup_epsilon <= 1):
@@ -316,7 +342,10 @@ class ModelParams:
             lo, hi = getattr(self, name)
             if not (0 < lo <= hi):
                 raise ValueError(f"model parameter {name} must be (low, high) with 0 < low <= high, got {(lo, hi)}")
-        _ = self.noise  # NoiseParams checks that the sigmas are >= 0
+        for name in ("collision_direction", "collision_elasticity", "gravity_noise"):
+            sigma = getattr(self, name)
+            if sigma < 0:
+                raise ValueError(f"model parameter {name} is a noise sigma and must be >= 0, got {sigma!r}")
         return self
 
     def with_(self, **changes: Any) -> ModelParams:

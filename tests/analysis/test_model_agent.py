@@ -144,6 +144,37 @@ def test_best_of_T_is_the_highest_imagined_mean() -> None:
     assert len(estimates) == 5 and choice.imagined_reward == max(estimates)
 
 
+def _state_remembering_a_good_earlier_proposal(recall: float) -> tuple[ModelState, np.ndarray]:
+    """A full-model state whose memory holds one proposal an earlier attempt imagined at 0.85, and
+    whose imagination finds nothing this attempt (every rollout scores 0)."""
+    state = ModelState(push_level(), "full", FAST.with_(fallback_recall=recall))
+    spot = np.array([0.0, 100.0, 400.0])
+    assert state.prior.is_legal(0, 100.0, 400.0) and state.memory is not None
+    state.memory.add(0, 100.0, 400.0, 0.85, real=False)
+    state.imagine = lambda action, rng: np.zeros(5)  # type: ignore[method-assign,assignment]
+    return state, spot
+
+
+def test_when_nothing_reaches_the_threshold_the_fallback_recalls_an_earlier_proposal() -> None:
+    state, spot = _state_remembering_a_good_earlier_proposal(recall=1.0)
+    choice = state.choose(np.random.default_rng(0))
+    assert choice.n_proposals == 5  # all T proposals were imagined first
+    assert np.allclose(choice.action, spot) and choice.imagined_reward > 0.5
+
+
+def test_without_recall_the_fallback_is_the_best_of_this_attempt() -> None:
+    state, spot = _state_remembering_a_good_earlier_proposal(recall=0.0)
+    choice = state.choose(np.random.default_rng(0))
+    assert choice.n_proposals == 5 and not np.allclose(choice.action, spot) and choice.imagined_reward == 0.0
+
+
+def test_a_recalled_proposal_next_to_a_real_failure_loses_its_value() -> None:
+    state, spot = _state_remembering_a_good_earlier_proposal(recall=1.0)
+    state.observe_real(state.tools[0], 100.0, 400.0, 0.0, solved=False)  # it was tried and did nothing
+    choice = state.choose(np.random.default_rng(0))
+    assert choice.imagined_reward < 0.5
+
+
 def test_a_good_imagined_outcome_is_acted_on_at_once() -> None:
     params = FAST.with_(act_threshold=-100.0, max_attempts=3)
     attempts = run_model(push_level(), "full", params, np.random.default_rng(0))
@@ -171,6 +202,21 @@ def test_imagined_rollouts_sleep_and_real_attempts_do_not() -> None:
         assert kw["stop_at_rest"] == params.rest_time
     for kw in sim.real:
         assert kw["settings"] == params.settings and kw["settings"].sleep_time_threshold == math.inf
+
+
+def test_gravity_noise_reaches_the_imagined_rollouts_only() -> None:
+    sim = CountingSimulator()
+    params = FAST.with_(max_attempts=2, collision_direction=0.0, collision_elasticity=0.0, gravity_noise=0.15)
+    run_model(push_level(), "full", params, np.random.default_rng(0), simulator=sim)
+    assert sim.imagined and sim.real  # gravity noise alone makes a rollout noisy
+    for kw in sim.imagined:
+        assert kw["noise"].gravity == 0.15 and not kw["noise"].collision
+    assert all(not kw.get("noise", NO_NOISE).any for kw in sim.real)
+
+
+def test_a_negative_noise_sigma_is_named() -> None:
+    with pytest.raises(ValueError, match="gravity_noise is a noise sigma and must be >= 0"):
+        FAST.with_(gravity_noise=-0.1)
 
 
 def test_runs_stop_at_success_or_after_max_attempts() -> None:
