@@ -223,9 +223,7 @@ class GPMemory:
 
     def _remembered(self) -> tuple[np.ndarray, np.ndarray]:
         """Every remembered (tool, x, y) and what the memory knows it is worth there (``known_values``)."""
-        remembered = np.array(
-            [(t, x, y) for t in range(self.n_tools) for x, y in self._points[t]], dtype=float
-        ).reshape(-1, 3)
+        remembered = self.remembered()
         mean = np.concatenate([np.empty(0)] + [self.point_means(t) for t in range(self.n_tools)])
         return remembered, mean + self.correction(remembered)
 
