@@ -98,10 +98,18 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    -20,412 (seed 2 / seed 1), 1 -20,519 / -20,428. The first-placement term is the same at both
    values (-17,882 / -17,789), so the attempts term decides, and it prefers 0 at both seeds
    (-2,630 against -2,637; -2,623 against -2,639). So 0 ships; ``--grid fallback_recall=...``.
+   How large the noise is, on the new streams at the shipped point: seeds 1-4 score -20,412,
+   -20,512, -20,437 and -20,530, the first-placement term -17,789, -17,882, -17,775 and -17,864
+   (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). A difference between two
+   points is paired and smaller, but not small: ``real_failure_discount`` 0.5 / 0.8 / 1.0 scored
+   -2,661 / -2,630 / -2,636 in the attempts term at seed 2 and -2,613 / -2,623 / -2,616 at seed 1,
+   0.8 best at one seed and worst at the other. So the recall's margins (7 and 16 nats, the same
+   sign at both seeds) say "not better", not "worse", and the discount stays at 0.8 (summed over
+   the two seeds 0.8 -5,253, 1.0 -5,252, 0.5 -5,274: a tie with 1.0).
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise): each run and the extra draws have a stream of their own (since 2026-12-24;
-   the figures above but ``fallback_recall``'s are from one stream per level, which every run drew
+   the figures above up to the gravity noise's are from one stream per level, which every run drew
    from in turn). So a parameter that acts only after a run's first attempt
    (``real_failure_discount``, ``fallback_recall``) leaves the first-placement term exactly as it
    was, and only the attempts term tells its values apart. With one stream, what such a parameter

@@ -193,7 +193,8 @@ class ModelParams:
                       corrected by the real outcomes since); 0 = the best of this attempt's T, as
                       the paper. Fitted (2026-12-24, 40 runs, two seeds, one stream per run): the
                       attempts term prefers 0 (seed 2: -2,630 against -2,637 at 1; seed 1: -2,623
-                      against -2,639; first placements unchanged, as they must be), so 0 ships. At
+                      against -2,639; first placements unchanged, as they must be), so 0 ships --
+                      within the noise, not a sharp verdict (``analysis.fit``). At
                       60 runs x 20 levels (seed 7) 1 gave RMSE 2.11 (0: 2.09), attempts r 0.69
                       (0.70), accuracy r 0.73 (0.68) and repeats 13.8 % (6.7 %; people 12.2 %): it
                       takes up the near misses of earlier attempts again.
