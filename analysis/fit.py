@@ -100,7 +100,11 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    (-2,630 against -2,637; -2,623 against -2,639). So 0 ships; ``--grid fallback_recall=...``.
    How large the noise is, on the new streams at the shipped point: seeds 1-4 score -20,412,
    -20,512, -20,437 and -20,530, the first-placement term -17,789, -17,882, -17,775 and -17,864
-   (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). A difference between two
+   (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). With 100 extra first
+   placements per level instead of 10 (``--samples 100``, 232 s a point instead of about 150) the
+   first-placement term rises by 387 nats on average (-17,346, -17,475, -17,464, -17,474: the
+   density's small-sample bias shrinks), but its SD across seeds does not fall (63), so more draws
+   do not make values easier to tell apart. A difference between two
    points is paired and smaller, but not small: ``real_failure_discount`` 0.5 / 0.8 / 1.0 scored
    -2,661 / -2,630 / -2,636 in the attempts term at seed 2 and -2,613 / -2,623 / -2,616 at seed 1,
    0.8 best at one seed and worst at the other. So the recall's margins (7 and 16 nats, the same
