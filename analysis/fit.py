@@ -98,7 +98,13 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    -20,412 (seed 2 / seed 1), 1 -20,519 / -20,428. The first-placement term is the same at both
    values (-17,882 / -17,789), so the attempts term decides, and it prefers 0 at both seeds
    (-2,630 against -2,637; -2,623 against -2,639). So 0 ships; ``--grid fallback_recall=...``.
-   How large the noise is, on the new streams at the shipped point: seeds 1-4 score -20,412,
+   Where an imagined rollout puts the tool (``placement_noise``, a normal shift of the click per
+   rollout; 2026-12-24, same budget, recall 0): 0 -20,512 / -20,412 (seed 2 / seed 1), 5 -20,467 /
+   -20,385, 10 -20,403 / -20,289, 15 -20,422 / -20,348. Summed over the seeds 0 -40,924, 5 -40,852,
+   10 -40,691 and 15 -40,770: 10 is the best value at both seeds, by 232 nats over 0, and the
+   first-placement term carries it (-17,764 against -17,882 at seed 2, -17,679 against -17,789 at
+   seed 1; the attempts term moves by -9 and +13). So 10 ships; ``--grid placement_noise=...``.
+   How large the noise is, on the new streams at the shipped point (placement noise 0): seeds 1-4 score -20,412,
    -20,512, -20,437 and -20,530, the first-placement term -17,789, -17,882, -17,775 and -17,864
    (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). With 100 extra first
    placements per level instead of 10 (``--samples 100``, 232 s a point instead of about 150) the
@@ -197,8 +203,8 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "collision_direction": (0.02, 0.05, 0.1, 0.2, 0.4),
     "collision_elasticity": (0.02, 0.1, 0.2, 0.4),
     "explore_share": (0.25, 0.5, 0.75, 1.0),
-}  # tool_lr, real_failure_discount, gravity_noise, fallback_recall, prior_contact, sigma_contact: as shipped
-# unless given a --grid (module doc)
+}  # tool_lr, real_failure_discount, gravity_noise, fallback_recall, placement_noise, prior_contact and
+# sigma_contact: as shipped unless given a --grid (module doc)
 OBJECTIVES = ("both", "first")
 UNSOLVED = 11  # the attempts category of "not solved within 10"
 Point = tuple[float, ...]  # values of FIT_PARAMS, in that order

@@ -40,6 +40,7 @@ from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.policy import PolicyMemory
 from analysis.model.prior import Prior, model_prior
 from analysis.model.variants import Variant, get_variant
+from game.legality import check_placement
 from game.level import Level
 from game.simulate import Placement, Result, simulate
 
@@ -206,15 +207,22 @@ class ModelState:
         """Rewards of ``n_rollouts`` noisy simulations of ``action`` (1.0 = an imagined success).
 
         Imagined rollouts run ``params.imagined_settings`` (bodies may sleep) and stop at rest; the
-        real attempts of ``run_model`` run ``params.settings`` in full.
+        real attempts of ``run_model`` run ``params.settings`` in full. With ``placement_noise`` each
+        rollout shifts the tool by N(0, sigma) in x and y, unless the shifted spot is illegal.
         """
         p = self.params
         placement = Placement(self.tools[int(action[0])], float(action[1]), float(action[2]))
         rewards = np.empty(self.n_rollouts)
         for k in range(self.n_rollouts):
+            where = placement
+            if p.placement_noise > 0:
+                dx, dy = rng.normal(0.0, p.placement_noise, 2)
+                moved = Placement(placement.tool, placement.x + float(dx), placement.y + float(dy))
+                if check_placement(self.level, moved.tool, moved.x, moved.y).legal:
+                    where = moved
             res = self.simulator(
                 self.level,
-                placement,
+                where,
                 settings=p.imagined_settings,
                 noise=p.noise,
                 rng=rng,

@@ -49,6 +49,7 @@ STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the
     "real_failure_discount",
     "gravity_noise",
     "fallback_recall",
+    "placement_noise",
 )
 FITTED_NAMES = (*PRIOR_NAMES, *STAGE2_NAMES)  # what analysis/model/fitted_params.json holds
 
@@ -155,6 +156,15 @@ class ModelParams:
                       values as shipped): 0 scored -20,288 at seed 2 and -20,346 at seed 1, 0.1
                       -20,340 and -20,480, 0.2 -20,385 and -20,382 (``analysis.fit``). So 0
                       ships: the data do not want imagination unsure of how fast things fall.
+    placement_noise:  sigma (world units) of where an imagined rollout puts the tool: each rollout
+                      shifts the click by N(0, sigma) in x and y (kept where it was when the shifted
+                      spot is not a legal placement), so a solution that works only in a narrow
+                      band is imagined as less sure than a broad one (people cannot foresee to the
+                      unit where their tool will land). The real attempt goes where the model
+                      clicked. Fitted (``vtlab model fit --grid placement_noise=...``, 2026-12-24,
+                      40 runs, the other values as shipped): 0 scored -20,512 at seed 2 and -20,412
+                      at seed 1, 5 -20,467 and -20,385, 10 -20,403 and -20,289, 15 -20,422 and
+                      -20,348. So 10 ships, the best value at both seeds and inside the grid.
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
     n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
@@ -243,6 +253,7 @@ class ModelParams:
     collision_direction: float = _FITTED["collision_direction"]
     collision_elasticity: float = _FITTED["collision_elasticity"]
     gravity_noise: float = _FITTED["gravity_noise"]
+    placement_noise: float = _FITTED["placement_noise"]
     max_redraws: int = 200
     n_candidates: int = 500
     n_local_candidates: int = 100
@@ -322,7 +333,14 @@ class ModelParams:
             raise ValueError(
                 f"model parameter sleep_time must be a number > 0 (s; inf = never sleep), got {self.sleep_time!r}"
             )
-        for name in ("act_threshold", "ei_xi", "collision_direction", "collision_elasticity", "gravity_noise"):
+        for name in (
+            "act_threshold",
+            "ei_xi",
+            "collision_direction",
+            "collision_elasticity",
+            "gravity_noise",
+            "placement_noise",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"model parameter {name} must be a finite number, got {value!r}")
@@ -343,7 +361,7 @@ class ModelParams:
             lo, hi = getattr(self, name)
             if not (0 < lo <= hi):
                 raise ValueError(f"model parameter {name} must be (low, high) with 0 < low <= high, got {(lo, hi)}")
-        for name in ("collision_direction", "collision_elasticity", "gravity_noise"):
+        for name in ("collision_direction", "collision_elasticity", "gravity_noise", "placement_noise"):
             sigma = getattr(self, name)
             if sigma < 0:
                 raise ValueError(f"model parameter {name} is a noise sigma and must be >= 0, got {sigma!r}")

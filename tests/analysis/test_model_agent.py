@@ -214,9 +214,72 @@ def test_gravity_noise_reaches_the_imagined_rollouts_only() -> None:
     assert all(not kw.get("noise", NO_NOISE).any for kw in sim.real)
 
 
+class PlacementRecorder(CountingSimulator):
+    """Also keeps where each imagined and each real run put the tool."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.imagined_at: list[Placement] = []
+        self.real_at: list[Placement] = []
+
+    def __call__(self, level: Any, placement: Placement | None, **kw: Any) -> Result:
+        assert placement is not None
+        noisy = kw.get("noise", NO_NOISE).any
+        (self.imagined_at if noisy else self.real_at).append(placement)
+        return super().__call__(level, placement, **kw)
+
+
+def test_placement_noise_spreads_the_imagined_tool_around_the_click() -> None:
+    level = push_level()
+    click = np.array([0.0, 120.0, 400.0])  # open air above the table's left end
+    sim = PlacementRecorder()
+    state = ModelState(level, "full", FAST.with_(placement_noise=8.0, n_rollouts=60), simulator=sim)
+    state.imagine(click, np.random.default_rng(3))
+    xs = np.array([p.x for p in sim.imagined_at])
+    ys = np.array([p.y for p in sim.imagined_at])
+    assert len(xs) == 60 and all(p.tool == state.tools[0] for p in sim.imagined_at)
+    assert 5.0 < xs.std() < 11.0 and 5.0 < ys.std() < 11.0  # N(0, 8) around the click, in x and in y
+    assert abs(xs.mean() - 120.0) < 3.0 and abs(ys.mean() - 400.0) < 3.0
+    for p in sim.imagined_at:
+        assert check_placement(level, p.tool, p.x, p.y).legal
+
+    still = PlacementRecorder()
+    ModelState(level, "full", FAST.with_(placement_noise=0.0, n_rollouts=5), simulator=still).imagine(
+        click, np.random.default_rng(3)
+    )
+    assert [(p.x, p.y) for p in still.imagined_at] == [(120.0, 400.0)] * 5  # no noise: the click itself
+
+
+def test_placement_noise_keeps_the_click_where_a_shifted_tool_would_be_illegal() -> None:
+    level = push_level()
+    state = ModelState(level, "full", FAST.with_(placement_noise=30.0, n_rollouts=40))
+    tool = state.tools[0]
+    # find a legal spot next to the table whose surroundings are partly inside it
+    spot = next(
+        (x, y) for y in np.arange(250.0, 330.0, 2.0) for x in (300.0, 360.0) if check_placement(level, tool, x, y).legal
+    )
+    sim = PlacementRecorder()
+    state.simulator = sim
+    state.imagine(np.array([0.0, *spot]), np.random.default_rng(5))
+    at_click = [p for p in sim.imagined_at if (p.x, p.y) == spot]
+    assert at_click and len(at_click) < 40  # some shifts were illegal and stayed at the click, others moved
+    for p in sim.imagined_at:
+        assert check_placement(level, p.tool, p.x, p.y).legal
+
+
+def test_placement_noise_leaves_the_real_attempts_at_the_click() -> None:
+    sim = PlacementRecorder()
+    attempts = run_model(
+        push_level(), "full", FAST.with_(max_attempts=3, placement_noise=10.0), np.random.default_rng(2), simulator=sim
+    )
+    assert sim.imagined_at and [(p.tool, p.x, p.y) for p in sim.real_at] == [(a.tool, a.x, a.y) for a in attempts]
+
+
 def test_a_negative_noise_sigma_is_named() -> None:
     with pytest.raises(ValueError, match="gravity_noise is a noise sigma and must be >= 0"):
         FAST.with_(gravity_noise=-0.1)
+    with pytest.raises(ValueError, match="placement_noise is a noise sigma and must be >= 0"):
+        FAST.with_(placement_noise=-2.0)
 
 
 def test_runs_stop_at_success_or_after_max_attempts() -> None:
