@@ -103,7 +103,10 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    -20,385, 10 -20,403 / -20,289, 15 -20,422 / -20,348. Summed over the seeds 0 -40,924, 5 -40,852,
    10 -40,691 and 15 -40,770: 10 is the best value at both seeds, by 232 nats over 0, and the
    first-placement term carries it (-17,764 against -17,882 at seed 2, -17,679 against -17,789 at
-   seed 1; the attempts term moves by -9 and +13). So 10 ships; ``--grid placement_noise=...``.
+   seed 1; the attempts term moves by -9 and +13). Yet at 10 the model plays less like people at
+   250 runs per level (RMSE of attempts 2.09 against 2.01, attempts r 0.69 against 0.72;
+   ``ModelParams``' doc), so the default stays 0: a case where the first placements' likelihood
+   and the per-level behaviour disagree, and the behaviour decides. ``--grid placement_noise=...``.
    How large the noise is, on the new streams at the shipped point (placement noise 0): seeds 1-4 score -20,412,
    -20,512, -20,437 and -20,530, the first-placement term -17,789, -17,882, -17,775 and -17,864
    (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). With 100 extra first

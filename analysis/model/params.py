@@ -164,7 +164,15 @@ class ModelParams:
                       clicked. Fitted (``vtlab model fit --grid placement_noise=...``, 2026-12-24,
                       40 runs, the other values as shipped): 0 scored -20,512 at seed 2 and -20,412
                       at seed 1, 5 -20,467 and -20,385, 10 -20,403 and -20,289, 15 -20,422 and
-                      -20,348. So 10 ships, the best value at both seeds and inside the grid.
+                      -20,348: 10 is the likelihood's best value at both seeds, inside the grid,
+                      carried by the first placements. But the full model at 10 plays less like
+                      people (250 runs per level, seed 1, against the shipped model's
+                      docs/model.md): RMSE of attempts 2.09 against 2.01, attempts r 0.69 against
+                      0.72, accuracy r 0.70 against 0.70; Prevention_A 6.36 attempts against 5.02
+                      and Chaining 6.73 against 5.37 (people 2.85 and 4.22), SeeSaw solved 0.37
+                      against 0.54 (people 0.70), Launch_A 5.68 against 5.52 (people 11.31). A
+                      60-run screen (seed 7) had it the other way round (RMSE 2.03 against 2.09),
+                      within that size's noise. So 0 stays: the issue's measure is the behaviour.
     max_redraws:      illegal prior samples redrawn before falling back to uniform legal samples.
     n_candidates:     prior samples scored by Expected Improvement for each memory-guided proposal.
     n_local_candidates: more EI candidates drawn around the best remembered points (to refine them).
