@@ -107,9 +107,9 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    250 runs per level (RMSE of attempts 2.09 against 2.01, attempts r 0.69 against 0.72;
    ``ModelParams``' doc), so the default stays 0: a case where the first placements' likelihood
    and the per-level behaviour disagree, and the behaviour decides. ``--grid placement_noise=...``.
-   How large the noise is, on the new streams at the shipped point (placement noise 0): seeds 1-4 score -20,412,
-   -20,512, -20,437 and -20,530, the first-placement term -17,789, -17,882, -17,775 and -17,864
-   (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). With 100 extra first
+   How large the noise is, on the new streams at the shipped point (placement noise 0): seeds 1-4
+   score -20,412, -20,512, -20,437 and -20,530, the first-placement term -17,789, -17,882, -17,775
+   and -17,864 (SD 53), the attempts term -2,623, -2,630, -2,662 and -2,666 (SD 22). With 100 extra first
    placements per level instead of 10 (``--samples 100``, 232 s a point instead of about 150) the
    first-placement term rises by 387 nats on average (-17,346, -17,475, -17,464, -17,474: the
    density's small-sample bias shrinks), but its SD across seeds does not fall (63), so more draws

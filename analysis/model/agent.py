@@ -40,7 +40,6 @@ from analysis.model.params import DEFAULT_PARAMS, ModelParams
 from analysis.model.policy import PolicyMemory
 from analysis.model.prior import Prior, model_prior
 from analysis.model.variants import Variant, get_variant
-from game.legality import check_placement
 from game.level import Level
 from game.simulate import Placement, Result, simulate
 
@@ -216,10 +215,9 @@ class ModelState:
         for k in range(self.n_rollouts):
             where = placement
             if p.placement_noise > 0:
-                dx, dy = rng.normal(0.0, p.placement_noise, 2)
-                moved = Placement(placement.tool, placement.x + float(dx), placement.y + float(dy))
-                if check_placement(self.level, moved.tool, moved.x, moved.y).legal:
-                    where = moved
+                x, y = action[1:3] + rng.normal(0.0, p.placement_noise, 2)
+                if self.prior.is_legal(int(action[0]), x, y):
+                    where = Placement(placement.tool, float(x), float(y))
             res = self.simulator(
                 self.level,
                 where,
