@@ -86,7 +86,8 @@ def play_level(
     start = time.monotonic()
     made = solved = 0
     while made < params.max_attempts and not solved:
-        action = state.choose(rng).action
+        choice = state.choose(rng)
+        action = choice.action
         tool, x, y = state.tools[int(action[0])], float(action[1]), float(action[2])
         body = {
             "trial_index": trial["index"],
@@ -110,7 +111,9 @@ def play_level(
         out = r.json()
         reward = out["result"].get("reward")
         solved = out["attempt"]["outcome"] == "solved"
-        state.observe_real(tool, x, y, float(reward) if reward is not None else None, solved=solved)
+        state.observe_real(
+            tool, x, y, float(reward) if reward is not None else None, solved=solved, imagined=choice.imagined_reward
+        )
         made += 1
     res.attempts += made
     res.solved += int(solved)

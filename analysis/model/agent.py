@@ -4,8 +4,9 @@ Per real attempt the model considers up to T proposals. Each comes from the prio
 memory holds something -- is the legal candidate with the highest Expected Improvement among
 ``n_candidates`` prior samples. With simulation, a proposal is imagined ``n_rollouts`` times with
 collision noise and the mean (bounded) reward goes into the memory. The proposal's value is that
-estimate plus what the real outcomes nearby teach (``GPMemory.correction``) -- so a spot next to a
-real failure is worth little however well it is imagined. The model acts as soon as a value
+estimate plus what the real outcomes nearby teach (``GPMemory.correction``: each real outcome's
+difference from what imagination said of that action, never above 0 for a failure) -- so a spot
+next to a real failure is worth little however well it is imagined. The model acts as soon as a value
 reaches the act threshold, otherwise on the proposal of highest value among the T of this attempt
 -- or, with ``fallback_recall``, on a proposal of an earlier attempt, if what the memory now knows
 it is worth (``GPMemory.known_values``: imagined, then corrected by the real outcomes since) is
@@ -287,12 +288,21 @@ class ModelState:
         """Decide the next real action; imagined outcomes are remembered (this state changes)."""
         return self._choose(self.memory, rng)
 
-    def observe_real(self, tool: str | int, x: float, y: float, reward: float | None, *, solved: bool) -> None:
-        """Remember a real outcome (the model's own or a participant's) and refit the memory's kernel."""
+    def observe_real(
+        self, tool: str | int, x: float, y: float, reward: float | None, *, solved: bool, imagined: float | None = None
+    ) -> None:
+        """Remember a real outcome (the model's own or a participant's) and refit the memory's kernel.
+
+        ``imagined``: the mean imagined reward of this action, when the model chose it
+        (``Choice.imagined_reward``); what the real outcome corrects (``GPMemory.add``).
+        """
         self.n_real += 1
         if self.memory is not None:
             value = real_value(reward, solved, self.params.real_failure_discount)
-            self.memory.add(self.tool_index(tool), x, y, value, real=True)
+            if isinstance(self.memory, GPMemory):
+                self.memory.add(self.tool_index(tool), x, y, value, real=True, expected=imagined)
+            else:
+                self.memory.add(self.tool_index(tool), x, y, value, real=True)
             self.memory.refit()
 
     def sample_next(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -330,7 +340,7 @@ def run_model(
         x, y = float(choice.action[1]), float(choice.action[2])
         res = simulator(level, Placement(tool, x, y), settings=params.settings, record_every=0)
         reward = bounded_reward(res.reward)
-        state.observe_real(tool, x, y, res.reward, solved=res.solved)
+        state.observe_real(tool, x, y, res.reward, solved=res.solved, imagined=choice.imagined_reward)
         attempts.append(
             ModelAttempt(
                 num, tool, x, y, res.solved, reward, choice.imagined_reward, choice.n_proposals, choice.n_rollouts

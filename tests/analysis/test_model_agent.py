@@ -42,9 +42,9 @@ def memory_adds(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
     seen: list[bool] = []
     original = GPMemory.add
 
-    def spy(self: GPMemory, tool: int, x: float, y: float, reward: float, *, real: bool) -> None:
+    def spy(self: GPMemory, tool: int, x: float, y: float, reward: float, *, real: bool, **kw: Any) -> None:
         seen.append(real)
-        original(self, tool, x, y, reward, real=real)
+        original(self, tool, x, y, reward, real=real, **kw)
 
     monkeypatch.setattr(GPMemory, "add", spy)
     return seen
@@ -173,6 +173,22 @@ def test_a_recalled_proposal_next_to_a_real_failure_loses_its_value() -> None:
     state.observe_real(state.tools[0], 100.0, 400.0, 0.0, solved=False)  # it was tried and did nothing
     choice = state.choose(np.random.default_rng(0))
     assert choice.imagined_reward < 0.5
+
+
+def test_a_run_corrects_its_real_failures_against_what_it_imagined(monkeypatch: pytest.MonkeyPatch) -> None:
+    expected: list[float | None] = []
+    original = GPMemory.add
+
+    def spy(self: GPMemory, tool: int, x: float, y: float, reward: float, *, real: bool, **kw: Any) -> None:
+        if real:
+            expected.append(kw.get("expected"))
+        original(self, tool, x, y, reward, real=real, **kw)
+
+    monkeypatch.setattr(GPMemory, "add", spy)
+    params = FAST.with_(act_threshold=2.0, max_attempts=3)  # never reached: the best of T each time
+    attempts = run_model(push_level(), "full", params, np.random.default_rng(0))
+    assert expected == [a.imagined_reward for a in attempts]
+    assert all(e is not None for e in expected)
 
 
 def test_a_good_imagined_outcome_is_acted_on_at_once() -> None:

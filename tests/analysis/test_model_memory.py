@@ -109,6 +109,38 @@ def test_a_real_failure_that_scores_1_still_counts_as_a_failure(discount: float)
     assert m.correction(np.array([[0, 300, 400]]))[0] < -0.9 * (before - discount)
 
 
+def _shrunk_memory() -> GPMemory:
+    """A tool whose first looks did nothing: refitted on them, its amplitude runs to the lower bound,
+    and the posterior then shrinks a later imagined near miss (0.94) far towards 0 (as on Catapult)."""
+    m = GPMemory(2, ModelParams(real_failure_discount=0.8))
+    for x, y in [(100, 100), (500, 150), (250, 500), (450, 450)]:
+        m.add(0, x, y, 0.0, real=False)
+    m.refit()
+    m.add(0, 300, 400, 0.94, real=False)
+    return m
+
+
+def test_a_real_near_miss_is_corrected_against_what_imagination_said_not_the_shrunk_posterior() -> None:
+    m = _shrunk_memory()
+    assert m.value(np.array([0, 300, 400])) < 0.5  # the posterior says far less than the 0.94 imagined
+    failed = real_value(0.94, False, m.params.real_failure_discount)  # 0.75: more than the posterior
+    m.add(0, 300, 400, failed, real=True, expected=0.94)
+    fix = m.correction(np.array([[0, 300, 400], [0, 306, 404], [1, 300, 400]]))
+    # the next imagined 0.94 beside it is worth clearly less (before: +0.29, a pull towards the failure)
+    assert fix[0] < -0.1 and fix[1] < -0.1 and fix[2] == 0.0
+
+
+def test_a_real_failure_never_raises_its_neighbourhood() -> None:
+    # a participant's placement the model never imagined: the shrunk posterior is all there is
+    m = _shrunk_memory()
+    m.add(0, 300, 400, real_value(0.94, False, m.params.real_failure_discount), real=True)
+    assert m.correction(np.array([[0, 300, 400]]))[0] <= 0.0
+    # a success does raise it, above what imagination said
+    m.add(1, 100, 500, 0.3, real=False)
+    m.add(1, 100, 500, 1.0, real=True, expected=0.3)
+    assert m.correction(np.array([[1, 100, 500]]))[0] > 0.3
+
+
 def test_rewards_are_bounded() -> None:
     # a failure on a level with a small no-action distance can score -11.5
     assert bounded_reward(-11.5) == 0.0
