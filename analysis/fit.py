@@ -119,6 +119,16 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    0.8 best at one seed and worst at the other. So the recall's margins (7 and 16 nats, the same
    sign at both seeds) say "not better", not "worse", and the discount stays at 0.8 (summed over
    the two seeds 0.8 -5,253, 1.0 -5,252, 0.5 -5,274: a tie with 1.0).
+   A real outcome's correction of the imagined values nearby was taken against the posterior mean,
+   which with a tool's amplitude fitted to its lower bound shrinks a 0.94 near miss to about 0.3,
+   so a failure could raise its neighbourhood. Taken against what imagination said of the action,
+   and at most 0 for a failure (2026-12-24, same budget, seed 2): the shipped point scores -20,541
+   against -20,512, all of it in the attempts term (-2,659 against -2,630; first placements
+   -17,882 at both, as they must be), and the discount's order is unchanged: 0.5 -20,557, 0.8
+   -20,541, 1.0 -20,558. The attempts term prefers the old correction by 29 nats, yet 250 runs of
+   the fixed model play more like people (RMSE 1.985 against 2.01, attempts r 0.733 against 0.72,
+   accuracy r 0.726 against 0.70; ``docs/model.md``): the fix ships, the issue's measure being the
+   behaviour, and the shipping fit's objective is the fixed model's.
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise): each run and the extra draws have a stream of their own (since 2026-12-24;

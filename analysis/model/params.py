@@ -200,7 +200,12 @@ class ModelParams:
                       5.2 % (people 12.2 %), RMSE 2.13 against 2.16, attempts r 0.69 against 0.68,
                       accuracy r 0.645 against 0.637. The replayed sessions lean the other way: a
                       participant's next placement scored -14.57 nats at 0.8 against -14.50 at 0.5.
-                      With elasticity noise 0.4 (docs/model.md) Full's repeats are 7.0 %.
+                      Those figures predate the correction's fix (``GPMemory.add``: a real outcome's
+                      residual against what imagination said of the action, at most 0 for a
+                      failure; before, a failure beside a shrunk posterior raised its neighbourhood).
+                      Since then, at 0.8 (docs/model.md) Full's repeats are 3.1 % (7.0 % before the
+                      fix), and the fit still prefers 0.8 (seed 2: 0.5 -20,557, 0.8 -20,541, 1.0
+                      -20,558).
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
