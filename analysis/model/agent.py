@@ -300,7 +300,7 @@ class ModelState:
         if self.memory is not None:
             value = real_value(reward, solved, self.params.real_failure_discount)
             if isinstance(self.memory, GPMemory):
-                self.memory.add(self.tool_index(tool), x, y, value, real=True, expected=imagined)
+                self.memory.add(self.tool_index(tool), x, y, value, real=True, expected=imagined, solved=solved)
             else:
                 self.memory.add(self.tool_index(tool), x, y, value, real=True)
             self.memory.refit()

@@ -115,7 +115,17 @@ class GPMemory:
         other.n_fits = self.n_fits
         return other
 
-    def add(self, tool: int, x: float, y: float, reward: float, *, real: bool, expected: float | None = None) -> None:
+    def add(
+        self,
+        tool: int,
+        x: float,
+        y: float,
+        reward: float,
+        *,
+        real: bool,
+        expected: float | None = None,
+        solved: bool = False,
+    ) -> None:
         """Remember one value in [0, 1]: an imagined mean reward, or a real outcome's ``real_value``.
 
         For a real outcome, ``expected`` is what imagination said of that very action (its mean
@@ -124,13 +134,14 @@ class GPMemory:
         not against the posterior alone: with a few low values a tool's fitted amplitude runs to its
         lower bound, the posterior then shrinks a 0.94 near miss towards 0 (to 0.3 on Catapult), and
         the real failure's 0.75 would look better than expected and *raise* its neighbourhood. A
-        failure (any value below 1) never raises it: its residual is at most 0.
+        failure (``solved`` false) never raises it: its residual is at most 0, even when its value is
+        1 (the goal touched but not held, at a discount of 1).
         """
         t = int(tool)
         if real:  # what experience adds to what the memory expected here (see correction)
             base = self.value(np.array([t, x, y], dtype=float)) if expected is None else float(expected)
             residual = float(reward) - base
-            self._residuals[t].append(residual if reward >= 1.0 else min(0.0, residual))
+            self._residuals[t].append(residual if solved else min(0.0, residual))
             self._real_points[t].append((float(x), float(y)))
         self._points[t].append((float(x), float(y)))
         self._rewards[t].append(float(reward))

@@ -109,6 +109,13 @@ def test_a_real_failure_that_scores_1_still_counts_as_a_failure(discount: float)
     assert m.correction(np.array([[0, 300, 400]]))[0] < -0.9 * (before - discount)
 
 
+def test_a_real_failure_worth_1_does_not_raise_its_neighbourhood() -> None:
+    # at a discount of 1, touching the goal without holding it is worth 1, as a success is
+    m = _shrunk_memory()
+    m.add(0, 300, 400, real_value(1.0, False, 1.0), real=True, expected=0.5)
+    assert m.correction(np.array([[0, 300, 400]]))[0] <= 0.0
+
+
 def _shrunk_memory() -> GPMemory:
     """A tool whose first looks did nothing: refitted on them, its amplitude runs to the lower bound,
     and the posterior then shrinks a later imagined near miss (0.94) far towards 0 (as on Catapult)."""
@@ -137,7 +144,7 @@ def test_a_real_failure_never_raises_its_neighbourhood() -> None:
     assert m.correction(np.array([[0, 300, 400]]))[0] <= 0.0
     # a success does raise it, above what imagination said
     m.add(1, 100, 500, 0.3, real=False)
-    m.add(1, 100, 500, 1.0, real=True, expected=0.3)
+    m.add(1, 100, 500, 1.0, real=True, expected=0.3, solved=True)
     assert m.correction(np.array([[1, 100, 500]]))[0] > 0.3
 
 
@@ -161,7 +168,7 @@ def test_local_candidates_refine_the_best_remembered_point() -> None:
 def test_copy_is_independent() -> None:
     m = _memory()
     c = m.copy()
-    c.add(0, 500, 500, 1.0, real=True)
+    c.add(0, 500, 500, 1.0, real=True, solved=True)
     assert len(c) == len(m) + 1
     mean_m, _ = m.predict(np.array([[0, 500, 500]]))
     mean_c, _ = c.predict(np.array([[0, 500, 500]]))
@@ -236,7 +243,7 @@ def test_tool_weights_follow_the_tool_whose_placements_do_well() -> None:
     drawn = np.bincount([m.sample_tool(rng) for _ in range(400)], minlength=3) / 400
     np.testing.assert_allclose(drawn, p, atol=0.07)
     other = m.copy()
-    other.add(0, 50.0, 50.0, 1.0, real=True)
+    other.add(0, 50.0, 50.0, 1.0, real=True, solved=True)
     np.testing.assert_array_equal(m.tool_weights.probabilities(), p)  # the copy learns on its own
 
 
