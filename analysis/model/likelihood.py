@@ -1,7 +1,8 @@
 """How well the object prior explains people's first placements, against the uniform density.
 
-The prior draws a tool uniformly and then redraws a click while it is illegal, so its density of a
-legal placement (tool, x, y) is ``1/3 * q_tool(x, y) / Z_tool``: ``q_tool`` the prior's click density
+The prior draws a tool (uniformly, or with ``tool_size`` in proportion to area ** tool_size: ``w_tool``)
+and then redraws a click while it is illegal, so its density of a legal placement (tool, x, y) is
+``w_tool * q_tool(x, y) / Z_tool`` (``w_tool`` = 1/3 for uniform tools): ``q_tool`` the prior's click density
 of that tool (``ObjectPrior.density``; it depends on the tool through the contact and top shares) and ``Z_tool`` its mass over the tool's legal clicks. The uniform density
 over legal placements is ``1/3 * 1 / A_tool``, ``A_tool`` the legal area. Both masses are sums over
 a grid of cell centres (``cell`` world units; 5 by default, 14,400 cells per tool on a 600 x 600
@@ -22,7 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from analysis.model.params import PriorShape
-from analysis.model.prior import Prior
+from analysis.model.prior import Prior, size_weights, tool_areas
 from analysis.model.prior_density import object_densities, object_densities_on_grid
 from analysis.model.scene_boxes import object_boxes, support_heights, tool_boxes
 from game.level import Level
@@ -43,6 +44,7 @@ class LegalGrid:
     scene: tuple[float, float]  # width, height
     tool_boxes: np.ndarray  # each tool's box relative to its click (analysis.model.scene_boxes.tool_boxes)
     supports: np.ndarray  # where each tool rests under each object (analysis.model.scene_boxes.support_heights)
+    tool_areas: np.ndarray  # each tool's area (analysis.model.prior.tool_areas)
 
     # derived once per grid (cached_property writes the instance __dict__, which a frozen dataclass allows)
     @cached_property
@@ -76,6 +78,7 @@ def legal_grid(level: Level, cell: float = 5.0) -> LegalGrid:
         (prior.width, prior.height),
         tool_boxes(level),
         support_heights(level),
+        tool_areas(level),
     )
 
 
@@ -105,7 +108,11 @@ def prior_log_likelihoods(grid: LegalGrid, placements: Sequence[Placement], shap
     masses = (grid.legal * cells.reshape(len(grid.tools), -1)).sum(axis=1) * grid.cell**2  # Z of each tool
     at = object_densities(xy, grid.boxes, shape, grid.scene, grid.tool_boxes, rests)
     with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
-        out = np.log(at[tools, np.arange(len(tools))]) - np.log(masses[tools]) - math.log(len(grid.tools))
+        if shape.tool_size == 0:
+            log_w = np.full(len(grid.tools), -math.log(len(grid.tools)))
+        else:
+            log_w = np.log(size_weights(grid.tool_areas, shape.tool_size))
+        out = np.log(at[tools, np.arange(len(tools))]) - np.log(masses[tools]) + log_w[tools]
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
 
 

@@ -85,6 +85,7 @@ class PriorShape:
     sigma_top: float = 10.0
     support: float = 0.0
     sigma_support: float = 3.0
+    tool_size: float = 0.0  # ModelParams.tool_size: tools drawn in proportion to area ** tool_size
 
     def __post_init__(self) -> None:
         def number(v: float) -> bool:
@@ -110,6 +111,8 @@ class PriorShape:
             )
         if not (number(self.edge) and 0 <= self.edge <= 1):
             raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {self.edge!r}")
+        if not number(self.tool_size):
+            raise ValueError(f"the object prior's tool_size must be a finite number, got {self.tool_size!r}")
         for name in ("sigma_x", "sigma_y", "sigma_contact", "sigma_top", "sigma_support"):
             value = getattr(self, name)
             if not (number(value) and value > 0):
@@ -233,6 +236,15 @@ class ModelParams:
                       Towers_B (Full, 100 runs each, seed 1, 2026-12-24), tool_lr 0 / 0.5 / 2 gave mean
                       attempts 5.70 / 5.79 / 5.88 (people 5.53), RMSE 2.60 / 2.41 / 2.57, attempts r
                       0.64 / 0.72 / 0.67, and Catapult 5.96 / 5.82 / 6.04 (people 3.90).
+    tool_size:        how much the object prior prefers big tools: a fresh sample's tool is drawn in
+                      proportion to its area ** tool_size (0 = uniform over the three, as the paper's
+                      prior; the tools of its EI candidates too). People's first tools lean that way:
+                      the tool most of them placed first is the largest on 13 of the 20 original
+                      levels, and the weights fitted to the first tools alone are area ** 0.335 (log
+                      likelihood of the 1,316 first tools -1,417.9 against -1,445.8 uniform). Not
+                      fitted or shipped yet: 0 until ``vtlab model fit`` searches it and the
+                      ablations are run again. At 0.335 (60 runs x 20 levels, 2026-12-24): see the
+                      closing note of issue 11 for the measured effect.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
@@ -282,6 +294,7 @@ class ModelParams:
     failure_reach: float = 25.0
     fallback_recall: float = _FITTED["fallback_recall"]
     tool_lr: float = _FITTED["tool_lr"]
+    tool_size: float = 0.0
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4
@@ -305,7 +318,7 @@ class ModelParams:
     @property
     def prior_shape(self) -> PriorShape:
         """The object prior's spreads and shares."""
-        return PriorShape(*(getattr(self, n) for n in PRIOR_NAMES))
+        return replace(PriorShape(*(getattr(self, n) for n in PRIOR_NAMES)), tool_size=self.tool_size)
 
     @cached_property
     def imagined_settings(self) -> WorldSettings:

@@ -1,6 +1,7 @@
 """Where the model looks first: the object-based prior and the uniform prior of the ablations.
 
-Object prior (SSR's "Sample" step): the tool is uniform over the level's three tools; one of the
+Object prior (SSR's "Sample" step): the tool is uniform over the level's three tools (with
+``tool_size`` != 0, drawn in proportion to its area ** tool_size: people reach for big tools); one of the
 level's movable objects is picked uniformly, and the click is drawn around that object's *extent*:
 ``x = U(left, right) + N(0, sigma_x)`` and ``y = U(bottom, top) + N(0, sigma_y)``, the box being the
 object's initial bounding box. So the prior covers the object itself, the space above and below it
@@ -67,6 +68,7 @@ class Prior:
     def __init__(self, level: Level, max_redraws: int = 200):
         self.level = level
         self.tools: list[str] = list(level.tools)
+        self.tool_weights: np.ndarray | None = None  # None: tools uniform (ObjectPrior may prefer big ones)
         self.width = float(level.world.width)
         self.height = float(level.world.height)
         self.max_redraws = max_redraws
@@ -119,9 +121,21 @@ class Prior:
     def sample_raw(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` actions as an (n, 3) array, legal or not (cheap: used as EI candidates)."""
         out = np.empty((n, 3))
-        out[:, 0] = rng.integers(0, len(self.tools), size=n)
+        out[:, 0] = self._draw_tools(n, rng)
         out[:, 1:] = self._positions(out[:, 0].astype(int), rng)
         return out
+
+    def _draw_tools(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` tool indices: uniform, or by ``tool_weights`` (the uniform draw keeps its random stream)."""
+        if self.tool_weights is None:
+            return rng.integers(0, len(self.tools), size=n)
+        return rng.choice(len(self.tools), size=n, p=self.tool_weights)
+
+    def tool_probabilities(self) -> np.ndarray:
+        """The chance of each tool in a fresh sample."""
+        if self.tool_weights is None:
+            return np.full(len(self.tools), 1.0 / len(self.tools))
+        return self.tool_weights.copy()
 
     def _positions(self, tools: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One click per entry of ``tools`` (tool indices), as an (n, 2) array."""
@@ -131,10 +145,11 @@ class Prior:
         return np.column_stack([rng.uniform(0.0, self.width, size=n), rng.uniform(0.0, self.height, size=n)])
 
     def sample(self, rng: np.random.Generator, tool: int | None = None) -> np.ndarray:
-        """One legal action. The tool (unless given) is drawn once, so it stays uniform over the
-        three; its position is redrawn while illegal, then drawn uniformly over the scene."""
+        """One legal action. The tool (unless given) is drawn once, so it keeps its chance
+        (``tool_probabilities``); its position is redrawn while illegal, then drawn uniformly over the scene."""
         if tool is None:
-            tool = int(rng.integers(0, len(self.tools)))
+            weights = self.tool_weights
+            tool = int(rng.integers(0, len(self.tools)) if weights is None else rng.choice(len(self.tools), p=weights))
         left = self.max_redraws + 1
         while left > 0:  # draws in batches: one numpy call per position was most of a redraw's cost
             batch = self._positions(np.full(min(left, _BATCH), tool), rng)
@@ -145,7 +160,7 @@ class Prior:
         for k in range(self.uniform_tries):
             t = (
                 tool if k < self.uniform_tries // 2 else int(rng.integers(0, len(self.tools)))
-            )  # this tool may fit nowhere
+            )  # this tool may fit nowhere: then any tool will do
             x, y = self._uniform_positions(1, rng)[0]
             if self.is_legal(t, x, y):
                 return np.array([t, x, y], dtype=float)
@@ -167,6 +182,8 @@ class ObjectPrior(Prior):
     def __init__(self, level: Level, shape: PriorShape, max_redraws: int = 200):
         super().__init__(level, max_redraws)
         self.shape = shape
+        if shape.tool_size != 0:
+            self.tool_weights = size_weights(tool_areas(level), shape.tool_size)
         self.sigma = shape.sigma  # (sigma_x, sigma_y), made once for the sampler
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
         self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
@@ -223,6 +240,26 @@ def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng:
     x = np.where(horizontal, x_lo + along * (x_hi - x_lo), np.where(side == 2, x_lo, x_hi))
     y = np.where(horizontal, np.where(side == 0, y_lo, y_hi), y_lo + along * (y_hi - y_lo))
     return np.asarray(np.column_stack([x, y]) + rng.normal(0.0, sigma, size=(n, 2)))
+
+
+def tool_areas(level: Level) -> np.ndarray:
+    """Each tool's area (its polygons' areas summed), in the level's tool order."""
+    areas = []
+    for name in level.tools:
+        total = 0.0
+        for poly in level.tools[name]:
+            xy = np.asarray(poly, dtype=float)
+            x, y = xy[:, 0], xy[:, 1]
+            total += 0.5 * abs(float(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1))))
+        areas.append(total)
+    return np.array(areas)
+
+
+def size_weights(areas: np.ndarray, power: float) -> np.ndarray:
+    """Chances proportional to ``areas ** power`` (0 = uniform; > 0 prefers big tools)."""
+    logs = power * np.log(np.maximum(np.asarray(areas, dtype=float), 1e-9))
+    w = np.exp(logs - logs.max())
+    return np.asarray(w / w.sum())
 
 
 def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:

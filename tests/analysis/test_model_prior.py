@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+from analysis.model.likelihood import legal_grid, prior_log_likelihoods
 from analysis.model.params import ModelParams, PriorShape
-from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior
+from analysis.model.prior import NoLegalPlacement, ObjectPrior, UniformPrior, model_prior, tool_areas
 from analysis.model.prior_density import object_densities, object_densities_on_grid
 from analysis.model.scene_boxes import SUPPORT_STEP, support_heights
 from game import check_placement
@@ -307,6 +310,46 @@ def test_fast_legality_prefilter_agrees_with_the_game() -> None:
         assert prior._maybe_legal(int(tool), float(x), float(y)) == expected
 
 
+def test_tool_size_draws_big_tools_in_proportion_to_their_area() -> None:
+    level = push_level()  # box 40 x 40 (area 1600), bar 80 x 12 (960), wedge (400)
+    assert tool_areas(level).tolist() == [1600.0, 960.0, 400.0]
+    big = ObjectPrior(level, PriorShape(20.0, 20.0, tool_size=1.0))
+    assert big.tool_probabilities() == pytest.approx(np.array([1600, 960, 400]) / 2960)
+    raw = big.sample_raw(30_000, np.random.default_rng(4))[:, 0].astype(int)
+    assert np.bincount(raw, minlength=3) / len(raw) == pytest.approx(big.tool_probabilities(), abs=0.01)
+    rng = np.random.default_rng(5)
+    legal = np.array([big.sample(rng)[0] for _ in range(600)], dtype=int)  # one tool draw each, kept while redrawn
+    assert np.mean(legal == 0) == pytest.approx(0.54, abs=0.06) and np.mean(legal == 2) == pytest.approx(0.135, abs=0.05)
+    small = ObjectPrior(level, PriorShape(20.0, 20.0, tool_size=-1.0))
+    assert int(np.argmax(small.tool_probabilities())) == 2  # a negative power prefers small tools
+
+
+def test_tool_size_zero_keeps_the_uniform_tools_and_their_random_stream() -> None:
+    # the paper's prior, and every run made before tool_size existed: the same draws, to the bit
+    prior = ObjectPrior(push_level(), PriorShape(20.0, 20.0))
+    assert prior.tool_probabilities() == pytest.approx([1 / 3] * 3)
+    tools = prior.sample_raw(500, np.random.default_rng(9))[:, 0]
+    assert tools.tolist() == np.random.default_rng(9).integers(0, 3, size=500).astype(float).tolist()
+    first = prior.sample(np.random.default_rng(11))
+    assert first[0] == np.random.default_rng(11).integers(0, 3)
+
+
+def test_first_placement_likelihood_counts_the_tool_weights() -> None:
+    # on the same grid, a placement's log-likelihood under tool_size differs from the uniform tools'
+    # by exactly log(w_tool) + log(3); placements drawn with big tools favoured prefer that prior
+    level = push_level()
+    grid = legal_grid(level, cell=20.0)
+    prior = ObjectPrior(level, PriorShape(20.0, 60.0, uniform=0.1, tool_size=1.0))
+    rng = np.random.default_rng(6)
+    pts = [(prior.tools[int(t)], float(x), float(y)) for t, x, y in (prior.sample(rng) for _ in range(150))]
+    shapes = {size: PriorShape(20.0, 60.0, uniform=0.1, tool_size=size) for size in (-1.0, 0.0, 1.0)}
+    ll = {size: prior_log_likelihoods(grid, pts, shape) for size, shape in shapes.items()}
+    tools = [prior.tools.index(t) for t, _, _ in pts]
+    expected = np.log(prior.tool_probabilities()[tools]) + math.log(3)
+    assert ll[1.0] - ll[0.0] == pytest.approx(expected)
+    assert ll[1.0].mean() > ll[0.0].mean() > ll[-1.0].mean()
+
+
 def test_unknown_prior_kind() -> None:
     with pytest.raises(ValueError, match="unknown prior 'gaussian'"):
         model_prior(push_level(), "gaussian", ModelParams())
@@ -325,13 +368,14 @@ __all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
         ({"prior_edge": 1.5}, r"edge share \(prior_edge\) must be in \[0, 1\], got 1.5"),
         ({"sigma_top": 0.0}, "sigma_top must be a finite number > 0, got 0.0"),
         ({"sigma_contact": float("nan")}, "sigma_contact must be a finite number > 0"),
+        ({"tool_size": float("inf")}, "tool_size must be a finite number, got inf"),
     ],
 )
 def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict[str, float], message: str) -> None:
     # one check serves both: the parameters a run is given, and a prior built by hand
     with pytest.raises(ValueError, match=message):
         ModelParams().with_(**changes)
-    p = {"prior_uniform": 0.0, "prior_contact": 0.0, "prior_edge": 0.0, "prior_top": 0.0}
+    p = {"prior_uniform": 0.0, "prior_contact": 0.0, "prior_edge": 0.0, "prior_top": 0.0, "tool_size": 0.0}
     p |= {"sigma_contact": 15.0, "sigma_top": 10.0} | changes
     with pytest.raises(ValueError, match=message):
         ObjectPrior(
@@ -345,5 +389,6 @@ def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict
                 top=p["prior_top"],
                 sigma_contact=p["sigma_contact"],
                 sigma_top=p["sigma_top"],
+                tool_size=p["tool_size"],
             ),
         )
