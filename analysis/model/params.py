@@ -39,6 +39,7 @@ PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.li
     "sigma_top",
     "prior_support",
     "sigma_support",
+    "tool_size",
 )
 STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the order it searches them
     "act_threshold",
@@ -52,18 +53,20 @@ STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the
     "placement_noise",
 )
 FITTED_NAMES = (*PRIOR_NAMES, *STAGE2_NAMES)  # what analysis/model/fitted_params.json holds
+# what a fit written before the parameter existed stands for: the model as it was then
+ADDED_LATER = {"tool_size": 0.0}  # uniform tools
 
 
 def fitted_file() -> dict[str, Any]:
     """The shipped fit: ``{"params": {name: value}, "provenance": {...}}`` (see ``vtlab model fit``)."""
     data: dict[str, Any] = json.loads(FITTED_FILE.read_text(encoding="utf-8"))
-    missing = [n for n in FITTED_NAMES if n not in data.get("params", {})]
+    missing = [n for n in FITTED_NAMES if n not in data.get("params", {}) and n not in ADDED_LATER]
     if missing:
         raise RuntimeError(f"{FITTED_FILE}: params lacks {', '.join(missing)}; re-run `vtlab model fit --ship`")
     return data
 
 
-_FITTED: dict[str, float] = {n: float(v) for n, v in fitted_file()["params"].items()}
+_FITTED: dict[str, float] = {**ADDED_LATER, **{n: float(v) for n, v in fitted_file()["params"].items()}}
 
 
 @dataclass(frozen=True)
@@ -236,15 +239,17 @@ class ModelParams:
                       Towers_B (Full, 100 runs each, seed 1, 2026-12-24), tool_lr 0 / 0.5 / 2 gave mean
                       attempts 5.70 / 5.79 / 5.88 (people 5.53), RMSE 2.60 / 2.41 / 2.57, attempts r
                       0.64 / 0.72 / 0.67, and Catapult 5.96 / 5.82 / 6.04 (people 3.90).
-    tool_size:        how much the object prior prefers big tools: a fresh sample's tool is drawn in
-                      proportion to its area ** tool_size (0 = uniform over the three, as the paper's
-                      prior; the tools of its EI candidates too). People's first tools lean that way:
-                      the tool most of them placed first is the largest on 13 of the 20 original
-                      levels, and the weights fitted to the first tools alone are area ** 0.335 (log
-                      likelihood of the 1,316 first tools -1,417.9 against -1,445.8 uniform). Not
-                      fitted or shipped yet: 0 until ``vtlab model fit`` searches it and the
-                      ablations are run again. At 0.335 (60 runs x 20 levels, 2026-12-24): see the
-                      closing note of issue 11 for the measured effect.
+    tool_size:        how much the object prior prefers big tools: a fresh sample's tool (and an EI
+                      candidate's) is drawn in proportion to its area ** tool_size; 0 = uniform over
+                      the three, the paper's prior. People lean that way: the tool most of them placed
+                      first is the largest on 13 of the 20 original levels. Fitted in stage 1 with the
+                      rest of the prior (``analysis.fit``; 2026-12-24): 0.335, mean log-likelihood per
+                      first placement -11.887 against -11.908 with uniform tools (the others hardly
+                      move: sigma_x 19.9 against 20.6). Not shipped yet: a fit written before this
+                      parameter existed stands for 0 (``ADDED_LATER``), and the ablations must be run
+                      again when it ships. The full model at 0.335, the rest as shipped (60 runs x 20
+                      levels at seeds 7 and 8, pooled): RMSE of attempts 1.88 against 1.99, attempts r
+                      0.77 against 0.73, accuracy r 0.72 against 0.71, repeats 3.1 % against 2.7 %.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
@@ -294,7 +299,7 @@ class ModelParams:
     failure_reach: float = 25.0
     fallback_recall: float = _FITTED["fallback_recall"]
     tool_lr: float = _FITTED["tool_lr"]
-    tool_size: float = 0.0
+    tool_size: float = _FITTED["tool_size"]
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4
@@ -318,7 +323,7 @@ class ModelParams:
     @property
     def prior_shape(self) -> PriorShape:
         """The object prior's spreads and shares."""
-        return replace(PriorShape(*(getattr(self, n) for n in PRIOR_NAMES)), tool_size=self.tool_size)
+        return PriorShape(*(getattr(self, n) for n in PRIOR_NAMES))
 
     @cached_property
     def imagined_settings(self) -> WorldSettings:

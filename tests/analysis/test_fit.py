@@ -27,7 +27,7 @@ from analysis.fit import (
 from analysis.model.agent import ModelState, run_model
 from analysis.model.likelihood import legal_grid, score_prior
 from analysis.model.numerics import numeric_stack
-from analysis.model.params import FITTED_NAMES, ModelParams, PriorShape, fitted_file
+from analysis.model.params import ADDED_LATER, FITTED_NAMES, ModelParams, PriorShape, fitted_file
 from analysis.sessions.density import DensitySettings
 from game.level import Level, parse_level
 from game.settings import ENGINE_VERSION
@@ -194,6 +194,23 @@ def test_fit_recovers_a_planted_support_share_from_the_full_models_first_placeme
     assert fit.best["sigma_support"] == pytest.approx(4.0, rel=0.5)
 
 
+def test_fit_recovers_a_planted_tool_size_from_the_full_models_first_placements(level: Level) -> None:
+    # the full model whose prior draws tools in proportion to area ** 1.5 (Shelf's tools: 400, 600 and
+    # 150 square units, so chances 0.33, 0.60, 0.08): the prior fit finds that power again, and the
+    # planted prior scores higher than the same prior with uniform tools
+    truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_edge=0.0, tool_size=1.5)
+    state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
+    pts = state.sample_next(600, np.random.default_rng(23))
+    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    shares = (12.0, 90.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0, 0.0, 3.0)
+    (planted,) = score_prior(grids, firsts, PriorShape(*shares, 1.5))
+    (uniform_tools,) = score_prior(grids, firsts, PriorShape(*shares, 0.0))
+    assert planted.prior > uniform_tools.prior + 0.1
+    fit = fit_prior(grids, firsts, NO_SUPPORT)
+    assert fit.best["tool_size"] == pytest.approx(1.5, abs=0.4)
+
+
 def test_common_random_numbers_and_cache(level: Level, people: list[HumanAttempt]) -> None:
     placements = tuple(first_placements(people)["Shelf"])
     cats = attempt_categories(people)["Shelf"]
@@ -277,8 +294,10 @@ def test_outputs_cli_and_shipping(
 
 def test_the_shipped_fit_is_the_models_default() -> None:
     shipped = fitted_file()
-    assert set(shipped["params"]) == set(FITTED_NAMES)
-    for name, value in shipped["params"].items():
+    # every fitted name, except one added after this fit was made: that one is what the model was then
+    assert set(shipped["params"]) <= set(FITTED_NAMES)
+    assert set(FITTED_NAMES) - set(shipped["params"]) <= set(ADDED_LATER)
+    for name, value in {**ADDED_LATER, **shipped["params"]}.items():
         assert getattr(ModelParams(), name) == value
     for key in ("data_sha256", "command", "seed", "objective_value", "engine", "numerics", "imagined_rollouts"):
         assert key in shipped["provenance"], key
