@@ -43,8 +43,9 @@ from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
 from analysis.model.numerics import numeric_stack
 from analysis.model.params import DEFAULT_PARAMS, fitted_file
 from analysis.model.records import ModelRecord, write_records
-from analysis.model.runner import run_many, run_seed
+from analysis.model.runner import RunTask, run_many, run_seed, run_task
 from analysis.model.variants import VARIANTS
+from analysis.parallel import run_tasks
 from game.level import Level
 from game.settings import WorldSettings, contacts_name
 
@@ -109,7 +110,8 @@ def build_model_doc(
 
     reuse: take a variant's runs from ``work`` when an earlier report (or ``vtlab model run`` with the same
     runs and seed) left them there, e.g. to rewrite the text without running the models again. They are
-    checked to be this report's runs (``reused_runs``): a file of other runs is an error, not a silent mix.
+    checked to be this report's runs (``reused_runs``) and this model's (``check_replayed``: run 0 of each
+    level played again): a file of other runs is an error, not a silent mix.
     """
     human_rows = read_human(human_path)
     played = sorted({r.Trial for r in human_rows} & set(levels))
@@ -119,7 +121,9 @@ def build_model_doc(
     for v in variants:
         path = work / f"{v}.csv"
         if reuse and path.exists():  # the runs of an earlier report with the same arguments
-            model_rows[VARIANTS[v].label] = reused_runs(path, v, played, runs, seed)
+            rows = reused_runs(path, v, played, runs, seed)
+            check_replayed(path, v, rows, [levels[lv] for lv in played], seed, workers)
+            model_rows[VARIANTS[v].label] = rows
             continue
         records = run_many([levels[lv] for lv in played], v, DEFAULT_PARAMS, runs, seed, workers=workers, progress=progress)
         write_records(path, records)
@@ -156,7 +160,7 @@ def reused_runs(path: Path, variant: str, played: Sequence[str], runs: int, seed
     a file is this report's when it holds runs 0..runs-1 of every played level, of this variant, each with
     ``run_seed(seed, level, run)``. Raises TableError naming the first mismatch otherwise (40 runs reused
     as 250, another seed, another variant's file): a report must not describe runs it did not make.
-    The parameters are not in the file; that they are the shipped ones stays the caller's promise.
+    The parameters are not in the file: ``check_replayed`` plays a run of each level again to check them.
     """
     rows = [r for r in read_model(path) if r.Trial in played]
     fix = f"; run the report without --reuse, or give it --runs and --seed of the runs in {path.parent}"
@@ -175,6 +179,30 @@ def reused_runs(path: Path, variant: str, played: Sequence[str], runs: int, seed
         if got != list(range(runs)):
             raise TableError(f"{path}: {len(got)} runs of {level!r}, not runs 0..{runs - 1} (--runs {runs}){fix}")
     return rows
+
+
+def check_replayed(
+    path: Path, variant: str, rows: Sequence[ModelAttempt], levels: Sequence[Level], seed: int, workers: int = 1
+) -> None:
+    """Play run 0 of every level again with today's code and shipped parameters; TableError unless each
+    replay makes the file's attempts (tool, x, y) exactly.
+
+    ``reused_runs`` proves the file holds the right runs and seeds, not that they were made by this model:
+    after a change of the code or of the shipped parameters, old runs would pass it and the report would
+    describe a model that no longer exists. A run is a pure function of its seed, so one replay per level
+    (about 1 % of a 250-run report's cost) catches that.
+    """
+    tasks = [RunTask(lv, variant, DEFAULT_PARAMS, 0, run_seed(seed, lv.id, 0)) for lv in levels]
+    for task, replayed in zip(tasks, run_tasks(run_task, tasks, workers=workers), strict=True):
+        kept = [(r.Tool, r.PosX, r.PosY) for r in rows if r.Trial == task.level.id and r.Idx == 0]
+        now = [(r.tool, r.pos_x, r.pos_y) for r in replayed]
+        if kept != now:
+            k = next((i for i, (a, b) in enumerate(zip(kept, now, strict=False)) if a != b), min(len(kept), len(now)))
+            raise TableError(
+                f"{path}: run 0 on {task.level.id!r} plays differently with this code and the shipped parameters "
+                f"(attempt {k}: {kept[k] if k < len(kept) else 'none'} in the file, {now[k] if k < len(now) else 'none'} "
+                "now): its runs are of another model; run the report without --reuse"
+            )
 
 
 def _pictures(

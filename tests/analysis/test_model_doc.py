@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from analysis.attempts import TableError, read_model
-from analysis.compare.model_doc import reused_runs
+from analysis.compare.model_doc import check_replayed, reused_runs
 from analysis.compare.repeats import repeat_counts, repeat_rate
 from analysis.model.params import DEFAULT_PARAMS
 from analysis.model.records import write_records
@@ -103,6 +103,19 @@ def test_reused_runs_must_be_the_runs_the_report_would_make(tmp_path: Path) -> N
     published.write_text("\n".join(",".join(line.split(",")[:7]) for line in lines) + "\n", encoding="utf-8")
     with pytest.raises(TableError, match="run 0 on 'Shelf' has no seed"):
         reused_runs(published, "guess", ["Shelf"], runs=3, seed=1)
+
+
+def test_reused_runs_of_another_model_are_caught_by_a_replay(tmp_path: Path) -> None:
+    # the right runs and seeds, but made with other parameters (as after a change of the shipped fit):
+    # replaying run 0 of the level shows it, so the report refuses to describe them as today's model
+    level = parse_level(data.ball_level("Shelf"), "Shelf")
+    ours, other = tmp_path / "ours.csv", tmp_path / "other.csv"
+    write_records(ours, run_many([level], "prior", DEFAULT_PARAMS, 3, seed=1))
+    write_records(other, run_many([level], "prior", DEFAULT_PARAMS.with_(sigma_x=80.0), 3, seed=1))
+    check_replayed(ours, "prior", reused_runs(ours, "prior", ["Shelf"], runs=3, seed=1), [level], seed=1)
+    stale = reused_runs(other, "prior", ["Shelf"], runs=3, seed=1)  # passes the seed checks
+    with pytest.raises(TableError, match=r"run 0 on 'Shelf' plays differently with this code and the shipped"):
+        check_replayed(other, "prior", stale, [level], seed=1)
 
 
 def test_report_names_a_bad_table_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
