@@ -47,6 +47,7 @@ import pymunk
 from analysis.model.params import ModelParams, PriorShape
 from analysis.model.prior_density import object_density
 from analysis.model.scene_boxes import contact_rectangles, object_boxes, support_column, support_heights, tool_boxes
+from game import geometry
 from game.legality import check_placement
 from game.level import Level
 from game.settings import CHIPMUNK7_CONTACTS  # geometry only: legality needs no contacts
@@ -244,15 +245,7 @@ def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng:
 
 def tool_areas(level: Level) -> np.ndarray:
     """Each tool's area (its polygons' areas summed), in the level's tool order."""
-    areas = []
-    for name in level.tools:
-        total = 0.0
-        for poly in level.tools[name]:
-            xy = np.asarray(poly, dtype=float)
-            x, y = xy[:, 0], xy[:, 1]
-            total += 0.5 * abs(float(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1))))
-        areas.append(total)
-    return np.array(areas)
+    return np.array([sum(geometry.area(poly) for poly in level.tools[name]) for name in level.tools], dtype=float)
 
 
 def size_weights(areas: np.ndarray, power: float) -> np.ndarray:
