@@ -25,7 +25,7 @@ from analysis.fit import (
     write_fit,
 )
 from analysis.model.agent import ModelState, run_model
-from analysis.model.likelihood import legal_grid, score_prior
+from analysis.model.likelihood import LegalGrid, Placement, legal_grid, score_prior
 from analysis.model.numerics import numeric_stack
 from analysis.model.params import ADDED_LATER, FITTED_NAMES, ModelParams, PriorShape, fitted_file
 from analysis.sessions.density import DensitySettings
@@ -57,6 +57,16 @@ NO_SUPPORT = {**PRIOR_GRID, "prior_support": (0.0,)}
 @pytest.fixture(scope="module")
 def level() -> Level:
     return parse_level(data.ball_level("Shelf"))
+
+
+def _first_placements_of(
+    level: Level, truth: ModelParams, n: int, seed: int, cell: float = 10.0
+) -> tuple[dict[str, list[Placement]], dict[str, LegalGrid]]:
+    """``n`` first placements of the full model with ``truth`` on ``level``, and the level's legality grid."""
+    state = ModelState(level, "full", truth)
+    pts = state.sample_next(n, np.random.default_rng(seed))
+    firsts = {level.id: [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
+    return firsts, {level.id: legal_grid(level, cell=cell)}
 
 
 def _rows(runs: list[list[tuple[str, float, float, bool]]]) -> list[HumanAttempt]:
@@ -108,10 +118,7 @@ def test_fit_recovers_a_planted_uniform_share_and_spreads_from_the_full_models_f
     # placements follow the prior exactly: the data identify the prior's uniform share (planted 0.25)
     # as well as its spreads
     truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.25, prior_edge=0.0, act_threshold=-1.0, n_rollouts=1)
-    state = ModelState(level, "full", truth)
-    pts = state.sample_next(400, np.random.default_rng(5))
-    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
-    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    firsts, grids = _first_placements_of(level, truth, 400, seed=5)
     fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["sigma_x"] == pytest.approx(12.0, rel=0.35)
     assert fit.best["sigma_y"] == pytest.approx(90.0, rel=0.25)
@@ -130,10 +137,7 @@ def test_first_placements_with_a_planted_contact_share_prefer_it(level: Level) -
         sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.4, sigma_contact=8.0, prior_edge=0.0
     )
     truth = truth.with_(act_threshold=-1.0, n_rollouts=1)
-    state = ModelState(level, "full", truth)
-    pts = state.sample_next(400, np.random.default_rng(9))
-    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
-    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    firsts, grids = _first_placements_of(level, truth, 400, seed=9)
     (planted,) = score_prior(grids, firsts, PriorShape(12.0, 90.0, 0.1, 0.4, 8.0))
     (without,) = score_prior(grids, firsts, PriorShape(12.0, 90.0, 0.1, 0.0, 8.0))
     assert planted.prior > without.prior + 0.1
@@ -146,10 +150,7 @@ def test_fit_recovers_a_planted_edge_share_from_the_full_models_first_placements
     # a planted share of clicks at the objects' ends (0.7) is found again by the prior fit, and
     # scores higher than clicks spread across the objects
     truth = BASE.with_(sigma_x=10.0, sigma_y=90.0, prior_uniform=0.1, prior_contact=0.0, prior_edge=0.7)
-    state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
-    pts = state.sample_next(400, np.random.default_rng(13))
-    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
-    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    firsts, grids = _first_placements_of(level, truth.with_(act_threshold=-1.0, n_rollouts=1), 400, seed=13)
     (planted,) = score_prior(grids, firsts, PriorShape(10.0, 90.0, 0.1, 0.0, 15.0, 0.7))
     (across,) = score_prior(grids, firsts, PriorShape(10.0, 90.0, 0.1, 0.0, 15.0, 0.0))
     assert planted.prior > across.prior + 0.05
@@ -161,12 +162,9 @@ def test_fit_recovers_a_planted_top_share_from_the_full_models_first_placements(
     # a planted share of drops from the top of the scene (0.3, spread 10 units) is found again by the
     # prior fit, and scores higher than the same prior without drops
     truth = BASE.with_(sigma_x=10.0, sigma_y=60.0, prior_uniform=0.1, prior_edge=0.0, prior_top=0.3, sigma_top=10.0)
-    state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
     # 800 clicks: at 400 the top share and its spread trade off enough that one draw in five of the
     # stream found 0.42 (spread 16) where the others found 0.25-0.34
-    pts = state.sample_next(800, np.random.default_rng(17))
-    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
-    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    firsts, grids = _first_placements_of(level, truth.with_(act_threshold=-1.0, n_rollouts=1), 800, seed=17)
     (planted,) = score_prior(grids, firsts, PriorShape(10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.3, 10.0))
     (without,) = score_prior(grids, firsts, PriorShape(10.0, 60.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0))
     assert planted.prior > without.prior + 0.2
@@ -181,10 +179,7 @@ def test_fit_recovers_a_planted_support_share_from_the_full_models_first_placeme
     level = bridge_level()
     truth = BASE.with_(sigma_x=15.0, sigma_y=80.0, prior_uniform=0.1, prior_contact=0.1, prior_edge=0.2)
     truth = truth.with_(prior_support=0.4, sigma_support=4.0, act_threshold=-1.0, n_rollouts=1)
-    state = ModelState(level, "full", truth)
-    pts = state.sample_next(400, np.random.default_rng(19))
-    firsts = {level.id: [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
-    grids = {level.id: legal_grid(level, cell=5.0)}
+    firsts, grids = _first_placements_of(level, truth, 400, seed=19, cell=5.0)
     shares = (15.0, 80.0, 0.1, 0.1, truth.sigma_contact, 0.2, 0.0, 10.0)
     (planted,) = score_prior(grids, firsts, PriorShape(*shares, 0.4, 4.0))
     (without,) = score_prior(grids, firsts, PriorShape(*shares, 0.0, 4.0))
@@ -199,10 +194,7 @@ def test_fit_recovers_a_planted_tool_size_from_the_full_models_first_placements(
     # 150 square units, so chances 0.33, 0.60, 0.08): the prior fit finds that power again, and the
     # planted prior scores higher than the same prior with uniform tools
     truth = BASE.with_(sigma_x=12.0, sigma_y=90.0, prior_uniform=0.1, prior_edge=0.0, tool_size=1.5)
-    state = ModelState(level, "full", truth.with_(act_threshold=-1.0, n_rollouts=1))
-    pts = state.sample_next(600, np.random.default_rng(23))
-    firsts = {"Shelf": [(state.tools[int(t)], float(x), float(y)) for t, x, y in pts]}
-    grids = {"Shelf": legal_grid(level, cell=10.0)}
+    firsts, grids = _first_placements_of(level, truth.with_(act_threshold=-1.0, n_rollouts=1), 600, seed=23)
     shares = (12.0, 90.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0, 0.0, 3.0)
     (planted,) = score_prior(grids, firsts, PriorShape(*shares, 1.5))
     (uniform_tools,) = score_prior(grids, firsts, PriorShape(*shares, 0.0))
