@@ -247,9 +247,14 @@ class ModelParams:
                       first placement -11.887 against -11.908 with uniform tools (the others hardly
                       move: sigma_x 19.9 against 20.6). Not shipped yet: a fit written before this
                       parameter existed stands for 0 (``ADDED_LATER``), and the ablations must be run
-                      again when it ships. The full model at 0.335, the rest as shipped (60 runs x 20
-                      levels at seeds 7 and 8, pooled): RMSE of attempts 1.88 against 1.99, attempts r
-                      0.77 against 0.73, accuracy r 0.72 against 0.71, repeats 3.1 % against 2.7 %.
+                      again when it ships. The full model at 0.335 against 0, the rest as shipped
+                      (2026-12-24; RMSE of attempts / attempts r / accuracy r): 250 runs, seed 1
+                      2.04 / 0.73 / 0.67 against 1.99 / 0.73 / 0.73; seed 2 1.97 / 0.74 / 0.74
+                      against 2.10 / 0.70 / 0.64; 60 runs at seeds 7 and 8 pooled 1.88 / 0.77 / 0.72
+                      against 1.99 / 0.73 / 0.71. Better on average, by less than one seed's
+                      250 runs differ from another's; the full-model fit objective (40 runs, seed 2)
+                      -20,518 against -20,541 (first placements -17,936 against -17,882, attempts
+                      -2,582 against -2,659).
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
