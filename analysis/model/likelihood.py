@@ -108,10 +108,7 @@ def prior_log_likelihoods(grid: LegalGrid, placements: Sequence[Placement], shap
     masses = (grid.legal * cells.reshape(len(grid.tools), -1)).sum(axis=1) * grid.cell**2  # Z of each tool
     at = object_densities(xy, grid.boxes, shape, grid.scene, grid.tool_boxes, rests)
     with np.errstate(divide="ignore", invalid="ignore"):  # a spread too narrow to reach a point: -inf
-        if shape.tool_size == 0:
-            log_w = np.full(len(grid.tools), -math.log(len(grid.tools)))
-        else:
-            log_w = np.log(size_weights(grid.tool_areas, shape.tool_size))
+        log_w = np.log(size_weights(grid.tool_areas, shape.tool_size))  # tool_size 0: log(1/3), as before
         out = np.log(at[tools, np.arange(len(tools))]) - np.log(masses[tools]) + log_w[tools]
     return np.asarray(np.where(np.isnan(out), -np.inf, out))
 

@@ -127,7 +127,8 @@ class Prior:
         return out
 
     def _draw_tools(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """``n`` tool indices: uniform, or by ``tool_weights`` (the uniform draw keeps its random stream)."""
+        """``n`` tool indices: uniform, or by ``tool_weights``. The uniform draw keeps the random stream of
+        the paper's prior (one draw of ``n`` = 1 takes the same numbers as a scalar draw)."""
         if self.tool_weights is None:
             return rng.integers(0, len(self.tools), size=n)
         return rng.choice(len(self.tools), size=n, p=self.tool_weights)
@@ -149,8 +150,7 @@ class Prior:
         """One legal action. The tool (unless given) is drawn once, so it keeps its chance
         (``tool_probabilities``); its position is redrawn while illegal, then drawn uniformly over the scene."""
         if tool is None:
-            weights = self.tool_weights
-            tool = int(rng.integers(0, len(self.tools)) if weights is None else rng.choice(len(self.tools), p=weights))
+            tool = int(self._draw_tools(1, rng)[0])
         left = self.max_redraws + 1
         while left > 0:  # draws in batches: one numpy call per position was most of a redraw's cost
             batch = self._positions(np.full(min(left, _BATCH), tool), rng)
