@@ -36,8 +36,8 @@ from analysis.compare.outcomes import (
     solving_actions,
 )
 from analysis.compare.repeats import human_runs, model_runs, repeat_counts
-from analysis.compare.report import md_table, slug
-from analysis.compare.stats import Comparison, Estimate, compare
+from analysis.compare.report import difference_table, md_table, slug
+from analysis.compare.stats import Comparison, Difference, Estimate, compare, compare_difference
 from analysis.fit import first_placements
 from analysis.model.likelihood import PriorScore, legal_grid, score_prior, total
 from analysis.model.numerics import numeric_stack
@@ -71,6 +71,7 @@ class ModelDoc:
     model_first: dict[str, dict[str, Counter[str]]] = field(default_factory=dict)  # model -> level -> tools
     first_tools: dict[str, FirstToolFit] = field(default_factory=dict)
     pictures: list[Path] = field(default_factory=list)
+    differences: list[Difference] = field(default_factory=list)  # every other model against Full, paired
 
 
 def _model_rows(records: Sequence[ModelRecord]) -> list[ModelAttempt]:
@@ -148,6 +149,11 @@ def build_model_doc(
     model_first = {name: model_first_tools(rows) for name, rows in model_rows.items()}
     first_tools = {name: compare_first_tools(people_first, counts) for name, counts in model_first.items()}
     doc = ModelDoc(out, comparisons, prior, repeats, people_first, model_first, first_tools)
+    if "Full" in groups:
+        others = [n for n in groups if n != "Full"]
+        doc.differences = [
+            compare_difference(human, groups["Full"], groups[n], ("Full", n), reps=reps, seed=seed) for n in others
+        ]
     doc.pictures = _pictures(assets, human, human_rows, groups, model_rows, comparisons, levels, played)
     out.write_text(_markdown(doc, command, runs, seed, reps, human_path, sessions_markdown), encoding="utf-8")
     return doc
@@ -344,8 +350,7 @@ def _markdown(
             ok = value >= target if op == ">=" else value <= target
             lines.append(f"- {what} {value:.2f} (target {op} {target:g}): {'met' if ok else 'not met'}")
         ours = {n: c for n, c in doc.comparisons.items() if not n.startswith("published")}
-        best = min(ours, key=lambda n: ours[n].rmse["attempts"].value)
-        lines.append(f"- lowest RMSE of vtlab's variants: {best}")
+        lines.append(f"- lowest RMSE of vtlab's variants: {_resolved(doc.differences, ours)}")
         hard = [
             lv
             for i, lv in enumerate(full.levels)
@@ -355,7 +360,8 @@ def _markdown(
             "- levels people solve in at least half their sessions that Full solves in under 30 % of runs: "
             + (", ".join(hard) if hard else "none")
         )
-        lines += ["", "### Full, per level", ""]
+        lines += [""] + _differences_section(doc)
+        lines += ["### Full, per level", ""]
         body = [
             [
                 lv,
@@ -402,6 +408,41 @@ def _markdown(
 
 
 FIRST_TOOL_COLUMNS = ("Full", "SSUP", "published SSUP")  # the per-level table's models, where present
+
+
+def _resolved(diffs: Sequence[Difference], ours: dict[str, Comparison]) -> str:
+    """The variant of lowest RMSE, and whether the runs tell it from the next one (Full against the
+    other of the two: its paired interval excludes 0)."""
+    ranked = sorted(ours, key=lambda n: ours[n].rmse["attempts"].value)
+    if len(ranked) < 2 or "Full" not in ranked:
+        return ranked[0] if ranked else "none"
+    other = ranked[1] if ranked[0] == "Full" else ranked[0]
+    d = next((d for d in diffs if d.other == other), None)
+    if d is None:
+        return ranked[0]
+    e = d.rmse["attempts"]
+    told = "resolved" if e.high < 0 or e.low > 0 else "not resolved"
+    return f"{ranked[0]} ({other}'s RMSE minus Full's: {e.fmt()}, {told} by the paired interval)"
+
+
+def _differences_section(doc: ModelDoc) -> list[str]:
+    if not doc.differences:
+        return []
+    return [
+        "### Full against the others",
+        "",
+        "Each model's statistic minus Full's (a negative RMSE, a positive r favours that model), with a paired 95 % "
+        "interval: each repetition resamples the participants once and compares both models with that one "
+        "resample (`analysis.compare.stats.compare_difference`), so the people's sampling error, which each "
+        "interval of the table above carries in full, largely cancels. An interval that excludes 0 means the runs "
+        "tell the two models apart.",
+        "",
+        *difference_table(
+            doc.differences,
+            ["model", "levels", "RMSE attempts", "attempts r", "accuracy r", "accuracy r, people within 10"],
+        ),
+        "",
+    ]
 
 
 def _first_tools_section(doc: ModelDoc) -> list[str]:

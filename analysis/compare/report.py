@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,10 +38,12 @@ from analysis.compare.outcomes import (
 from analysis.compare.stats import (
     ABLATION_COLUMNS,
     Comparison,
+    Difference,
     Estimate,
     ablation_rows,
     auccess,
     compare,
+    compare_difference,
     mean_curve,
 )
 from analysis.model.variants import VARIANTS
@@ -65,6 +68,7 @@ class Report:
 
     out: Path
     comparisons: list[Comparison]
+    differences: list[Difference] = field(default_factory=list)  # every other variant against the first
     files: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
@@ -144,6 +148,40 @@ def _level_rows(
     return rows
 
 
+def differences(
+    human: dict[str, Outcomes], models: dict[str, dict[str, Outcomes]], *, reps: int, seed: int
+) -> list[Difference]:
+    """Every variant after the first against the first (``compare_difference``: paired on people)."""
+    names = list(models)
+    return [
+        compare_difference(human, models[names[0]], models[n], (names[0], n), reps=reps, seed=seed) for n in names[1:]
+    ]
+
+
+DIFFERENCE_MEASURES = (("rmse", "attempts"), ("r", "attempts"), ("r", "accuracy"), ("r", "accuracy10"))
+
+
+def difference_rows(diffs: list[Difference]) -> list[dict[str, object]]:
+    """One row per difference: each statistic's difference (value/low/high), other minus base."""
+    rows: list[dict[str, object]] = []
+    for d in diffs:
+        row: dict[str, object] = {"base": label(d.base), "variant": label(d.other), "levels": len(d.levels)}
+        for stat, measure in DIFFERENCE_MEASURES:
+            row.update(_est_cells(f"{stat}_{measure}", getattr(d, stat).get(measure)))
+        rows.append(row)
+    return rows
+
+
+def difference_table(diffs: Sequence[Difference], header: list[str] | None = None) -> list[str]:
+    """The markdown table of ``difference_rows`` (``header``: the column names, the model's first)."""
+    header = header or ["variant", "levels", "RMSE placements", "r placements", "r accuracy", "r solved within 10"]
+    body = [
+        [label(d.other), str(len(d.levels))] + [_fmt(getattr(d, stat).get(measure)) for stat, measure in DIFFERENCE_MEASURES]
+        for d in diffs
+    ]
+    return md_table(header, body)
+
+
 def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
     """A markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -185,6 +223,7 @@ def build_report(
     models = {v: model_outcomes(rows) for v, rows in model_rows.items()}
     out.mkdir(parents=True, exist_ok=True)
     report = Report(out, [compare(human, groups, v, reps=reps, seed=seed) for v, groups in models.items()])
+    report.differences = differences(human, models, reps=reps, seed=seed)
     report.notes.extend(table_notes)
     for c in report.comparisons:
         only_model = sorted(set(models[c.variant]) - set(human))
@@ -206,6 +245,8 @@ def build_report(
             cells.update(_est_cells(k, v))
         summary.append(cells)
     files.append(_write_csv(out / "summary.csv", summary))
+    if report.differences:
+        files.append(_write_csv(out / "differences.csv", difference_rows(report.differences)))
     curve_rows: list[dict[str, object]] = []
     curves = {"Human": (human, all_levels), **{v: (g, [lv for lv in all_levels if lv in g]) for v, g in models.items()}}
     for name, (groups, lvs) in curves.items():
@@ -293,7 +334,21 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
     keys = ABLATION_COLUMNS  # the same columns, in the same order, as the ablation CSV
     body = [[label(str(r["variant"]))] + [_fmt(r.get(k)) for k in keys[1:]] for r in rows]
     lines += md_table(header, body) + [""]
-    lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv).", ""]
+    if report.differences:
+        base = label(report.differences[0].base)
+        lines += [
+            f"### Against {base}",
+            "",
+            f"Each variant's statistic minus {base}'s (a negative RMSE, a positive r favours the variant), with a "
+            "paired 95 % interval: each repetition resamples the participants once and compares both models with "
+            "that one resample, so an interval that excludes 0 means the runs tell the two apart, whatever the "
+            "two intervals above do.",
+            "",
+        ]
+        lines += difference_table(report.differences) + [""]
+    lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv)"]
+    lines[-1] += ", [differences.csv](differences.csv)." if report.differences else "."
+    lines += [""]
     lines += [
         "For orientation, the published results (Allen, Smith & Tenenbaum, workshop version, 20 levels; "
         "placements / RMSE of placements / accuracy r): " + "; ".join(PUBLISHED) + ".",

@@ -166,6 +166,54 @@ def compare(
     return cmp
 
 
+@dataclass(frozen=True)
+class Difference:
+    """How model ``other`` compares with model ``base`` against the same people: ``other`` minus ``base``
+    for RMSE and r of every measure (a negative RMSE difference and a positive r difference favour
+    ``other``), on the levels the people and both models played."""
+
+    base: str
+    other: str
+    levels: list[str]
+    rmse: dict[str, Estimate]
+    r: dict[str, Estimate]
+
+
+def compare_difference(
+    human: Mapping[str, Outcomes],
+    base: Mapping[str, Outcomes],
+    other: Mapping[str, Outcomes],
+    names: tuple[str, str] = ("base", "other"),
+    *,
+    reps: int = 1000,
+    seed: int = 0,
+) -> Difference:
+    """The difference between two models' fits to the same people, with a paired 95 % bootstrap interval.
+
+    Each repetition resamples the participants once and both models' runs within each level, and
+    takes the difference of the two statistics on that one human resample. The people's sampling
+    error, which two separate intervals each carry in full, is shared and largely cancels, so the
+    interval says whether the runs tell the models apart: ``compare``'s intervals of two models
+    overlap for differences this one resolves.
+    """
+    levels = sorted(set(human) & set(base) & set(other))
+    diff = Difference(names[0], names[1], levels, {}, {})
+    if not levels:
+        return diff
+    h_rng, a_rng, b_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+    for m in MEASURES:
+        h = np.array([level_value(human[lv], m) for lv in levels])
+        a = np.array([level_value(base[lv], m) for lv in levels])
+        b = np.array([level_value(other[lv], m) for lv in levels])
+        empty = np.empty((0, len(levels)))
+        hb = resample_levels(human, levels, m, reps, h_rng) if reps > 0 else empty
+        ab = resample_levels(base, levels, m, reps, a_rng) if reps > 0 else empty
+        bb = resample_levels(other, levels, m, reps, b_rng) if reps > 0 else empty
+        diff.rmse[m] = _interval(float(rmse(h, b) - rmse(h, a)), rmse(hb, bb) - rmse(hb, ab))
+        diff.r[m] = _interval(float(pearson(h, b) - pearson(h, a)), pearson(hb, bb) - pearson(hb, ab))
+    return diff
+
+
 def solved_curve(o: Outcomes, k_max: int = MAX_ATTEMPTS) -> np.ndarray:
     """Share solved within k placements for k = 1..k_max."""
     return np.array([o.solved_within(k) for k in range(1, k_max + 1)])

@@ -64,6 +64,15 @@ def test_report_folder_holds_pictures_and_tables(tmp_path: Path, inputs: tuple[P
     assert [int(r["k"]) for r in curve] == list(range(1, 11))
     text = (out / "report.md").read_text(encoding="utf-8")
     assert "![scatter_full](scatter_full.png)" in text and "| Human |" in text and "| Full |" in text
+    # Guess against Full, paired on people: the point is the difference of the two rows of summary.csv
+    (diff,) = _read(out / "differences.csv")
+    assert (diff["base"], diff["variant"], diff["levels"]) == ("Full", "Guess", "3")
+    guess = summary[2]
+    for stat in ("rmse_attempts", "r_attempts"):
+        assert float(diff[stat]) == pytest.approx(float(guess[stat]) - float(full[stat]), abs=1e-5)
+        assert float(diff[f"{stat}_low"]) <= float(diff[stat]) <= float(diff[f"{stat}_high"])
+    assert "### Against Full" in text and "[differences.csv](differences.csv)" in text
+    assert [d.other for d in report.differences] == ["guess"]
     # C has no level file: the heat map is drawn without a scene, and the report says so
     assert any("C" in n and "without the scene" in n for n in report.notes)
 

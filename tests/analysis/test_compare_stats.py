@@ -11,7 +11,7 @@ import pytest
 
 from analysis.attempts import read_human, read_model
 from analysis.compare.outcomes import Outcomes, human_outcomes, model_outcomes
-from analysis.compare.stats import ablation_rows, auccess, compare, mean_curve, pearson, rmse
+from analysis.compare.stats import ablation_rows, auccess, compare, compare_difference, mean_curve, pearson, rmse
 from tests.analysis import compare_data as data
 
 LEVELS = ["A", "B", "C"]
@@ -169,3 +169,51 @@ def test_success_without_a_flagged_placement_is_solved_after_the_last_logged(tmp
     assert by["p3"] == (2.0, False, math.inf)
     assert o.accuracy == pytest.approx(2 / 3)
     assert o.accuracy_within == pytest.approx(1 / 3) and o.solved_within(3) == 0.0
+
+
+def _shifted_groups(seed: int, shift: float) -> tuple[dict[str, Outcomes], dict[str, Outcomes], dict[str, Outcomes]]:
+    """People (30 a level, widely spread), a model that plays like them (400 runs a level), and the same
+    runs ``shift`` placements slower on every level."""
+    rng = np.random.default_rng(seed)
+
+    def make(at: np.ndarray) -> Outcomes:
+        return Outcomes(tuple(map(str, range(len(at)))), at, np.ones(len(at), bool), at)
+
+    human, base, other = {}, {}, {}
+    for i, mean in enumerate(np.linspace(1.5, 8.0, 10)):
+        human[f"L{i}"] = make(np.clip(rng.normal(mean, 2.5, 30), 1, None))
+        runs = np.clip(rng.normal(mean, 2.5, 400), 1, None)
+        base[f"L{i}"], other[f"L{i}"] = make(runs), make(runs + shift)
+    return human, base, other
+
+
+def test_paired_difference_resolves_what_two_intervals_cannot() -> None:
+    human, base, other = _shifted_groups(3, 0.7)
+    a, b = compare(human, base, reps=1000, seed=5), compare(human, other, reps=1000, seed=5)
+    d = compare_difference(human, base, other, ("base", "slower"), reps=1000, seed=5)
+    ra, rb, dr = a.rmse["attempts"], b.rmse["attempts"], d.rmse["attempts"]
+    assert dr.value == pytest.approx(rb.value - ra.value)
+    assert rb.low < ra.high  # the two intervals overlap ...
+    assert 0 < dr.low <= dr.value <= dr.high  # ... the paired one says the slower model fits worse
+    # a shift leaves the correlation as it is: r's difference is 0, and its interval says so
+    r = d.r["attempts"]
+    assert r.value == pytest.approx(0.0, abs=1e-12) and r.low < 0 < r.high and r.high - r.low < 0.05
+    assert (d.base, d.other, d.levels) == ("base", "slower", sorted(human))
+
+
+def test_paired_difference_of_a_model_with_itself_is_nil_and_reproducible() -> None:
+    human, base, _ = _shifted_groups(4, 0.0)
+    d = compare_difference(human, base, base, reps=300, seed=1)
+    again = compare_difference(human, base, base, reps=300, seed=1)
+    assert d.rmse["attempts"] == again.rmse["attempts"] and d.r["attempts"] == again.r["attempts"]
+    for e in (d.rmse["attempts"], d.r["attempts"]):
+        assert e.value == 0.0 and e.low < 0.0 < e.high
+    assert d.rmse["attempts"] != compare_difference(human, base, base, reps=300, seed=2).rmse["attempts"]
+
+
+def test_paired_difference_uses_the_levels_all_three_played() -> None:
+    human, base, other = _shifted_groups(5, 0.5)
+    del other["L0"], human["L9"]
+    d = compare_difference(human, base, other, reps=50)
+    assert d.levels == [f"L{i}" for i in range(1, 9)]
+    assert compare_difference({}, base, other).rmse == {}

@@ -50,7 +50,7 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     human = data.write_csv(tmp_path / "people.csv", rows, data.HUMAN_HEADER)
     out = tmp_path / "docs" / "model.md"
     argv = ["model", "report", "--human", str(human), "--levels", str(levels), "--runs", "3", "--reps", "20"]
-    argv += ["--variant", "guess", "--variant", "prior", "--out", str(out), "--work", str(tmp_path / "work")]
+    argv += ["--variant", "full", "--variant", "guess", "--variant", "prior", "--out", str(out), "--work", str(tmp_path / "work")]
     published = tmp_path / "published"  # published runs of a level this report does not play: left out
     published.mkdir()
     other = [dict(Trial="Other", Idx=0, AttemptNum=0, TotalAttempts=1, Tool="obj1", PosX=1.0, PosY=1.0)]
@@ -63,13 +63,22 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     # the runs it made are what the table reports
     guess = read_model(tmp_path / "work" / "guess.csv")
     mean = np.mean([min(r.TotalAttempts, 10) for r in guess if r.AttemptNum == 0])
-    ablations = text.split("## Ablations")[1].split("\n## ")[0]
+    ablations = text.split("## Ablations")[1].split("\n## ")[0].split("Targets for Full")[0]
     (row,) = [line for line in ablations.splitlines() if line.startswith("| Guess |")]
     assert row.split("|")[3].strip().startswith(f"{mean:.2f}")
     header = ablations.strip().splitlines()[0].split("|")
     assert header[6].strip() == "accuracy r" and header[7].strip() == "accuracy r, people within 10"
     assert len(row.split("|")) == len(header)
     assert "| people | 50.0 % | 1 / 2 |" in text
+    # Guess and Prior against Full, paired on the people: the RMSE difference is that of the two rows
+    against = text.split("### Full against the others")[1].split("\n### ")[0]
+    rmse = {
+        name: float(next(r for r in ablations.splitlines() if r.startswith(f"| {name} |")).split("|")[4].split()[0])
+        for name in ("Full", "Guess")
+    }
+    (row,) = [line for line in against.splitlines() if line.startswith("| Guess |")]
+    assert float(row.split("|")[3].split()[0]) == pytest.approx(rmse["Guess"] - rmse["Full"], abs=0.011)
+    assert "lowest RMSE of vtlab's variants" in text and "by the paired interval" in text
     # first tools: people tie 1-1, so their favourite is obj1; no per-level column for models not run
     firsts = [r.Tool for r in guess if r.AttemptNum == 0]
     first_tool = text.split("## First tool")[1].split("\n## ")[0]
