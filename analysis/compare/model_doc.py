@@ -433,9 +433,9 @@ def _differences_section(doc: ModelDoc) -> list[str]:
         "",
         "Each model's statistic minus Full's (a negative RMSE, a positive r favours that model), with a paired 95 % "
         "interval: each repetition resamples the participants once and compares both models with that one "
-        "resample (`analysis.compare.stats.compare_difference`), so the people's sampling error, which each "
-        "interval of the table above carries in full, largely cancels. An interval that excludes 0 means the runs "
-        "tell the two models apart.",
+        "resample (`analysis.compare.stats.compare_difference`), so the people's sampling error enters once, not "
+        "once for each model as in two intervals of the table above. An interval that excludes 0 means these "
+        "people and runs tell the two models apart.",
         "",
         *difference_table(
             doc.differences,

@@ -341,8 +341,8 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
             "",
             f"Each variant's statistic minus {base}'s (a negative RMSE, a positive r favours the variant), with a "
             "paired 95 % interval: each repetition resamples the participants once and compares both models with "
-            "that one resample, so an interval that excludes 0 means the runs tell the two apart, whatever the "
-            "two intervals above do.",
+            "that one resample, so an interval that excludes 0 means these people and runs tell the two apart, "
+            "even where the two intervals above overlap.",
             "",
         ]
         lines += difference_table(report.differences) + [""]

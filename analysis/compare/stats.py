@@ -192,9 +192,10 @@ def compare_difference(
 
     Each repetition resamples the participants once and both models' runs within each level, and
     takes the difference of the two statistics on that one human resample. The people's sampling
-    error, which two separate intervals each carry in full, is shared and largely cancels, so the
-    interval says whether the runs tell the models apart: ``compare``'s intervals of two models
-    overlap for differences this one resolves.
+    error enters once, not once for each model as when two separate intervals are set side by side;
+    it does not vanish (whether a change brings a model closer to people depends on where people's
+    true values lie), but an interval that excludes 0 says these people and runs tell the two
+    models apart, where two overlapping intervals say nothing either way.
     """
     levels = sorted(set(human) & set(base) & set(other))
     diff = Difference(names[0], names[1], levels, {}, {})
