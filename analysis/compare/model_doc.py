@@ -411,8 +411,8 @@ FIRST_TOOL_COLUMNS = ("Full", "SSUP", "published SSUP")  # the per-level table's
 
 
 def _resolved(diffs: Sequence[Difference], ours: dict[str, Comparison]) -> str:
-    """The variant of lowest RMSE, and whether the runs tell it from the next one (Full against the
-    other of the two: its paired interval excludes 0)."""
+    """The variant of lowest RMSE and, when Full is first or second, whether the paired interval of the
+    other of those two against Full (``diffs``) excludes 0."""
     ranked = sorted(ours, key=lambda n: ours[n].rmse["attempts"].value)
     if len(ranked) < 2 or "Full" not in ranked:
         return ranked[0] if ranked else "none"

@@ -346,9 +346,8 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
             "",
         ]
         lines += difference_table(report.differences) + [""]
-    lines += ["Tables: [summary.csv](summary.csv), [levels.csv](levels.csv), [cumulative.csv](cumulative.csv)"]
-    lines[-1] += ", [differences.csv](differences.csv)." if report.differences else "."
-    lines += [""]
+    tables = ["summary.csv", "levels.csv", "cumulative.csv"] + (["differences.csv"] if report.differences else [])
+    lines += ["Tables: " + ", ".join(f"[{t}]({t})" for t in tables) + ".", ""]
     lines += [
         "For orientation, the published results (Allen, Smith & Tenenbaum, workshop version, 20 levels; "
         "placements / RMSE of placements / accuracy r): " + "; ".join(PUBLISHED) + ".",

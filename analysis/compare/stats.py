@@ -198,21 +198,15 @@ def compare_difference(
     models apart, where two overlapping intervals say nothing either way.
     """
     levels = sorted(set(human) & set(base) & set(other))
-    diff = Difference(names[0], names[1], levels, {}, {})
-    if not levels:
-        return diff
+    rmses: dict[str, Estimate] = {}
+    rs: dict[str, Estimate] = {}
     h_rng, a_rng, b_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
-    for m in MEASURES:
-        h = np.array([level_value(human[lv], m) for lv in levels])
-        a = np.array([level_value(base[lv], m) for lv in levels])
-        b = np.array([level_value(other[lv], m) for lv in levels])
-        empty = np.empty((0, len(levels)))
-        hb = resample_levels(human, levels, m, reps, h_rng) if reps > 0 else empty
-        ab = resample_levels(base, levels, m, reps, a_rng) if reps > 0 else empty
-        bb = resample_levels(other, levels, m, reps, b_rng) if reps > 0 else empty
-        diff.rmse[m] = _interval(float(rmse(h, b) - rmse(h, a)), rmse(hb, bb) - rmse(hb, ab))
-        diff.r[m] = _interval(float(pearson(h, b) - pearson(h, a)), pearson(hb, bb) - pearson(hb, ab))
-    return diff
+    for m in MEASURES if levels else ():
+        h, a, b = (np.array([level_value(g[lv], m) for lv in levels]) for g in (human, base, other))
+        hb, ab, bb = (resample_levels(g, levels, m, reps, rng) for g, rng in ((human, h_rng), (base, a_rng), (other, b_rng)))
+        rmses[m] = _interval(float(rmse(h, b) - rmse(h, a)), rmse(hb, bb) - rmse(hb, ab))
+        rs[m] = _interval(float(pearson(h, b) - pearson(h, a)), pearson(hb, bb) - pearson(hb, ab))
+    return Difference(names[0], names[1], levels, rmses, rs)
 
 
 def solved_curve(o: Outcomes, k_max: int = MAX_ATTEMPTS) -> np.ndarray:
