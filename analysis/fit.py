@@ -11,9 +11,10 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    (3-60 units) at the best of those, then over the share of clicks at an object's ends (0-1)
    together with sigma_x (their spread), then over the share of drops from the top of the scene
    (0-0.6) and their spread (2-60 units), then over the share of tools resting under an object
-   (0-0.45) and their spread (1-50 units), then over how much the tools' chances follow their
-   areas (``tool_size``, -1 to 2: area ** tool_size), then L-BFGS-B over all eleven from the best
-   grid point.
+   (0-0.45) and their spread (1-50 units), then over how much the objects' chances of drawing a
+   click follow the areas of their boxes (``object_size``, -1 to 3), then over how much the tools'
+   chances follow their areas (``tool_size``, -1 to 2: area ** tool_size), then L-BFGS-B over all
+   twelve from the best grid point.
    No simulation: on the 20 original levels about 4 minutes on the idle machine (the legality grids
    and where each tool rests under each object, then the search). The density over the grid is
    each cell's exact mean, so a spread narrower than a cell cannot win by falling between cell
@@ -213,6 +214,7 @@ PRIOR_GRID: dict[str, tuple[float, ...]] = {
     "prior_support": (0.0, 0.05, 0.1, 0.2, 0.3, 0.45),
     "sigma_support": (1.0, 3.0, 6.0, 12.0, 25.0, 50.0),
     "tool_size": (-1.0, -0.5, 0.0, 0.25, 0.5, 1.0, 2.0),
+    "object_size": (-1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 3.0),
 }
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "act_threshold": (0.6, 0.8, 0.9, 0.95, 1.0),
@@ -350,12 +352,13 @@ def fit_prior(
     support = ("prior_support", "sigma_support")
     off = {"prior_contact": 0.0, "sigma_contact": grid["sigma_contact"][0], "prior_edge": 0.0, "prior_top": 0.0}
     off |= {"sigma_top": grid["sigma_top"][0], "prior_support": 0.0, "sigma_support": grid["sigma_support"][0]}
-    off |= {"tool_size": 0.0}
+    off |= {"tool_size": 0.0, "object_size": 0.0}
     start = sweep(PRIOR_PARAMS[:3], off)
     start = sweep(contact, held(contact))
     start = sweep(edge, held(edge))
     start = sweep(top, held(top))
     start = sweep(support, held(support))
+    start = sweep(("object_size",), held(("object_size",)))  # which object, around which the others spread
     start = sweep(("tool_size",), held(("tool_size",)))  # which tool: apart from where, so last
     lo = [min(grid[n]) for n in PRIOR_PARAMS]
     hi = [max(grid[n]) for n in PRIOR_PARAMS]

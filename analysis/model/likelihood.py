@@ -23,8 +23,8 @@ from functools import cached_property
 import numpy as np
 
 from analysis.model.params import PriorShape
-from analysis.model.prior import Prior, size_weights, tool_areas
-from analysis.model.prior_density import object_densities, object_densities_on_grid
+from analysis.model.prior import Prior, tool_areas
+from analysis.model.prior_density import object_densities, object_densities_on_grid, size_weights
 from analysis.model.scene_boxes import object_boxes, support_heights, tool_boxes
 from game.level import Level
 

@@ -40,6 +40,7 @@ PRIOR_NAMES = (  # the object prior's parameters, in the order analysis.model.li
     "prior_support",
     "sigma_support",
     "tool_size",
+    "object_size",
 )
 STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the order it searches them
     "act_threshold",
@@ -54,7 +55,7 @@ STAGE2_NAMES = (  # fitted under the full model (analysis.fit's stage 2), in the
 )
 FITTED_NAMES = (*PRIOR_NAMES, *STAGE2_NAMES)  # what analysis/model/fitted_params.json holds
 # what a fit written before the parameter existed stands for: the model as it was then
-ADDED_LATER = {"tool_size": 0.0}  # uniform tools
+ADDED_LATER = {"tool_size": 0.0, "object_size": 0.0}  # uniform tools and objects
 
 
 def fitted_file() -> dict[str, Any]:
@@ -89,6 +90,7 @@ class PriorShape:
     support: float = 0.0
     sigma_support: float = 3.0
     tool_size: float = 0.0  # ModelParams.tool_size: tools drawn in proportion to area ** tool_size
+    object_size: float = 0.0  # ModelParams.object_size: objects chosen in proportion to box area ** object_size
 
     def __post_init__(self) -> None:
         def number(v: float) -> bool:
@@ -116,6 +118,8 @@ class PriorShape:
             raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {self.edge!r}")
         if not number(self.tool_size):
             raise ValueError(f"the object prior's tool_size must be a finite number, got {self.tool_size!r}")
+        if not number(self.object_size):
+            raise ValueError(f"the object prior's object_size must be a finite number, got {self.object_size!r}")
         for name in ("sigma_x", "sigma_y", "sigma_contact", "sigma_top", "sigma_support"):
             value = getattr(self, name)
             if not (number(value) and value > 0):
@@ -255,6 +259,27 @@ class ModelParams:
                       250 runs differ from another's; the full-model fit objective (40 runs, seed 2)
                       -20,518 against -20,541 (first placements -17,936 against -17,882, attempts
                       -2,582 against -2,659).
+    object_size:      how much the object prior prefers big objects: a click centres on a movable object
+                      with a chance in proportion to the area of its bounding box ** object_size; 0 =
+                      uniform over the objects, the paper's prior. On Table_B a third of the clicks
+                      centre on the ball, the table top and its leg each, while 38 % of people's first
+                      placements (50 % of all) sit under the table top, and the model's 9 %. Fitted in
+                      stage 1 (``analysis.fit``; 2026-12-25, the legality grid at 5 units): 1.94 with
+                      tool_size 0.32, mean log-likelihood per first placement -11.821 against -11.908
+                      as shipped (1.5 with the rest as shipped: -11.844). Not shipped yet, for the
+                      reason tool_size is not: the ablations must be run again when it ships. The full
+                      model with that stage-1 fit (the rest as shipped) against as shipped, 60 runs at
+                      seeds 7 and 8 pooled (RMSE of attempts / attempts r / accuracy r / mean
+                      attempts, people 4.67): 2.08 / 0.76 / 0.70 / 3.71 against 1.99 / 0.73 / 0.71 /
+                      4.23. The model solves faster where people centre on a big object (Catapult 3.9
+                      against 5.6, people 3.9; Prevention_A 3.1 against 4.9, people 2.9; Table_B solved
+                      in 35 % of runs against 17 %, people 58 %), and too fast where they do not
+                      (Table_A 3.5 against 4.3, people 5.2; Unsupport 2.6 against 3.6, people 4.4).
+                      The full-model fit objective (``vtlab model fit``, 40 runs, seed 2, stage 2 as
+                      shipped): -20,256 against -20,541 (first placements -17,651 against -17,882,
+                      attempts -2,605 against -2,659), far beyond the up to 35 nats of ties; over
+                      act_threshold 0.9, 1 x collision_direction 0.05, 0.1, 0.2 the best was 1 and 0.1
+                      (-20,246), not told apart from 0.9 and 0.05.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
@@ -305,6 +330,7 @@ class ModelParams:
     fallback_recall: float = _FITTED["fallback_recall"]
     tool_lr: float = _FITTED["tool_lr"]
     tool_size: float = _FITTED["tool_size"]
+    object_size: float = _FITTED["object_size"]
     rest_time: float = 1.0
     sleep_time: float = 0.5
     ssup_rollouts: int = 4

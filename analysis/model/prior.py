@@ -2,14 +2,16 @@
 
 Object prior (SSR's "Sample" step): the tool is uniform over the level's three tools (with
 ``tool_size`` != 0, drawn in proportion to its area ** tool_size: people reach for big tools); one of the
-level's movable objects is picked uniformly, and the click is drawn around that object's *extent*:
-``x = U(left, right) + N(0, sigma_x)`` and ``y = U(bottom, top) + N(0, sigma_y)``, the box being the
-object's initial bounding box. So the prior covers the object itself, the space above and below it
-(drops from high above, supports under its far end) and beside it, the more so the larger the
-object. A share ``edge`` of these clicks takes x at the object's left or right end instead
-(``x = end + N(0, sigma_x)``): people's placements gather at objects' ends -- a support under the
-end of a plank, a weight on the end of a lever, a push at the edge of a tower -- and on wide
-objects a uniform x spreads them over the middle. Instead of that, a click may:
+level's movable objects is picked uniformly (with ``object_size`` != 0, in proportion to the area of
+its bounding box ** object_size: a table top draws more clicks than the ball on it), and the click
+is drawn around that object's *extent*: ``x = U(left, right) + N(0, sigma_x)`` and
+``y = U(bottom, top) + N(0, sigma_y)``, the box being the object's initial bounding box. So the
+prior covers the object itself, the space above and below it (drops from high above, supports
+under its far end) and beside it, the more so the larger the object. A share ``edge`` of these
+clicks takes x at the object's left or right end instead (``x = end + N(0, sigma_x)``): people's
+placements gather at objects' ends -- a support under the end of a plank, a weight on the end of a
+lever, a push at the edge of a tower -- and on wide objects a uniform x spreads them over the
+middle. Instead of that, a click may:
 
 - with probability ``contact``, put the chosen tool *against* the object: touching its underside,
   its top, or one of its sides (chosen uniformly), anywhere along that side, with a spread
@@ -45,7 +47,7 @@ import numpy as np
 import pymunk
 
 from analysis.model.params import ModelParams, PriorShape
-from analysis.model.prior_density import object_density
+from analysis.model.prior_density import object_chances, object_density, size_weights
 from analysis.model.scene_boxes import contact_rectangles, object_boxes, support_column, support_heights, tool_boxes
 from game import geometry
 from game.legality import check_placement
@@ -187,6 +189,8 @@ class ObjectPrior(Prior):
             self.tool_weights = size_weights(tool_areas(level), shape.tool_size)
         self.sigma = shape.sigma  # (sigma_x, sigma_y), made once for the sampler
         self.boxes = object_boxes(level)  # (n, 4): left, right, bottom, top
+        # which object a click centres on: uniform (None keeps the paper's draws), or by size
+        self.object_chances = object_chances(self.boxes, shape.object_size) if shape.object_size != 0 else None
         self.tool_boxes = tool_boxes(level)  # (tools, 4), relative to the click
         # where each tool comes to rest under each object (tools, objects, columns); only when used
         self.supports = support_heights(level) if shape.support > 0 else None
@@ -195,7 +199,10 @@ class ObjectPrior(Prior):
         n, shape = len(tools), self.shape
         if len(self.boxes) == 0:  # nothing movable: the object prior has nothing to centre on
             return self._uniform_positions(n, rng)
-        chosen = rng.integers(0, len(self.boxes), size=n)
+        if self.object_chances is None:
+            chosen = rng.integers(0, len(self.boxes), size=n)
+        else:
+            chosen = rng.choice(len(self.boxes), size=n, p=self.object_chances)
         box = self.boxes[chosen]
         inside = rng.uniform(0.0, 1.0, size=(n, 2))
         out = np.column_stack(
@@ -246,13 +253,6 @@ def _contact_positions(box: np.ndarray, tool_box: np.ndarray, sigma: float, rng:
 def tool_areas(level: Level) -> np.ndarray:
     """Each tool's area (its polygons' areas summed), in the level's tool order."""
     return np.array([sum(geometry.area(poly) for poly in level.tools[name]) for name in level.tools], dtype=float)
-
-
-def size_weights(areas: np.ndarray, power: float) -> np.ndarray:
-    """Chances proportional to ``areas ** power`` (0 = uniform; > 0 prefers big tools)."""
-    logs = power * np.log(np.maximum(np.asarray(areas, dtype=float), 1e-9))
-    w = np.exp(logs - logs.max())
-    return np.asarray(w / w.sum())
 
 
 def model_prior(level: Level, kind: str, params: ModelParams) -> Prior:

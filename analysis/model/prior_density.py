@@ -89,13 +89,14 @@ def _densities(
     inside = product(((x > 0) & (x < width)).astype(float), ((y > 0) & (y < height)).astype(float)) / (width * height)
     if len(boxes) == 0:  # nothing movable: the object prior draws uniformly
         return np.asarray(np.broadcast_to(inside, (n_tools, *inside.shape)).copy())
+    chances = object_chances(boxes, shape.object_size)
     dens = np.zeros_like(inside)
     x_only = np.zeros(len(x))  # the x density of the clicks around the extents, for the top share
-    for left, right, bottom, box_top in boxes:
-        across = _across(ax, x, left, right, sigma[0], edge)
+    for (left, right, bottom, box_top), chance in zip(boxes, chances, strict=True):
+        across = chance * _across(ax, x, left, right, sigma[0], edge)
         dens += product(across, ay.box(y, bottom, box_top, sigma[1]))
         x_only += across
-    shared = (1.0 - uniform - contact - top - support) * dens / len(boxes) + uniform * inside
+    shared = (1.0 - uniform - contact - top - support) * dens + uniform * inside
     out = np.tile(shared, (n_tools,) + (1,) * shared.ndim)
     if contact <= 0 and top <= 0 and support <= 0:
         return out
@@ -106,21 +107,38 @@ def _densities(
     for t, tool_box in enumerate(np.asarray(tool_boxes, dtype=float)):
         if support > 0:
             assert supports is not None
-            out[t] += support / len(boxes) * _rests_density(x, y, cell, boxes, supports[t], sigma[0], edge, sigma_support)
+            rests = _rests_density(x, y, cell, boxes, chances, supports[t], sigma[0], edge, sigma_support)
+            out[t] += support * rests
         if top > 0:
             highest = height - float(tool_box[3])
             below = ay.half_normal(highest - y, sigma_top)
-            out[t] += top / len(boxes) * product(x_only, below)
+            out[t] += top * product(x_only, below)
         if contact > 0:
             rectangles = contact_rectangles(boxes, np.broadcast_to(tool_box, boxes.shape))
             touch = np.zeros_like(inside)
-            for x_lo, x_hi, y_lo, y_hi in zip(*rectangles, strict=True):
+            for x_lo, x_hi, y_lo, y_hi, chance in zip(*rectangles, chances, strict=True):
                 ends_y = ay.normal(y, y_lo, sigma_contact) + ay.normal(y, y_hi, sigma_contact)
-                touch += product(ax.box(x, x_lo, x_hi, sigma_contact), ends_y)
+                touch += chance * product(ax.box(x, x_lo, x_hi, sigma_contact), ends_y)
                 ends_x = ax.normal(x, x_lo, sigma_contact) + ax.normal(x, x_hi, sigma_contact)
-                touch += product(ends_x, ay.box(y, y_lo, y_hi, sigma_contact))
-            out[t] += contact / (4 * len(boxes)) * touch
+                touch += chance * product(ends_x, ay.box(y, y_lo, y_hi, sigma_contact))
+            out[t] += contact / 4 * touch
     return out
+
+
+def size_weights(areas: np.ndarray, power: float) -> np.ndarray:
+    """Chances proportional to ``areas ** power`` (0 = uniform; > 0 prefers the big ones)."""
+    logs = power * np.log(np.maximum(np.asarray(areas, dtype=float), 1e-9))
+    w = np.exp(logs - logs.max())
+    return np.asarray(w / w.sum())
+
+
+def object_chances(boxes: np.ndarray, object_size: float) -> np.ndarray:
+    """The chance that the prior centres a click on each movable object: in proportion to its box's
+    area ** ``object_size`` (0 = uniform over the objects, the paper's prior)."""
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    if object_size == 0 or len(boxes) == 0:
+        return np.full(len(boxes), 1.0 / max(1, len(boxes)))
+    return size_weights((boxes[:, 1] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 2]), object_size)
 
 
 def _across(axis: _Axis, x: np.ndarray, left: float, right: float, sigma_x: float, edge: float) -> np.ndarray:
@@ -137,27 +155,30 @@ def _rests_density(
     y: np.ndarray,
     cell: tuple[float, float] | None,
     boxes: np.ndarray,
+    chances: np.ndarray,
     rests: np.ndarray,
     sigma_x: float,
     edge: float,
     sigma_support: float,
 ) -> np.ndarray:
     """The support share's density (before its weight) of one tool, whose rests under the objects
-    are ``rests`` (objects, columns): x as around an object's extent, y a half-normal above the
+    are ``rests`` (objects, columns), each object weighted by its chance in ``chances``: x as around
+    an object's extent, y a half-normal above the
     rest at x. On a grid the rests change within a cell, so each cell's x is sampled at points a
     column apart (or closer) and the y factor is its exact cell mean."""
     if cell is None:
         out = np.zeros(len(x))
         for o, (left, right, _, _) in enumerate(boxes):
             above = y - rests[o, support_column(x, rests.shape[1])]
-            out += _across(_Axis(0.0), x, left, right, sigma_x, edge) * _Axis(0.0).half_normal(above, sigma_support)
+            across = chances[o] * _across(_Axis(0.0), x, left, right, sigma_x, edge)
+            out += across * _Axis(0.0).half_normal(above, sigma_support)
         return out
     n = max(1, int(np.ceil(2.0 * cell[0] / SUPPORT_STEP)))
     sub = x[:, None] + ((np.arange(n) + 0.5) / n - 0.5)[None, :] * cell[0]  # (cells, n) in x
     edges = np.append(y - cell[1] / 2, y[-1] + cell[1] / 2)  # of the cells in y
     grid = np.zeros((len(x), len(y)))
     for o, (left, right, _, _) in enumerate(boxes):
-        across = _across(_Axis(0.0), sub, left, right, sigma_x, edge) / n
+        across = chances[o] * _across(_Axis(0.0), sub, left, right, sigma_x, edge) / n
         # few distinct rests (a floor, a ledge): the y factor once per rest, as differences of its CDF
         rests_at, which = np.unique(rests[o, support_column(sub, rests.shape[1])], return_inverse=True)
         cdf = 2.0 * ndtr(np.maximum(edges[None, :] - rests_at[:, None], 0.0) / sigma_support) - 1.0

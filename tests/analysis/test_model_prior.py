@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.special import ndtr
 
 from analysis.model.likelihood import legal_grid, prior_log_likelihoods
 from analysis.model.params import ModelParams, PriorShape
@@ -334,6 +336,60 @@ def test_tool_size_zero_keeps_the_uniform_tools_and_their_random_stream() -> Non
     assert first[0] == np.random.default_rng(11).integers(0, 3)
 
 
+def test_object_size_centres_clicks_on_big_objects_in_proportion_to_their_box_area() -> None:
+    level = bridge_level()  # the plank's box 200 x 10 (2000 square units), the ball's 30 x 30 (900)
+    big = ObjectPrior(level, PriorShape(5.0, 5.0, object_size=1.0))
+    assert big.boxes.tolist() == [[200.0, 400.0, 150.0, 160.0], [285.0, 315.0, 160.0, 190.0]]
+    assert big.object_chances == pytest.approx([2000 / 2900, 900 / 2900])
+    y = big.sample_raw(20_000, np.random.default_rng(3))[:, 2]
+    # a click's y: uniform over its object's box (plank 150-160, ball 160-190) plus N(0, 5)
+    plank, ball = np.linspace(150, 160, 1001), np.linspace(160, 190, 1001)
+
+    def share_below(v: float) -> float:  # of the clicks, under the chances 2000 : 900
+        return float((2000 * ndtr((v - plank) / 5).mean() + 900 * ndtr((v - ball) / 5).mean()) / 2900)
+
+    assert np.mean(y < 157.0) == pytest.approx(share_below(157.0), abs=0.015)  # 0.45; uniform objects: 0.33
+    assert np.mean(y > 170.0) == pytest.approx(1 - share_below(170.0), abs=0.015)  # 0.21; uniform: 0.33
+    small = ObjectPrior(level, PriorShape(5.0, 5.0, object_size=-1.0))
+    assert small.object_chances == pytest.approx([900 / 2900, 2000 / 2900])  # a negative power: small objects
+    assert ObjectPrior(level, PriorShape(5.0, 5.0)).object_chances is None  # 0: uniform, the paper's draws
+
+
+def test_object_size_density_matches_its_samples_with_every_share_on() -> None:
+    shape = PriorShape(20.0, 60.0, uniform=0.1, contact=0.1, edge=0.3, top=0.1, support=0.3, sigma_support=6.0)
+    prior = ObjectPrior(bridge_level(), replace(shape, object_size=2.0))
+    flat = ObjectPrior(bridge_level(), shape)
+    rng = np.random.default_rng(37)
+    xs, ys = np.arange(0.5, 600, 1.0), np.arange(0.25, 600, 0.5)  # fine: the rests pile clicks up (see above)
+    fine = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
+    for tool in range(3):
+        dens = prior.density(fine, tool)
+        assert 0.97 < dens.sum() * 0.5 < 1.01
+        expected = (dens * 0.5).reshape(10, 60, 10, 120).sum(axis=(1, 3)) * 20000
+        xy = prior._positions(np.full(20000, tool), rng)
+        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
+        blocks = (xy[inside] // 60).astype(int)
+        counts = np.bincount(blocks[:, 0] * 10 + blocks[:, 1], minlength=100).reshape(10, 10)
+        busy = expected > 400
+        assert busy.sum() >= 6
+        assert np.allclose(counts[busy], expected[busy], rtol=0.15)
+        # and it is another density than the uniform objects' (the plank, 2000 square units, draws 0.83)
+        assert not np.allclose(dens, flat.density(fine, tool), rtol=0.05)
+
+
+def test_first_placement_likelihood_prefers_the_object_size_the_clicks_were_drawn_with() -> None:
+    level = bridge_level()
+    grid = legal_grid(level, cell=10.0)
+    prior = ObjectPrior(level, PriorShape(15.0, 40.0, uniform=0.1, object_size=2.0))
+    rng = np.random.default_rng(8)
+    pts = [(prior.tools[int(t)], float(x), float(y)) for t, x, y in (prior.sample(rng) for _ in range(300))]
+    ll = {
+        s: prior_log_likelihoods(grid, pts, PriorShape(15.0, 40.0, uniform=0.1, object_size=s)).mean()
+        for s in (-1.0, 0.0, 2.0)
+    }
+    assert ll[2.0] > ll[0.0] + 0.05 and ll[0.0] > ll[-1.0]
+
+
 def test_first_placement_likelihood_counts_the_tool_weights() -> None:
     # on the same grid, a placement's log-likelihood under tool_size differs from the uniform tools'
     # by exactly log(w_tool) + log(3); placements drawn with big tools favoured prefer that prior
@@ -369,6 +425,7 @@ __all__ = ["one_blas_thread"]  # the module-wide fixture from model_helpers
         ({"sigma_top": 0.0}, "sigma_top must be a finite number > 0, got 0.0"),
         ({"sigma_contact": float("nan")}, "sigma_contact must be a finite number > 0"),
         ({"tool_size": float("inf")}, "tool_size must be a finite number, got inf"),
+        ({"object_size": float("nan")}, "object_size must be a finite number, got nan"),
     ],
 )
 def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict[str, float], message: str) -> None:
@@ -376,6 +433,7 @@ def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict
     with pytest.raises(ValueError, match=message):
         ModelParams().with_(**changes)
     p = {"prior_uniform": 0.0, "prior_contact": 0.0, "prior_edge": 0.0, "prior_top": 0.0, "tool_size": 0.0}
+    p |= {"object_size": 0.0}
     p |= {"sigma_contact": 15.0, "sigma_top": 10.0} | changes
     with pytest.raises(ValueError, match=message):
         ObjectPrior(
@@ -390,5 +448,6 @@ def test_model_parameters_and_the_prior_refuse_the_same_bad_shares(changes: dict
                 sigma_contact=p["sigma_contact"],
                 sigma_top=p["sigma_top"],
                 tool_size=p["tool_size"],
+                object_size=p["object_size"],
             ),
         )
