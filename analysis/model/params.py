@@ -279,7 +279,8 @@ class ModelParams:
                       shipped): -20,256 against -20,541 (first placements -17,651 against -17,882,
                       attempts -2,605 against -2,659), far beyond the up to 35 nats of ties; over
                       act_threshold 0.9, 1 x collision_direction 0.05, 0.1, 0.2 the best was 1 and 0.1
-                      (-20,246), not told apart from 0.9 and 0.05.
+                      (-20,246), not told apart from 0.9 and 0.05; at that point, 60 runs at seeds 7
+                      and 8 pooled as above: 2.03 / 0.78 / 0.72 / 3.71.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
