@@ -233,21 +233,29 @@ def test_support_density_matches_its_samples_for_each_tool() -> None:
         bridge_level(), PriorShape(20.0, 60.0, uniform=0.1, edge=0.3, top=0.1, support=0.5, sigma_support=6.0)
     )
     rng = np.random.default_rng(31)
-    # the rests change from one support column (2 units) to the next and the clicks pile up just
-    # above them, so integrate on a fine grid: 1 unit in x, half a unit in y
-    xs, ys = np.arange(0.5, 600, 1.0), np.arange(0.25, 600, 0.5)
-    fine = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
     for tool in range(3):
-        dens = prior.density(fine, tool)
-        assert 0.97 < dens.sum() * 0.5 < 1.01
-        expected = (dens * 0.5).reshape(10, 60, 10, 120).sum(axis=(1, 3)) * 20000
-        xy = prior._positions(np.full(20000, tool), rng)
-        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
-        blocks = (xy[inside] // 60).astype(int)
-        counts = np.bincount(blocks[:, 0] * 10 + blocks[:, 1], minlength=100).reshape(10, 10)
-        busy = expected > 400
-        assert busy.sum() >= 6
-        assert np.allclose(counts[busy], expected[busy], rtol=0.15)
+        _assert_fine_density_matches_samples(prior, tool, rng)
+
+
+# the rests change from one support column (2 units) to the next and the clicks pile up just above
+# them, so the support share's density is integrated on a fine grid: 1 unit in x, half a unit in y
+FINE = np.column_stack([np.repeat(np.arange(0.5, 600, 1.0), 1200), np.tile(np.arange(0.25, 600, 0.5), 600)])
+
+
+def _assert_fine_density_matches_samples(prior: ObjectPrior, tool: int, rng: np.random.Generator) -> np.ndarray:
+    """``tool``'s density on FINE integrates to about 1 and predicts, on 60 x 60-unit blocks, where
+    20,000 of its clicks fall; returns the density."""
+    dens = prior.density(FINE, tool)
+    assert 0.97 < dens.sum() * 0.5 < 1.01
+    expected = (dens * 0.5).reshape(10, 60, 10, 120).sum(axis=(1, 3)) * 20000
+    xy = prior._positions(np.full(20000, tool), rng)
+    inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
+    blocks = (xy[inside] // 60).astype(int)
+    counts = np.bincount(blocks[:, 0] * 10 + blocks[:, 1], minlength=100).reshape(10, 10)
+    busy = expected > 400
+    assert busy.sum() >= 6
+    assert np.allclose(counts[busy], expected[busy], rtol=0.15)
+    return np.asarray(dens)
 
 
 def test_object_prior_samples_are_legal_and_near_objects() -> None:
@@ -360,29 +368,22 @@ def test_object_size_density_matches_its_samples_with_every_share_on() -> None:
     prior = ObjectPrior(bridge_level(), replace(shape, object_size=2.0))
     flat = ObjectPrior(bridge_level(), shape)
     rng = np.random.default_rng(37)
-    xs, ys = np.arange(0.5, 600, 1.0), np.arange(0.25, 600, 0.5)  # fine: the rests pile clicks up (see above)
-    fine = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
     for tool in range(3):
-        dens = prior.density(fine, tool)
-        assert 0.97 < dens.sum() * 0.5 < 1.01
-        expected = (dens * 0.5).reshape(10, 60, 10, 120).sum(axis=(1, 3)) * 20000
-        xy = prior._positions(np.full(20000, tool), rng)
-        inside = (xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 600)
-        blocks = (xy[inside] // 60).astype(int)
-        counts = np.bincount(blocks[:, 0] * 10 + blocks[:, 1], minlength=100).reshape(10, 10)
-        busy = expected > 400
-        assert busy.sum() >= 6
-        assert np.allclose(counts[busy], expected[busy], rtol=0.15)
+        dens = _assert_fine_density_matches_samples(prior, tool, rng)
         # and it is another density than the uniform objects' (the plank, 2000 square units, draws 0.83)
-        assert not np.allclose(dens, flat.density(fine, tool), rtol=0.05)
+        assert not np.allclose(dens, flat.density(FINE, tool), rtol=0.05)
+
+
+def _placements_drawn_by(prior: ObjectPrior, n: int, seed: int) -> list[tuple[str, float, float]]:
+    """``n`` legal placements (tool name, x, y) drawn by ``prior``."""
+    rng = np.random.default_rng(seed)
+    return [(prior.tools[int(t)], float(x), float(y)) for t, x, y in (prior.sample(rng) for _ in range(n))]
 
 
 def test_first_placement_likelihood_prefers_the_object_size_the_clicks_were_drawn_with() -> None:
     level = bridge_level()
     grid = legal_grid(level, cell=10.0)
-    prior = ObjectPrior(level, PriorShape(15.0, 40.0, uniform=0.1, object_size=2.0))
-    rng = np.random.default_rng(8)
-    pts = [(prior.tools[int(t)], float(x), float(y)) for t, x, y in (prior.sample(rng) for _ in range(300))]
+    pts = _placements_drawn_by(ObjectPrior(level, PriorShape(15.0, 40.0, uniform=0.1, object_size=2.0)), 300, seed=8)
     ll = {
         s: prior_log_likelihoods(grid, pts, PriorShape(15.0, 40.0, uniform=0.1, object_size=s)).mean()
         for s in (-1.0, 0.0, 2.0)
@@ -396,8 +397,7 @@ def test_first_placement_likelihood_counts_the_tool_weights() -> None:
     level = push_level()
     grid = legal_grid(level, cell=20.0)
     prior = ObjectPrior(level, PriorShape(20.0, 60.0, uniform=0.1, tool_size=1.0))
-    rng = np.random.default_rng(6)
-    pts = [(prior.tools[int(t)], float(x), float(y)) for t, x, y in (prior.sample(rng) for _ in range(150))]
+    pts = _placements_drawn_by(prior, 150, seed=6)
     shapes = {size: PriorShape(20.0, 60.0, uniform=0.1, tool_size=size) for size in (-1.0, 0.0, 1.0)}
     ll = {size: prior_log_likelihoods(grid, pts, shape) for size, shape in shapes.items()}
     tools = [prior.tools.index(t) for t, _, _ in pts]
