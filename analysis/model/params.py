@@ -280,7 +280,11 @@ class ModelParams:
                       attempts -2,605 against -2,659), far beyond the up to 35 nats of ties; over
                       act_threshold 0.9, 1 x collision_direction 0.05, 0.1, 0.2 the best was 1 and 0.1
                       (-20,246), not told apart from 0.9 and 0.05; at that point, 60 runs at seeds 7
-                      and 8 pooled as above: 2.03 / 0.78 / 0.72 / 3.71.
+                      and 8 pooled as above: 2.03 / 0.78 / 0.72 / 3.71. With act_threshold 1 over
+                      collision_direction 0.1, 0.15 x collision_elasticity 0.4, 0.8: 0.1 and 0.8 best
+                      (-20,192; 1 / 0.1 / 0.4 again -20,246, to the digit), and there 1.87 / 0.76 /
+                      0.71 / 4.29, repeats 1.5 % (as shipped 2.7 %, people 12.2 %), Table_B solved in
+                      30 % of runs. The candidate to ship, once the ablations are run again with it.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long
