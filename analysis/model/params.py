@@ -116,10 +116,9 @@ class PriorShape:
             )
         if not (number(self.edge) and 0 <= self.edge <= 1):
             raise ValueError(f"the object prior's edge share (prior_edge) must be in [0, 1], got {self.edge!r}")
-        if not number(self.tool_size):
-            raise ValueError(f"the object prior's tool_size must be a finite number, got {self.tool_size!r}")
-        if not number(self.object_size):
-            raise ValueError(f"the object prior's object_size must be a finite number, got {self.object_size!r}")
+        for name in ("tool_size", "object_size"):
+            if not number(getattr(self, name)):
+                raise ValueError(f"the object prior's {name} must be a finite number, got {getattr(self, name)!r}")
         for name in ("sigma_x", "sigma_y", "sigma_contact", "sigma_top", "sigma_support"):
             value = getattr(self, name)
             if not (number(value) and value > 0):

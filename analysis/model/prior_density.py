@@ -163,9 +163,9 @@ def _rests_density(
 ) -> np.ndarray:
     """The support share's density (before its weight) of one tool, whose rests under the objects
     are ``rests`` (objects, columns), each object weighted by its chance in ``chances``: x as around
-    an object's extent, y a half-normal above the
-    rest at x. On a grid the rests change within a cell, so each cell's x is sampled at points a
-    column apart (or closer) and the y factor is its exact cell mean."""
+    an object's extent, y a half-normal above the rest at x. On a grid the rests change within a
+    cell, so each cell's x is sampled at points a column apart (or closer) and the y factor is its
+    exact cell mean."""
     if cell is None:
         out = np.zeros(len(x))
         for o, (left, right, _, _) in enumerate(boxes):
