@@ -132,6 +132,13 @@ Two stages, each a maximum-likelihood fit to what people did on the levels:
    the fixed model play more like people (RMSE 1.985 against 2.01, attempts r 0.733 against 0.72,
    accuracy r 0.726 against 0.70; ``docs/model.md``): the fix ships, the issue's measure being the
    behaviour, and the shipping fit's objective is the fixed model's.
+   With the objects' chances by size (``object_size``, 2026-12-25) stage 1 moves to -11.821 nats
+   per first placement (object_size 1.92, tool_size 0.33; -11.908 before), the old stage-2 point
+   then scores -20,256, and a search of stage 2 around it (same budget, seed 2; threshold 0.9, 1 x
+   direction 0.05, 0.1, 0.2, then elasticity 0.4, 0.8, 1.2 at 1 and 0.1) ships 1 / 0.1 / 0.8 at
+   -20,246 (1.2: -20,336). Its threshold 1 acts only on what imagination says solves; the noisier
+   elasticity makes fewer placements look sure, so the model tries more before it solves, as
+   people do (see ``ModelParams``' ``object_size`` entry for the screens).
    Per level, ``runs`` full-model runs and ``samples`` more draws of its first placement, with the
    same random numbers for every parameter set (common random numbers, so differences between sets
    are not seed noise): each run and the extra draws have a stream of their own (since 2026-12-24;

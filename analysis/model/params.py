@@ -248,16 +248,11 @@ class ModelParams:
                       first is the largest on 13 of the 20 original levels. Fitted in stage 1 with the
                       rest of the prior (``analysis.fit``; 2026-12-24): 0.335, mean log-likelihood per
                       first placement -11.887 against -11.908 with uniform tools (the others hardly
-                      move: sigma_x 19.9 against 20.6). Not shipped yet: a fit written before this
-                      parameter existed stands for 0 (``ADDED_LATER``), and the ablations must be run
-                      again when it ships. The full model at 0.335 against 0, the rest as shipped
-                      (2026-12-24; RMSE of attempts / attempts r / accuracy r): 250 runs, seed 1
-                      2.04 / 0.73 / 0.67 against 1.99 / 0.73 / 0.73; seed 2 1.97 / 0.74 / 0.74
-                      against 2.10 / 0.70 / 0.64; 60 runs at seeds 7 and 8 pooled 1.88 / 0.77 / 0.72
-                      against 1.99 / 0.73 / 0.71. Better on average, by less than one seed's
-                      250 runs differ from another's; the full-model fit objective (40 runs, seed 2)
-                      -20,518 against -20,541 (first placements -17,936 against -17,882, attempts
-                      -2,582 against -2,659).
+                      move: sigma_x 19.9 against 20.6). Alone it did not ship: the full model at 0.335
+                      against 0, the rest as then shipped (2026-12-24; RMSE of attempts / attempts r /
+                      accuracy r): 250 runs, seed 1 2.04 / 0.73 / 0.67 against 1.99 / 0.73 / 0.73;
+                      seed 2 1.97 / 0.74 / 0.74 against 2.10 / 0.70 / 0.64. It ships since 2026-12-25
+                      with object_size, fitted beside it (0.328; see there).
     object_size:      how much the object prior prefers big objects: a click centres on a movable object
                       with a chance in proportion to the area of its bounding box ** object_size; 0 =
                       uniform over the objects, the paper's prior. On Table_B a third of the clicks
@@ -265,25 +260,22 @@ class ModelParams:
                       placements (50 % of all) sit under the table top, and the model's 9 %. Fitted in
                       stage 1 (``analysis.fit``; 2026-12-25, the legality grid at 5 units): 1.94 with
                       tool_size 0.32, mean log-likelihood per first placement -11.821 against -11.908
-                      as shipped (1.5 with the rest as shipped: -11.844). Not shipped yet, for the
-                      reason tool_size is not: the ablations must be run again when it ships. The full
-                      model with that stage-1 fit (the rest as shipped) against as shipped, 60 runs at
-                      seeds 7 and 8 pooled (RMSE of attempts / attempts r / accuracy r / mean
+                      as then shipped (1.5 with the rest as then shipped: -11.844). The full model
+                      with that stage-1 fit (the rest as then shipped) against as then shipped, 60 runs
+                      at seeds 7 and 8 pooled (RMSE of attempts / attempts r / accuracy r / mean
                       attempts, people 4.67): 2.08 / 0.76 / 0.70 / 3.71 against 1.99 / 0.73 / 0.71 /
-                      4.23. The model solves faster where people centre on a big object (Catapult 3.9
-                      against 5.6, people 3.9; Prevention_A 3.1 against 4.9, people 2.9; Table_B solved
-                      in 35 % of runs against 17 %, people 58 %), and too fast where they do not
-                      (Table_A 3.5 against 4.3, people 5.2; Unsupport 2.6 against 3.6, people 4.4).
-                      The full-model fit objective (``vtlab model fit``, 40 runs, seed 2, stage 2 as
-                      shipped): -20,256 against -20,541 (first placements -17,651 against -17,882,
-                      attempts -2,605 against -2,659), far beyond the up to 35 nats of ties; over
-                      act_threshold 0.9, 1 x collision_direction 0.05, 0.1, 0.2 the best was 1 and 0.1
-                      (-20,246), not told apart from 0.9 and 0.05; at that point, 60 runs at seeds 7
-                      and 8 pooled as above: 2.03 / 0.78 / 0.72 / 3.71. With act_threshold 1 over
-                      collision_direction 0.1, 0.15 x collision_elasticity 0.4, 0.8: 0.1 and 0.8 best
-                      (-20,192; 1 / 0.1 / 0.4 again -20,246, to the digit), and there 1.87 / 0.76 /
-                      0.71 / 4.29, repeats 1.5 % (as shipped 2.7 %, people 12.2 %), Table_B solved in
-                      30 % of runs. The candidate to ship, once the ablations are run again with it.
+                      4.23: it solves faster where people centre on a big object (Catapult 3.9 against
+                      5.6, people 3.9; Table_B solved in 35 % of runs against 17 %, people 58 %), and
+                      too fast where they do not (Table_A 3.5, people 5.2; Unsupport 2.6, people 4.4).
+                      So stage 2 was searched again with it (40 runs, seed 2): act_threshold 0.9, 1 x
+                      collision_direction 0.05, 0.1, 0.2, then at 1 collision_direction 0.1, 0.15 x
+                      collision_elasticity 0.4, 0.8, and 0.8, 1.2 in the shipping fit. 1 / 0.1 / 0.8
+                      ships (-20,246 in the shipping fit, against 1.2 -20,336 and the old defaults
+                      -20,541); 0.4 and 0.8 are not told apart by the objective (-20,246 and -20,192
+                      to -20,246 over two stage-1 fits), but at 0.8 the model plays more like people
+                      (60 runs at seeds 7 and 8 pooled: 1.87 / 0.76 / 0.71 / 4.29 against 2.03 / 0.78 /
+                      0.72 / 3.71 at 0.4). The shipping stage 1 found 1.918 with tool_size 0.328
+                      (-11.821 nats per first placement). docs/model.md is generated with it.
     rest_time:        an imagined rollout ends once the scene has been still this long (s; 0 = run
                       to the time limit). Real attempts always run the full authoritative simulation.
     sleep_time:       imagined rollouts let a group of touching bodies that has been idle this long

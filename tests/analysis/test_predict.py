@@ -24,9 +24,14 @@ def test_same_seed_same_placements_sorted_by_reward() -> None:
 def test_score_tells_a_solving_placement_from_a_missing_one() -> None:
     level = sample_level("U1")
     rng = np.random.default_rng(0)
-    assert score(level, "obj1", *SOLVING, DEFAULT_PARAMS, 4, rng) == (1.0, 1.0)
-    p, reward = score(level, "obj1", *MISSING, DEFAULT_PARAMS, 4, rng)
+    exact = DEFAULT_PARAMS.with_(collision_direction=0.0, collision_elasticity=0.0)
+    assert score(level, "obj1", *SOLVING, exact, 4, rng) == (1.0, 1.0)
+    p, reward = score(level, "obj1", *MISSING, exact, 4, rng)
     assert p == 0.0 and reward < 1.0
+    # with the shipped imagination's noise the two still come apart, by the share of rollouts that solve
+    solving, _ = score(level, "obj1", *SOLVING, DEFAULT_PARAMS, 12, rng)
+    missing, _ = score(level, "obj1", *MISSING, DEFAULT_PARAMS, 12, rng)
+    assert solving > 0.5 > missing
 
 
 def test_bad_arguments() -> None:

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from game import Placement, simulate
+from game import Outcome, Placement, simulate
 from server.config import Settings
 from server.experiment import Experiment
 from server.main import create_app
@@ -88,11 +88,14 @@ def test_other_key_is_a_new_job(client: TestClient, experiment: Experiment) -> N
     # a different n is a different cache entry: a new job, so 202 first
     seen, body = poll(client, "/api/levels/U2/predictions?n=2&variant=guess", timeout=60)
     assert seen[0] == 202 and body["variant"] == "guess" and len(body["placements"]) == 2
-    # a best guess that the model expects to succeed under noise succeeds in the authoritative run
-    # (not only above the goal: a bar dropped on the ball knocks it in too)
-    best = body["placements"][0]
-    if best["p_success"] > 0.5:
-        assert simulate(experiment.levels["U2"], Placement(best["tool"], best["x"], best["y"]), record_every=0).solved
+    # every placement is one the authoritative run accepts (legal), best first; whether a guess the
+    # model expects to succeed really does depends on how noisy its imagination is, so that is not
+    # asserted here (tests/analysis/test_predict.py checks the scoring without noise)
+    rewards = [p["reward"] for p in body["placements"]]
+    assert rewards == sorted(rewards, reverse=True)
+    for p in body["placements"]:
+        result = simulate(experiment.levels["U2"], Placement(p["tool"], p["x"], p["y"]), record_every=0)
+        assert result.outcome != Outcome.ILLEGAL, (p, result.reason)
 
 
 def test_errors(settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor) -> None:
