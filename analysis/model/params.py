@@ -212,9 +212,9 @@ class ModelParams:
                       Those figures predate the correction's fix (``GPMemory.add``: a real outcome's
                       residual against what imagination said of the action, at most 0 for a
                       failure; before, a failure beside a shrunk posterior raised its neighbourhood).
-                      Since then, at 0.8 (docs/model.md) Full's repeats are 3.1 % (7.0 % before the
-                      fix), and the fit still prefers 0.8 (seed 2: 0.5 -20,557, 0.8 -20,541, 1.0
-                      -20,558).
+                      Since then, at 0.8 Full's repeats were 3.1 % (7.0 % before the fix; 1.2 %
+                      with the refit of 2026-12-25, docs/model.md), and the fit still prefers 0.8
+                      (seed 2: 0.5 -20,557, 0.8 -20,541, 1.0 -20,558).
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
