@@ -46,8 +46,14 @@ BASE = ModelParams().with_(
     prior_uniform=0.1,
     prior_top=0.0,
     prior_support=0.0,
+    # the rest as the tests were written against, not whatever the shipped fit holds
+    prior_contact=0.039,
+    sigma_contact=16.757,
     tool_size=0.0,  # uniform tools and objects unless a test plants a preference
     object_size=0.0,
+    act_threshold=0.9,
+    collision_direction=0.05,
+    collision_elasticity=0.4,
     settings=ModelParams().settings.with_(max_time=3.0),
 )
 # On this small level a tool resting under the ball is also one touching its underside (there is no
@@ -210,12 +216,12 @@ def test_fit_recovers_a_planted_object_size_from_the_full_models_first_placement
     # (900) in proportion to area ** 1.5 (chances 0.77, 0.23): the prior fit finds that power again,
     # and the planted prior scores higher than the same prior with uniform objects
     level = bridge_level()
-    truth = BASE.with_(sigma_x=12.0, sigma_y=40.0, prior_uniform=0.1, prior_contact=0.0, prior_edge=0.0, object_size=1.5)
+    truth = BASE.with_(sigma_x=12.0, sigma_y=40.0, prior_uniform=0.1, prior_edge=0.0, object_size=1.5)
     firsts, grids = _first_placements_of(level, truth.with_(act_threshold=-1.0, n_rollouts=1), 600, seed=29)
     shares = (12.0, 40.0, 0.1, 0.0, 15.0, 0.0, 0.0, 10.0, 0.0, 3.0, 0.0)
     (planted,) = score_prior(grids, firsts, PriorShape(*shares, 1.5))
     (uniform_objects,) = score_prior(grids, firsts, PriorShape(*shares, 0.0))
-    assert planted.prior > uniform_objects.prior + 0.02  # 0.04-0.06 at the seeds tried
+    assert planted.prior > uniform_objects.prior + 0.05
     fit = fit_prior(grids, firsts, NO_SUPPORT)
     assert fit.best["object_size"] == pytest.approx(1.5, abs=0.5)
 
