@@ -50,6 +50,8 @@ class Settings(BaseSettings):
     db_max_overflow: int = Field(default=20, ge=0, le=500, description="extra PostgreSQL connections at peaks")
     keep_alive_s: int = Field(default=30, ge=1, le=3600, description="idle seconds before closing a connection")
     predictions_public: bool = Field(default=False, description="serve model predictions without the admin token")
+    model_params: str = Field(default="", description="model parameters of the predictions other than the shipped "
+                              "fit: NAME=VALUE separated by spaces, e.g. 'collision_elasticity=0 collision_direction=0'")
 
     @field_validator("admin_token")
     @classmethod

@@ -56,7 +56,7 @@ def create_app(
         admin_token=token,
         clock=clock or SystemClock(),
         limiter=limiter_for(settings),
-        predictor=predictor or Predictor(),
+        predictor=predictor or Predictor(settings.model_params.split()),
     )
 
     @asynccontextmanager

@@ -5,6 +5,8 @@ The server never imports ``analysis``: the worker functions below import it *ins
 so a prediction (seconds of noisy rollouts) never delays a participant's placement more than one CPU's share.
 The first task of a new pool asks the worker for the model parameters' fingerprint, part of the cache key;
 until it answers (a few seconds after the start) requests are answered "pending" without a job.
+The worker runs the model's shipped parameters unless the predictor is given others (``NAME=VALUE`` texts,
+``VTLAB_MODEL_PARAMS``); they are parsed in the worker, so a wrong one is the worker's start error.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import multiprocessing
 import secrets
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any, Literal, get_args
 
@@ -24,17 +26,29 @@ VariantName = Literal["full", "ps", "pm", "sm", "prior", "guess", "ssup"]
 VARIANT_NAMES: tuple[str, ...] = get_args(VariantName)
 
 
-def _init_worker() -> None:
+_worker_params: tuple[str, ...] = ()  # (in the worker) the NAME=VALUE texts it was started with
+
+
+def _init_worker(params: tuple[str, ...] = ()) -> None:
     from analysis.parallel import single_thread
 
+    global _worker_params
+    _worker_params = params
     single_thread()
+
+
+def _model_params() -> Any:
+    """(in the worker) The model parameters: the shipped ones with the worker's texts on top."""
+    from analysis.model.params import ModelParams
+
+    return ModelParams.from_strings(_worker_params)
 
 
 def model_fingerprint() -> str:
     """(in the worker) A hash of every model parameter the predictions depend on."""
     from analysis.model.predict import params_fingerprint
 
-    text = json.dumps(params_fingerprint(), sort_keys=True, default=str)
+    text = json.dumps(params_fingerprint(_model_params()), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -45,7 +59,7 @@ def compute(level_json: str, variant: str, n: int, seed: int) -> dict[str, Any]:
 
     start = time.perf_counter()
     level = parse_level(json.loads(level_json), "<prediction level>")
-    placements = predict_placements(level, variant, n, seed)
+    placements = predict_placements(level, variant, n, seed, params=_model_params())
     return {"placements": placements, "seconds": round(time.perf_counter() - start, 3)}
 
 
@@ -58,7 +72,9 @@ def prediction_seed(level_hash: str, variant: str, n: int, params_hash: str) -> 
 class Predictor:
     """The prediction worker pool and the jobs running in it (by job id); thread-safe."""
 
-    def __init__(self) -> None:
+    def __init__(self, params: Sequence[str] = ()) -> None:
+        """params: model parameters other than the shipped ones, as ``NAME=VALUE`` (``--param``'s form)."""
+        self.params = tuple(params)
         self.runner_id = secrets.token_hex(8)  # names this process's jobs in the database (their lease)
         self._lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
@@ -71,7 +87,7 @@ class Predictor:
             if self._pool is None:
                 # spawn, not fork: the server has threads
                 ctx = multiprocessing.get_context("spawn")
-                self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker)
+                self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_init_worker, initargs=(self.params,))
                 self._fingerprint = self._pool.submit(model_fingerprint)  # first in the queue
             return self._pool
 

@@ -88,14 +88,56 @@ def test_other_key_is_a_new_job(client: TestClient, experiment: Experiment) -> N
     # a different n is a different cache entry: a new job, so 202 first
     seen, body = poll(client, "/api/levels/U2/predictions?n=2&variant=guess", timeout=60)
     assert seen[0] == 202 and body["variant"] == "guess" and len(body["placements"]) == 2
-    # every placement is one the authoritative run accepts (legal), best first; whether a guess the
-    # model expects to succeed really does depends on how noisy its imagination is, so that is not
-    # asserted here (tests/analysis/test_predict.py checks the scoring without noise)
+    # every placement is one the authoritative run accepts (legal), best first
     rewards = [p["reward"] for p in body["placements"]]
     assert rewards == sorted(rewards, reverse=True)
     for p in body["placements"]:
         result = simulate(experiment.levels["U2"], Placement(p["tool"], p["x"], p["y"]), record_every=0)
         assert result.outcome != Outcome.ILLEGAL, (p, result.reason)
+
+
+NOISELESS = ("collision_direction=0", "collision_elasticity=0")
+
+
+def test_model_params_of_the_predictor(
+    settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor
+) -> None:
+    # with an imagination without noise the predicted chance of success is the authoritative outcome
+    url = "/api/levels/U2/predictions?n=6&variant=full"
+    noiseless = Predictor(NOISELESS)
+    try:
+        with app_client(settings, experiment, simulator, noiseless) as c:
+            _, body = poll(c, url)
+            assert noiseless.params_hash(wait=30) != predictor.params_hash(wait=30)  # another cache key
+            assert body["params_hash"] == noiseless.params_hash()
+            for p in body["placements"]:
+                assert p["p_success"] in (0.0, 1.0), p
+                result = simulate(experiment.levels["U2"], Placement(p["tool"], p["x"], p["y"]), record_every=0)
+                assert result.solved == (p["p_success"] == 1.0), (p, result.outcome)
+    finally:
+        noiseless.close()
+    # a wrong parameter: the endpoint says what is wrong, nothing is cached
+    wrong = Predictor(("collision_noise=0",))
+    try:
+        with app_client(settings, experiment, simulator, wrong) as c:
+            r = c.get(url, headers=auth())
+            for _ in range(100):
+                if r.status_code != 202:
+                    break
+                time.sleep(0.2)
+                r = c.get(url, headers=auth())
+            assert r.status_code == 503, r.text
+            assert r.json()["error"]["code"] == "prediction_unavailable"
+            assert "collision_noise" in r.json()["error"]["message"]
+    finally:
+        wrong.close()
+
+
+def test_model_params_setting(db_url: str, sample_dir: Any, experiment: Experiment, simulator: Simulator) -> None:
+    assert make_settings(db_url, sample_dir).model_params == ""
+    settings = make_settings(db_url, sample_dir, model_params="  ".join(NOISELESS))
+    app = create_app(settings, experiment=experiment, simulator=simulator)
+    assert app.state.ctx.predictor.params == NOISELESS  # the worker is started on the first request only
 
 
 def test_errors(settings: Settings, experiment: Experiment, simulator: Simulator, predictor: Predictor) -> None:
