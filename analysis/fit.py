@@ -249,10 +249,15 @@ def first_placements(rows: Sequence[HumanAttempt]) -> dict[str, list[Placement]]
 
 
 def attempt_categories(rows: Sequence[HumanAttempt], max_attempts: int = 10) -> dict[str, tuple[int, ...]]:
-    """Per level: each participant's placements to the first success, ``UNSOLVED`` if not within 10."""
+    """Per level: each participant's placements to the first success, ``UNSOLVED`` if not within 10.
+
+    A participant solved by SuccessTrial alone (the solving placement is not in the log) is taken to
+    have solved with the placement after the last logged one, as when the shipped fit was made.
+    """
     out: dict[str, tuple[int, ...]] = {}
     for level, o in human_outcomes(rows).items():
-        out[level] = tuple(int(k) if k <= max_attempts else UNSOLVED for k in o.solved_at)
+        at = np.where(o.solved_reported & ~o.solved, o.attempts + 1, o.solved_at)
+        out[level] = tuple(int(k) if k <= max_attempts else UNSOLVED for k in at)
     return out
 
 

@@ -296,10 +296,13 @@ def _markdown(
         f"level and variant, seed {seed}, with the shipped parameters. Intervals: 95 % bootstrap, participants "
         f"and runs resampled within each level, {reps} repetitions. Model attempts = min(TotalAttempts, 10); "
         "people's = placements up to and including the first success (all if never solved); accuracy = "
-        "share solved (people: eventually, within their two minutes; a model run: within its 10 attempts). "
-        "\"people within 10\" counts a participant as solving only by their 10th placement, the model's cap "
-        "(ssr-model.md §3 asks for both). The published runs are read from `../shared/vt-data/original/models` "
-        "and scored by the same code.",
+        "share solved (people: a logged placement solved the level within their two minutes, the published "
+        "analysis's definition; a model run: within its 10 attempts). \"people within 10\" counts a participant "
+        "as solving only by their 10th placement, the model's cap (ssr-model.md §3 asks for both). \"SuccessTrial\" "
+        "counts people as the published table's SuccessTrial does, which also marks 61 of the 1,316 sessions "
+        "solved whose solving placement is missing from the log (`analysis.compare.outcomes.human_outcomes`); "
+        "the published SSUP runs reach the paper's accuracy correlation (0.86) with the first definition only. "
+        "The published runs are read from `../shared/vt-data/original/models` and scored by the same code.",
         "",
         f"Computed with {numeric_stack()}. The runs are reproducible from the seed with this stack; on another "
         "CPU, OpenBLAS's kernels can send a run another way at a near tie (`analysis/model/numerics.py`).",
@@ -315,13 +318,14 @@ def _markdown(
         "attempts r",
         "accuracy r",
         "accuracy r, people within 10",
+        "accuracy r, SuccessTrial",
         "AUCCESS",
     ]
     c0 = next(iter(doc.comparisons.values()), None)
     rows = []
     if c0 is not None:
         rows.append(
-            ["people", str(len(c0.levels)), _est(c0.human_mean_attempts), "", "", "", "", f"{c0.human_auccess:.3f}"]
+            ["people", str(len(c0.levels)), _est(c0.human_mean_attempts), "", "", "", "", "", f"{c0.human_auccess:.3f}"]
         )
     for name, c in doc.comparisons.items():
         rows.append(
@@ -333,6 +337,7 @@ def _markdown(
                 _est(c.r.get("attempts")),
                 _est(c.r.get("accuracy")),
                 _est(c.r.get("accuracy10")),
+                _est(c.r.get("accuracy_reported")),
                 f"{c.auccess:.3f}",
             ]
         )
@@ -343,6 +348,7 @@ def _markdown(
             ("attempts r", full.r["attempts"].value, ">=", TARGETS["r_attempts"]),
             ("accuracy r", full.r["accuracy"].value, ">=", TARGETS["r_accuracy"]),
             ("accuracy r, people within 10", full.r["accuracy10"].value, ">=", TARGETS["r_accuracy"]),
+            ("accuracy r, SuccessTrial", full.r["accuracy_reported"].value, ">=", TARGETS["r_accuracy"]),
             ("RMSE attempts", full.rmse["attempts"].value, "<=", TARGETS["rmse_attempts"]),
         ]
         lines += ["Targets for Full:", ""]
@@ -356,9 +362,15 @@ def _markdown(
             for i, lv in enumerate(full.levels)
             if full.human["accuracy"][i] >= 0.5 and full.model["accuracy"][i] < 0.3
         ]
+        by_record = [
+            lv
+            for i, lv in enumerate(full.levels)
+            if full.human["accuracy_reported"][i] >= 0.5 and full.model["accuracy"][i] < 0.3 and lv not in hard
+        ]
         lines.append(
             "- levels people solve in at least half their sessions that Full solves in under 30 % of runs: "
             + (", ".join(hard) if hard else "none")
+            + (f"; by SuccessTrial also {', '.join(by_record)}" if by_record else "")
         )
         lines += [""] + _differences_section(doc)
         lines += ["### Full, per level", ""]
@@ -369,11 +381,15 @@ def _markdown(
                 f"{full.model['attempts'][i]:.2f}",
                 f"{full.human['accuracy'][i]:.2f}",
                 f"{full.human['accuracy10'][i]:.2f}",
+                f"{full.human['accuracy_reported'][i]:.2f}",
                 f"{full.model['accuracy'][i]:.2f}",
             ]
             for i, lv in enumerate(full.levels)
         ]
-        header = ["level", "people attempts", "Full attempts", "people accuracy", "people within 10", "Full accuracy"]
+        header = [
+            "level", "people attempts", "Full attempts", "people accuracy", "people within 10", "people SuccessTrial",
+            "Full accuracy",
+        ]
         lines += md_table(header, body)
         lines += [""]
     lines += ["## First placements under the prior", ""]
@@ -439,7 +455,8 @@ def _differences_section(doc: ModelDoc) -> list[str]:
         "",
         *difference_table(
             doc.differences,
-            ["model", "levels", "RMSE attempts", "attempts r", "accuracy r", "accuracy r, people within 10"],
+            ["model", "levels", "RMSE attempts", "attempts r", "accuracy r", "accuracy r, people within 10",
+             "accuracy r, SuccessTrial"],
         ),
         "",
     ]

@@ -5,7 +5,7 @@ and whether (and when) it solved the level. Definitions follow ssr-model.md §3.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,14 +17,22 @@ class Outcomes:
     """One level's players (participants or model runs), one entry each, in a fixed order.
 
     attempts: placements counted for the attempts statistic.
-    solved: whether the player solved the level (people: SuccessTrial; models: within 10).
+    solved: whether the player solved the level (people: a logged solving placement, the published
+        analysis's definition; models: within 10).
     solved_at: 1-based number of the solving placement, ``inf`` when never solved.
+    reported: people: solved by their own record, SuccessTrial, also when the solving placement is
+        missing from the log (``None``: the same as ``solved``, as for models).
     """
 
     players: tuple[str, ...]
     attempts: np.ndarray
     solved: np.ndarray
     solved_at: np.ndarray
+    reported: np.ndarray | None = field(default=None)
+
+    @property
+    def solved_reported(self) -> np.ndarray:
+        return self.solved if self.reported is None else self.reported
 
     def __len__(self) -> int:
         return len(self.players)
@@ -38,6 +46,11 @@ class Outcomes:
         return float(self.solved.mean())
 
     @property
+    def accuracy_reported(self) -> float:
+        """Share solved by the players' own record (people: SuccessTrial)."""
+        return float(self.solved_reported.mean())
+
+    @property
     def accuracy_within(self) -> float:
         """Share solved within 10 placements (the stricter definition for people)."""
         return float((self.solved_at <= MAX_ATTEMPTS).mean())
@@ -47,45 +60,48 @@ class Outcomes:
         return float((self.solved_at <= k).mean())
 
 
-def _outcomes(players: list[str], attempts: list[float], solved: list[bool], solved_at: list[float]) -> Outcomes:
+def _outcomes(
+    players: list[str],
+    attempts: list[float],
+    solved: list[bool],
+    solved_at: list[float],
+    reported: list[bool] | None = None,
+) -> Outcomes:
     return Outcomes(
         players=tuple(players),
         attempts=np.asarray(attempts, dtype=float),
         solved=np.asarray(solved, dtype=bool),
         solved_at=np.asarray(solved_at, dtype=float),
+        reported=None if reported is None else np.asarray(reported, dtype=bool),
     )
 
 
 def human_outcomes(rows: Iterable[HumanAttempt]) -> dict[str, Outcomes]:
     """Per level: each participant's placements up to and including the first success (all if never solved).
 
-    Accuracy uses SuccessTrial ("eventually solved"); a participant with a successful placement
-    counts as solved even if SuccessTrial says otherwise, because the placement is the evidence.
+    A participant solved the level when one of their logged placements is flagged as the success
+    (SuccessPlace): the published analysis's definition. Scored this way, the published SSUP runs'
+    accuracy correlates with people's at r = 0.87, the paper's 0.86; with SuccessTrial it would be 0.74.
 
     In the published table some participants are solved by SuccessTrial with no placement flagged as
     the success (61 of 1,316 sessions on the 20 original levels; 14 of 46 on Towers_B), and none of
     their logged placements solves when replayed on the original engine: the solving placement was
-    not logged. Their attempts stay all logged placements (the published definition, which the
-    published model comparison reproduces), but their solving placement is taken to be the one after
-    the last logged, so "solved within k" counts them (at k = logged + 1) instead of never.
+    not logged. They count as unsolved here, their attempts are all logged placements (the published
+    definition), and ``reported`` keeps SuccessTrial, for the "solved by their own record" accuracy.
     """
     by_player: dict[tuple[str, str], list[HumanAttempt]] = {}
     for r in rows:
         by_player.setdefault((r.Trial, r.ID), []).append(r)
-    grouped: dict[str, tuple[list[str], list[float], list[bool], list[float]]] = {}
+    grouped: dict[str, tuple[list[str], list[float], list[bool], list[float], list[bool]]] = {}
     for (level, pid), placements in sorted(by_player.items()):
         placements.sort(key=lambda r: r.AttemptNum)
         first = next((i for i, r in enumerate(placements) if r.SuccessPlace), None)
-        n = len(placements) if first is None else first + 1
-        solved = first is not None or any(r.SuccessTrial for r in placements)
-        g = grouped.setdefault(level, ([], [], [], []))
+        g = grouped.setdefault(level, ([], [], [], [], []))
         g[0].append(pid)
-        g[1].append(float(n))
-        g[2].append(solved)
-        if first is not None:
-            g[3].append(float(first + 1))
-        else:  # solved by SuccessTrial alone: by the unlogged placement after the last logged one
-            g[3].append(float(len(placements) + 1) if solved else float("inf"))
+        g[1].append(float(len(placements) if first is None else first + 1))
+        g[2].append(first is not None)
+        g[3].append(float("inf") if first is None else float(first + 1))
+        g[4].append(first is not None or any(r.SuccessTrial for r in placements))
     return {level: _outcomes(*g) for level, g in grouped.items()}
 
 

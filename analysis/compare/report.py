@@ -131,6 +131,7 @@ def _level_rows(
                 "human_attempts": h.mean_attempts if h else "",
                 "human_accuracy": h.accuracy if h else "",
                 "human_accuracy10": h.accuracy_within if h else "",
+                "human_accuracy_reported": h.accuracy_reported if h else "",
                 "human_auccess": auccess(h) if h else "",
                 "runs": len(m) if m else 0,
                 "model_attempts": m.mean_attempts if m else "",
@@ -158,7 +159,9 @@ def differences(
     ]
 
 
-DIFFERENCE_MEASURES = (("rmse", "attempts"), ("r", "attempts"), ("r", "accuracy"), ("r", "accuracy10"))
+DIFFERENCE_MEASURES = (
+    ("rmse", "attempts"), ("r", "attempts"), ("r", "accuracy"), ("r", "accuracy10"), ("r", "accuracy_reported"),
+)
 
 
 def difference_rows(diffs: list[Difference]) -> list[dict[str, object]]:
@@ -174,7 +177,9 @@ def difference_rows(diffs: list[Difference]) -> list[dict[str, object]]:
 
 def difference_table(diffs: Sequence[Difference], header: list[str] | None = None) -> list[str]:
     """The markdown table of ``difference_rows`` (``header``: the column names, the model's first)."""
-    header = header or ["variant", "levels", "RMSE placements", "r placements", "r accuracy", "r solved within 10"]
+    header = header or [
+        "variant", "levels", "RMSE placements", "r placements", "r accuracy", "r solved within 10", "r SuccessTrial",
+    ]
     body = [
         [label(d.other), str(len(d.levels))] + [_fmt(getattr(d, stat).get(measure)) for stat, measure in DIFFERENCE_MEASURES]
         for d in diffs
@@ -329,6 +334,7 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
         "r accuracy",
         "RMSE accuracy",
         "r solved within 10",
+        "r SuccessTrial",
         "AUCCESS",
     ]
     keys = ABLATION_COLUMNS  # the same columns, in the same order, as the ablation CSV
@@ -363,6 +369,7 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
                 f"{c.model['attempts'][i]:.2f}",
                 f"{c.human['accuracy'][i]:.2f}",
                 f"{c.human['accuracy10'][i]:.2f}",
+                f"{c.human['accuracy_reported'][i]:.2f}",
                 f"{c.model['accuracy'][i]:.2f}",
             ]
             for i, lv in enumerate(c.levels)
@@ -374,6 +381,7 @@ def _markdown(report: Report, human_path: Path, model_paths: list[Path], reps: i
                 "model placements",
                 "people accuracy",
                 "people solved within 10",
+                "people SuccessTrial",
                 "model accuracy",
             ],
             body,

@@ -15,18 +15,21 @@ import numpy as np
 from analysis.attempts import MAX_ATTEMPTS
 from analysis.compare.outcomes import Outcomes
 
-MEASURES = ("attempts", "accuracy", "accuracy10")
+MEASURES = ("attempts", "accuracy", "accuracy10", "accuracy_reported")
 AUCCESS_K = 100
 
 
 def level_value(o: Outcomes, measure: str) -> float:
-    """One level's value of ``measure`` (mean attempts, accuracy, or solved within 10)."""
+    """One level's value of ``measure`` (mean attempts, accuracy, solved within 10, or accuracy by
+    people's own record, SuccessTrial)."""
     if measure == "attempts":
         return o.mean_attempts
     if measure == "accuracy":
         return o.accuracy
     if measure == "accuracy10":
         return o.accuracy_within
+    if measure == "accuracy_reported":
+        return o.accuracy_reported
     raise ValueError(f"unknown measure {measure!r}; use one of {', '.join(MEASURES)}")
 
 
@@ -37,6 +40,8 @@ def _per_player(o: Outcomes, measure: str) -> np.ndarray:
         return o.solved.astype(float)
     if measure == "accuracy10":
         return (o.solved_at <= MAX_ATTEMPTS).astype(float)
+    if measure == "accuracy_reported":
+        return o.solved_reported.astype(float)
     raise ValueError(f"unknown measure {measure!r}; use one of {', '.join(MEASURES)}")
 
 
@@ -243,6 +248,7 @@ ABLATION_COLUMNS = (
     "r_accuracy",
     "rmse_accuracy",
     "r_accuracy10",
+    "r_accuracy_reported",
     "auccess",
 )
 
@@ -273,6 +279,7 @@ def ablation_rows(comparisons: list[Comparison]) -> list[dict[str, object]]:
                 "r_accuracy": c.r.get("accuracy"),
                 "rmse_accuracy": c.rmse.get("accuracy"),
                 "r_accuracy10": c.r.get("accuracy10"),
+                "r_accuracy_reported": c.r.get("accuracy_reported"),
                 "auccess": c.auccess,
             }
         )

@@ -11,7 +11,17 @@ import pytest
 
 from analysis.attempts import read_human, read_model
 from analysis.compare.outcomes import Outcomes, human_outcomes, model_outcomes
-from analysis.compare.stats import ablation_rows, auccess, compare, compare_difference, mean_curve, pearson, rmse
+from analysis.compare.stats import (
+    ablation_rows,
+    auccess,
+    compare,
+    compare_difference,
+    level_value,
+    mean_curve,
+    pearson,
+    rmse,
+)
+from analysis.fit import UNSOLVED, attempt_categories
 from tests.analysis import compare_data as data
 
 LEVELS = ["A", "B", "C"]
@@ -141,9 +151,10 @@ def test_cumulative_curve_and_ablation_rows(groups: tuple[dict[str, Outcomes], d
     assert copy["r_accuracy"].value == pytest.approx(1.0)  # type: ignore[union-attr]
 
 
-def test_success_without_a_flagged_placement_is_solved_after_the_last_logged(tmp_path: Path) -> None:
-    # p1 solved (SuccessTrial) but no placement is flagged: the solving one was not logged
-    seqs = {"p1": (3, True), "p2": (10, True), "p3": (2, False)}
+def test_success_without_a_flagged_placement_counts_only_by_success_trial(tmp_path: Path) -> None:
+    # p1 and p2 solved by SuccessTrial, but no placement is flagged: the solving one was not logged;
+    # p4 has a flagged solving placement (its 2nd of 3 logged)
+    seqs = {"p1": (3, True), "p2": (10, True), "p3": (2, False), "p4": (3, True)}
     rows = [
         dict(
             ID=pid,
@@ -155,20 +166,30 @@ def test_success_without_a_flagged_placement_is_solved_after_the_last_logged(tmp
             Time=1000 * (k + 1),
             SuccessTrial=solved,
             TrialOrder=0,
-            SuccessPlace=False,
+            SuccessPlace=pid == "p4" and k == 1,
         )
         for pid, (n, solved) in seqs.items()
         for k in range(n)
     ]
-    o = human_outcomes(read_human(data.write_csv(tmp_path / "h.csv", rows, data.HUMAN_HEADER)))["A"]
+    rows_read = read_human(data.write_csv(tmp_path / "h.csv", rows, data.HUMAN_HEADER))
+    o = human_outcomes(rows_read)["A"]
     by = dict(
         zip(o.players, zip(o.attempts.tolist(), o.solved.tolist(), o.solved_at.tolist(), strict=True), strict=True)
     )
-    assert by["p1"] == (3.0, True, 4.0)  # attempts stay the logged placements
-    assert by["p2"] == (10.0, True, 11.0)  # solved, but by its 11th placement
+    # the published definition: solved only by a logged solving placement; attempts are the logged placements
+    assert by["p1"] == (3.0, False, math.inf)
+    assert by["p2"] == (10.0, False, math.inf)
     assert by["p3"] == (2.0, False, math.inf)
-    assert o.accuracy == pytest.approx(2 / 3)
-    assert o.accuracy_within == pytest.approx(1 / 3) and o.solved_within(3) == 0.0
+    assert by["p4"] == (2.0, True, 2.0)
+    assert o.accuracy == pytest.approx(1 / 4)
+    assert o.accuracy_within == pytest.approx(1 / 4) and o.solved_within(1) == 0.0
+    # by the participants' own record (SuccessTrial) three of four solved
+    assert o.accuracy_reported == pytest.approx(3 / 4)
+    assert level_value(o, "accuracy_reported") == pytest.approx(3 / 4)
+    # the fit keeps counting an unlogged success as the placement after the last logged one
+    assert dict(zip(o.players, attempt_categories(rows_read)["A"], strict=True)) == {
+        "p1": 4, "p2": UNSOLVED, "p3": UNSOLVED, "p4": 2,
+    }
 
 
 def _shifted_groups(seed: int, shift: float) -> tuple[dict[str, Outcomes], dict[str, Outcomes], dict[str, Outcomes]]:
