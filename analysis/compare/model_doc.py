@@ -357,16 +357,15 @@ def _markdown(
             lines.append(f"- {what} {value:.2f} (target {op} {target:g}): {'met' if ok else 'not met'}")
         ours = {n: c for n, c in doc.comparisons.items() if not n.startswith("published")}
         lines.append(f"- lowest RMSE of vtlab's variants: {_resolved(doc.differences, ours)}")
-        hard = [
-            lv
-            for i, lv in enumerate(full.levels)
-            if full.human["accuracy"][i] >= 0.5 and full.model["accuracy"][i] < 0.3
-        ]
-        by_record = [
-            lv
-            for i, lv in enumerate(full.levels)
-            if full.human["accuracy_reported"][i] >= 0.5 and full.model["accuracy"][i] < 0.3 and lv not in hard
-        ]
+        def hard_for_full(people: str) -> list[str]:  # people solve in >= half their sessions, Full in < 30 %
+            return [
+                lv
+                for i, lv in enumerate(full.levels)
+                if full.human[people][i] >= 0.5 and full.model["accuracy"][i] < 0.3
+            ]
+
+        hard = hard_for_full("accuracy")
+        by_record = [lv for lv in hard_for_full("accuracy_reported") if lv not in hard]
         lines.append(
             "- levels people solve in at least half their sessions that Full solves in under 30 % of runs: "
             + (", ".join(hard) if hard else "none")
