@@ -10,6 +10,7 @@ Model attempts (the published model layout; ``vtlab model run`` adds variant, se
 
     Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY[,variant,seed,success,reward]
 
+A table whose name ends in ``.gz`` is read through gzip (the model runs kept in ``docs/model/runs``).
 Every problem is reported as ``file:line: column: problem`` so that it can be fixed in an editor.
 By default a bad row makes the whole table unusable (``TableError``); a caller that can work with
 the good rows (the replay of recorded outcomes) passes a ``malformed`` list and gets every bad row
@@ -27,6 +28,8 @@ from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+
+from analysis.textfile import open_text
 
 HUMAN_COLUMNS = (
     "ID",
@@ -150,7 +153,7 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
     """(line number, row or the problem that makes it unreadable) for each non-empty data row; the
     header is checked first (TableError if it lacks a required column)."""
     try:
-        handle = path.open(newline="", encoding="utf-8-sig")
+        handle = open_text(path, "r", encoding="utf-8-sig")
     except OSError as exc:
         raise TableError(f"{path}: cannot read: {exc.strerror}") from None
     with handle:
@@ -159,6 +162,8 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
             header = reader.fieldnames
         except UnicodeDecodeError:
             raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
+        except (OSError, EOFError) as exc:  # a .gz name on a file that is not (all) gzip
+            raise TableError(f"{path}: not a readable gzip file ({exc}); a .gz table must be gzip-compressed CSV") from None
         if not header:
             raise TableError(f"{path}: the file is empty; expected a header line {','.join(required)}")
         missing = [c for c in required if c not in header]
@@ -182,6 +187,8 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
             raise TableError(f"{path}:{reader.line_num}: not valid CSV: {exc}") from None
         except UnicodeDecodeError:
             raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
+        except (OSError, EOFError) as exc:
+            raise TableError(f"{path}: not a readable gzip file ({exc}); a .gz table must be gzip-compressed CSV") from None
 
 
 def read_table(

@@ -6,8 +6,10 @@
 
 Runs every variant with the shipped parameters (``analysis/model/fitted_params.json``), compares
 them and the published model runs with people by the same code (``analysis.compare``), and writes
-the markdown and its pictures (``docs/model/``). The model runs' CSVs go to a work folder, not to
-the docs.
+the markdown and its pictures (``docs/model/``). Each variant's runs go to ``--work`` as
+``{variant}.csv.gz`` (by default ``docs/model/runs``, kept in the repository): the whole report
+takes about 2.5 hours of two cores, so it can be made over several sessions, one variant at a time,
+and ``--reuse`` takes the runs already there after checking they are this model's (``check_replayed``).
 """
 
 from __future__ import annotations
@@ -120,14 +122,16 @@ def build_model_doc(
     work.mkdir(parents=True, exist_ok=True)
     model_rows: dict[str, list[ModelAttempt]] = {}
     for v in variants:
-        path = work / f"{v}.csv"
-        if reuse and path.exists():  # the runs of an earlier report with the same arguments
-            rows = reused_runs(path, v, played, runs, seed)
-            check_replayed(path, v, rows, [levels[lv] for lv in played], seed, workers)
+        kept = runs_file(work, v)
+        if reuse and kept is not None:  # the runs of an earlier report with the same arguments
+            rows = reused_runs(kept, v, played, runs, seed)
+            check_replayed(kept, v, rows, [levels[lv] for lv in played], seed, workers)
             model_rows[VARIANTS[v].label] = rows
             continue
         records = run_many([levels[lv] for lv in played], v, DEFAULT_PARAMS, runs, seed, workers=workers, progress=progress)
-        write_records(path, records)
+        write_records(work / f"{v}.csv.gz", records)
+        if kept is not None and kept.suffix == ".csv":  # an uncompressed file of earlier runs would be reused next time
+            kept.unlink()
         model_rows[VARIANTS[v].label] = _model_rows(records)
     for stem, name in PUBLISHED.items():
         published = published_dir / f"{stem}.csv" if published_dir else None
@@ -157,6 +161,15 @@ def build_model_doc(
     doc.pictures = _pictures(assets, human, human_rows, groups, model_rows, comparisons, levels, played)
     out.write_text(_markdown(doc, command, runs, seed, reps, human_path, sessions_markdown), encoding="utf-8")
     return doc
+
+
+def runs_file(work: Path, variant: str) -> Path | None:
+    """The file of a variant's runs in ``work``: ``{variant}.csv.gz`` as the report writes it, or an
+    uncompressed ``{variant}.csv`` (``vtlab model run --out``; reports before the runs were compressed)."""
+    for name in (f"{variant}.csv.gz", f"{variant}.csv"):
+        if (work / name).exists():
+            return work / name
+    return None
 
 
 def reused_runs(path: Path, variant: str, played: Sequence[str], runs: int, seed: int) -> list[ModelAttempt]:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from analysis.model.agent import ModelAttempt
+from analysis.textfile import open_text
 
 
 @dataclass(frozen=True)
@@ -67,9 +68,9 @@ def records_for_run(
 
 
 def write_records(path: str | Path, records: Iterable[ModelRecord]) -> int:
-    """Write the header and the rows; returns the number of rows."""
+    """Write the header and the rows (gzip-compressed when ``path`` ends in ``.gz``); returns the number of rows."""
     n = 0
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with open_text(path, "w") as fh:
         writer = csv.writer(fh)
         writer.writerow(COLUMNS)
         for r in records:
@@ -105,7 +106,7 @@ def read_records(path: str | Path) -> list[ModelRecord]:
     variant ``""``, seed -1, success = the last row of a run with TotalAttempts <= 10, reward NaN.
     """
     p = Path(path)
-    with open(p, newline="", encoding="utf-8") as fh:
+    with open_text(p, "r") as fh:
         reader = csv.DictReader(fh)
         header = reader.fieldnames or []
         missing = [c for c in PUBLISHED_COLUMNS if c not in header]

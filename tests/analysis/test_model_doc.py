@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from analysis.attempts import TableError, read_model
-from analysis.compare.model_doc import check_replayed, reused_runs
+from analysis.compare.model_doc import check_replayed, reused_runs, runs_file
 from analysis.compare.repeats import repeat_counts, repeat_rate
 from analysis.model.params import DEFAULT_PARAMS
 from analysis.model.records import write_records
@@ -61,7 +61,7 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     for heading in ("## Parameters", "## Ablations", "## First placements under the prior", "## Repeats", "## First tool"):
         assert heading in text
     # the runs it made are what the table reports
-    guess = read_model(tmp_path / "work" / "guess.csv")
+    guess = read_model(tmp_path / "work" / "guess.csv.gz")  # compressed, to be kept in the repository
     mean = np.mean([min(r.TotalAttempts, 10) for r in guess if r.AttemptNum == 0])
     ablations = text.split("## Ablations")[1].split("\n## ")[0].split("Targets for Full")[0]
     (row,) = [line for line in ablations.splitlines() if line.startswith("| Guess |")]
@@ -112,6 +112,17 @@ def test_reused_runs_must_be_the_runs_the_report_would_make(tmp_path: Path) -> N
     published.write_text("\n".join(",".join(line.split(",")[:7]) for line in lines) + "\n", encoding="utf-8")
     with pytest.raises(TableError, match="run 0 on 'Shelf' has no seed"):
         reused_runs(published, "guess", ["Shelf"], runs=3, seed=1)
+
+
+def test_the_runs_file_of_a_variant_is_the_compressed_one_else_an_older_csv(tmp_path: Path) -> None:
+    level = parse_level(data.ball_level("Shelf"), "Shelf")
+    assert runs_file(tmp_path, "guess") is None
+    write_records(tmp_path / "guess.csv", run_many([level], "guess", DEFAULT_PARAMS, 2, seed=1))
+    assert runs_file(tmp_path, "guess") == tmp_path / "guess.csv"  # a report from before compression
+    write_records(tmp_path / "guess.csv.gz", run_many([level], "guess", DEFAULT_PARAMS, 3, seed=1))
+    assert runs_file(tmp_path, "guess") == tmp_path / "guess.csv.gz"
+    assert len(reused_runs(tmp_path / "guess.csv.gz", "guess", ["Shelf"], runs=3, seed=1)) >= 3
+    assert runs_file(tmp_path, "prior") is None
 
 
 def test_reused_runs_of_another_model_are_caught_by_a_replay(tmp_path: Path) -> None:

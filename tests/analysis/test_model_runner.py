@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis.attempts import TableError, read_model
 from analysis.model.agent import ModelAttempt, run_model
 from analysis.model.records import COLUMNS, ModelRecord, read_records, records_for_run, write_records
 from analysis.model.runner import make_tasks, run_many, run_seed
@@ -63,6 +64,32 @@ def test_csv_header_is_the_published_layout_then_vtlab_columns(tmp_path: Path) -
     ]
     assert tuple(header) == COLUMNS
     assert read_records(path) == rows  # floats and 63-bit seeds survive the round trip exactly
+
+
+def test_a_gz_name_writes_and_reads_compressed_runs_byte_for_byte_reproducibly(tmp_path: Path) -> None:
+    rows = records_for_run("L", 0, [_attempt(0, False), _attempt(1, True)], "full", 7, 10)
+    first, second = tmp_path / "a" / "m.csv.gz", tmp_path / "b" / "m.csv.gz"
+    first.parent.mkdir()
+    second.parent.mkdir()
+    assert write_records(first, rows) == write_records(second, rows) == 2
+    assert first.read_bytes()[:2] == b"\x1f\x8b"  # gzip's magic number
+    assert first.read_bytes() == second.read_bytes()  # no timestamp: equal rows, equal bytes
+    assert read_records(first) == rows
+    assert [(r.Trial, r.AttemptNum, r.Tool) for r in read_model(first)] == [("L", 0, "box"), ("L", 1, "box")]
+
+
+def test_a_gz_name_on_a_plain_or_truncated_file_is_a_clear_table_error(tmp_path: Path) -> None:
+    plain = tmp_path / "plain.csv.gz"
+    plain.write_text(",".join(COLUMNS) + "\n", encoding="utf-8")
+    with pytest.raises(TableError, match=r"plain\.csv\.gz: not a readable gzip file"):
+        read_model(plain)
+    rows = records_for_run("L", 0, [_attempt(i, False) for i in range(10)], "full", 7, 10)
+    whole = tmp_path / "whole.csv.gz"
+    write_records(whole, rows * 50)
+    cut = tmp_path / "cut.csv.gz"
+    cut.write_bytes(whole.read_bytes()[: len(whole.read_bytes()) // 2])
+    with pytest.raises(TableError, match=r"cut\.csv\.gz: not a readable gzip file"):
+        read_model(cut)
 
 
 def test_a_published_model_file_without_vtlab_columns_is_read(tmp_path: Path) -> None:

@@ -62,7 +62,12 @@ def _register_report(inner: argparse._SubParsersAction) -> None:  # type: ignore
     r.add_argument("--variant", action="append", default=None, choices=list(VARIANTS), help="only these variants")
     r.add_argument("--sessions", type=Path, default=None, help="a markdown table of participants to include")
     r.add_argument("--out", type=Path, default=Path("docs/model.md"), help="markdown to write (default docs/model.md)")
-    r.add_argument("--work", type=Path, default=Path("var/model-report"), help="folder for the runs' CSVs")
+    r.add_argument(
+        "--work",
+        type=Path,
+        default=Path("docs/model/runs"),
+        help="folder for the runs ({variant}.csv.gz; default docs/model/runs, kept in the repository)",
+    )
     r.add_argument("--reuse", action="store_true", help="take the runs an earlier report left in --work")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=report)
