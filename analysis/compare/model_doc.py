@@ -369,7 +369,11 @@ def _markdown(
             ok = value >= target if op == ">=" else value <= target
             lines.append(f"- {what} {value:.2f} (target {op} {target:g}): {'met' if ok else 'not met'}")
         ours = {n: c for n, c in doc.comparisons.items() if not n.startswith("published")}
-        lines.append(f"- lowest RMSE of vtlab's variants: {_resolved(doc.differences, ours)}")
+        left_out = [VARIANTS[v].label for v in VARIANT_ORDER if VARIANTS[v].label not in ours]
+        lines.append(
+            f"- lowest RMSE of vtlab's variants: {_resolved(doc.differences, ours)}"
+            + (f" (of those in this report; not run: {', '.join(left_out)})" if left_out else "")
+        )
         def hard_for_full(people: str) -> list[str]:  # people solve in >= half their sessions, Full in < 30 %
             return [
                 lv

@@ -79,6 +79,7 @@ def test_report_writes_tables_and_pictures_from_its_own_runs(tmp_path: Path) -> 
     (row,) = [line for line in against.splitlines() if line.startswith("| Guess |")]
     assert float(row.split("|")[3].split()[0]) == pytest.approx(rmse["Guess"] - rmse["Full"], abs=0.011)
     assert "lowest RMSE of vtlab's variants" in text and "by the paired interval" in text
+    assert "(of those in this report; not run: P+S, P+M, S+M, SSUP)" in text  # the claim says what it covers
     # first tools: people tie 1-1, so their favourite is obj1; no per-level column for models not run
     firsts = [r.Tool for r in guess if r.AttemptNum == 0]
     first_tool = text.split("## First tool")[1].split("\n## ")[0]
