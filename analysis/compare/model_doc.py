@@ -8,7 +8,7 @@ Runs every variant with the shipped parameters (``analysis/model/fitted_params.j
 them and the published model runs with people by the same code (``analysis.compare``), and writes
 the markdown and its pictures (``docs/model/``). Each variant's runs go to ``--work`` as
 ``{variant}.csv.gz`` (by default ``docs/model/runs``, kept in the repository): the whole report
-takes about 2.5 hours of two cores, so it can be made over several sessions, one variant at a time,
+takes about 3 hours of two cores, so it can be made over several sessions, one variant at a time,
 and ``--reuse`` takes the runs already there after checking they are this model's (``check_replayed``).
 """
 
