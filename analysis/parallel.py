@@ -10,7 +10,9 @@ each task finishes, with 1 or the task's ``weight`` (a tqdm bar's ``update``; ``
 
 Why spawn and one thread: the local pool starts its workers with ``spawn``, never ``fork``: the
 parent may hold threads (a progress bar, BLAS pools, pytest's or a server's) that fork would copy
-mid-state. Every worker -- local or Dask -- limits BLAS/OpenMP to one thread before its first task:
+mid-state. A local worker ends itself when its parent dies without shutting the pool
+down (killed by SIGTERM or the OOM killer), so no orphans go on using the cores. Every worker --
+local or Dask -- limits BLAS/OpenMP to one thread before its first task:
 the cores are already busy with one task each, oversubscribed BLAS threads made the model's GP
 algebra up to 25x slower on a busy 2-core machine, and a fixed thread count keeps floating point
 reproducible. The experiment server keeps its own long-lived pools (``server.simulator``,
@@ -26,6 +28,8 @@ from __future__ import annotations
 import multiprocessing
 import os
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
@@ -41,6 +45,7 @@ Progress = Callable[[int], None]
 """Called with the number of tasks just finished."""
 
 CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
+PARENT_CHECK_SECONDS = 1.0  # how often a local worker checks that the process that started it is alive
 _SINGLE_THREAD = False
 
 
@@ -68,6 +73,24 @@ def single_thread() -> None:
 
     threadpool_limits(limits=1)
     _SINGLE_THREAD = True
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    while True:
+        time.sleep(PARENT_CHECK_SECONDS)
+        if os.getppid() != parent:  # re-parented: the parent died without shutting the pool down
+            os._exit(1)
+
+
+def _start_local_worker() -> None:
+    """A local pool worker: one BLAS thread, and it ends itself when its parent is gone.
+
+    A parent killed by a signal (SIGTERM, the OOM killer) never shuts its pool down: its workers
+    would go on with their tasks, using the cores, with no one left to take the results.
+    """
+    single_thread()
+    parent = os.getppid()
+    threading.Thread(target=_exit_when_orphaned, args=(parent,), name="parent-watch", daemon=True).start()
 
 
 def _single_threaded(fn: Callable[[T], R], task: T) -> R:
@@ -122,7 +145,7 @@ def _collect(results: dict[int, R], n: int) -> list[R]:
 def _run_pool(fn: Callable[[T], R], tasks: Sequence[T], workers: int, done: Callable[[int], None] | None) -> list[R]:
     ctx = multiprocessing.get_context("spawn")
     results: dict[int, R] = {}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=single_thread) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_local_worker) as pool:
         futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         try:
             for fut in as_completed(futures):

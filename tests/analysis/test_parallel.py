@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
 from analysis import parallel
 from analysis.parallel import run_tasks
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _square_after(task: tuple[int, float]) -> int:
@@ -78,3 +84,46 @@ def test_a_dask_cluster_gives_the_same_results_in_the_same_order() -> None:
         facts = run_tasks(_worker_facts, [0, 1], scheduler=cluster.scheduler_address)
     assert results == [n * n for n in range(5)] and sum(done) == 5
     assert {env for _, env, _ in facts} == {"1"}  # Dask workers run one BLAS thread too
+
+
+def _record_pid_then_sleep(task: tuple[str, int]) -> int:
+    folder, n = task
+    with open(os.path.join(folder, f"{os.getpid()}.pid"), "w") as f:
+        f.write(str(n))
+    time.sleep(120)  # far longer than the test waits: only the watch on the parent can end it early
+    return n
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_workers_end_themselves_when_the_parent_is_killed(tmp_path: Path) -> None:
+    script = (
+        "from analysis.parallel import run_tasks\n"
+        "from tests.analysis.test_parallel import _record_pid_then_sleep\n"
+        f"run_tasks(_record_pid_then_sleep, [({str(tmp_path)!r}, n) for n in range(4)], workers=2)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script], cwd=REPO)
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(tmp_path.glob("*.pid"))) < 2:
+            assert parent.poll() is None, "the pool's parent ended before its workers started"
+            assert time.monotonic() < deadline, "the workers never started"
+            time.sleep(0.1)
+        workers = [int(p.stem) for p in tmp_path.glob("*.pid")]
+        parent.send_signal(signal.SIGTERM)  # no clean shutdown of the pool
+        parent.wait(10)
+        deadline = time.monotonic() + 15
+        while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not [pid for pid in workers if _alive(pid)], "workers outlived their killed parent"
+    finally:
+        parent.kill()
+        for p in tmp_path.glob("*.pid"):
+            if _alive(int(p.stem)):
+                os.kill(int(p.stem), signal.SIGKILL)
