@@ -29,7 +29,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 
-from analysis.textfile import open_text
+from analysis.textfile import not_gzip, open_text
 
 HUMAN_COLUMNS = (
     "ID",
@@ -163,7 +163,7 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
         except UnicodeDecodeError:
             raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
         except (OSError, EOFError) as exc:  # a .gz name on a file that is not (all) gzip
-            raise _not_gzip(path, exc) from None
+            raise TableError(not_gzip(path, exc)) from None
         if not header:
             raise TableError(f"{path}: the file is empty; expected a header line {','.join(required)}")
         missing = [c for c in required if c not in header]
@@ -188,12 +188,7 @@ def _rows(path: Path, required: tuple[str, ...]) -> Iterator[tuple[int, dict[str
         except UnicodeDecodeError:
             raise TableError(f"{path}: not UTF-8 text; save the table as UTF-8 CSV") from None
         except (OSError, EOFError) as exc:
-            raise _not_gzip(path, exc) from None
-
-
-def _not_gzip(path: Path, exc: Exception) -> TableError:
-    """The error for a ``.gz`` table that gzip cannot read, in the header or further down."""
-    return TableError(f"{path}: not a readable gzip file ({exc}); a .gz table must be gzip-compressed CSV")
+            raise TableError(not_gzip(path, exc)) from None
 
 
 def read_table(

@@ -25,3 +25,8 @@ def open_text(path: str | Path, mode: Literal["r", "w"], *, encoding: str = "utf
         return open(p, mode, newline="", encoding=encoding)  # noqa: SIM115 -- the caller closes it
     packed = gzip.GzipFile(filename=p, mode=mode + "b", mtime=0)  # opens p and closes it with itself
     return io.TextIOWrapper(packed, encoding=encoding, newline="")
+
+
+def not_gzip(path: str | Path, exc: Exception) -> str:
+    """The message for a ``.gz`` table that gzip cannot read (not gzip at all, or cut short)."""
+    return f"{path}: not a readable gzip file ({exc}); a .gz table must be gzip-compressed CSV"

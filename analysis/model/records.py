@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from analysis.model.agent import ModelAttempt
-from analysis.textfile import open_text
+from analysis.textfile import not_gzip, open_text
 
 
 @dataclass(frozen=True)
@@ -108,11 +108,14 @@ def read_records(path: str | Path) -> list[ModelRecord]:
     p = Path(path)
     with open_text(p, "r") as fh:
         reader = csv.DictReader(fh)
-        header = reader.fieldnames or []
-        missing = [c for c in PUBLISHED_COLUMNS if c not in header]
-        if missing:
-            raise ValueError(f"{p}: missing column(s) {', '.join(missing)}; expected {','.join(COLUMNS)}")
-        rows = list(reader)
+        try:
+            header = reader.fieldnames or []
+            rows = list(reader)
+        except (OSError, EOFError) as exc:  # a .gz name on a file that is not (all) gzip
+            raise ValueError(not_gzip(p, exc)) from None
+    missing = [c for c in PUBLISHED_COLUMNS if c not in header]
+    if missing:
+        raise ValueError(f"{p}: missing column(s) {', '.join(missing)}; expected {','.join(COLUMNS)}")
     out: list[ModelRecord] = []
     for i, row in enumerate(rows):
         where = f"{p}: line {i + 2}"

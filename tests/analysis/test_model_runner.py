@@ -112,6 +112,10 @@ def test_a_bad_model_file_is_explained(tmp_path: Path) -> None:
     path.write_text(",".join(COLUMNS) + "\nBasic,zero,0,2,obj1,1,2,full,1,True,0.5\n", encoding="utf-8")
     with pytest.raises(ValueError, match="line 2: column Idx: cannot read 'zero'"):
         read_records(path)
+    plain = tmp_path / "runs.csv.gz"  # a .gz name on a file that is not gzip
+    plain.write_text(",".join(COLUMNS) + "\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="runs.csv.gz: not a readable gzip file"):
+        read_records(plain)
 
 
 def test_tasks_are_level_by_level_and_validated() -> None:
