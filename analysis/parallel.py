@@ -82,11 +82,12 @@ def _exit_when_orphaned(parent: int) -> None:
             os._exit(1)
 
 
-def _start_local_worker() -> None:
-    """A local pool worker: one BLAS thread, and it ends itself when its parent is gone.
+def start_local_worker() -> None:
+    """The initializer of a local pool's worker: one BLAS thread, and it ends itself when its parent is gone.
 
     A parent killed by a signal (SIGTERM, the OOM killer) never shuts its pool down: its workers
-    would go on with their tasks, using the cores, with no one left to take the results.
+    would go on with their tasks, using the cores, with no one left to take the results. Every local
+    pool that runs the model starts its workers with it (``run_tasks`` and the server's prediction worker).
     """
     single_thread()
     parent = os.getppid()
@@ -145,7 +146,7 @@ def _collect(results: dict[int, R], n: int) -> list[R]:
 def _run_pool(fn: Callable[[T], R], tasks: Sequence[T], workers: int, done: Callable[[int], None] | None) -> list[R]:
     ctx = multiprocessing.get_context("spawn")
     results: dict[int, R] = {}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_local_worker) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=start_local_worker) as pool:
         futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         try:
             for fut in as_completed(futures):

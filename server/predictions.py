@@ -30,11 +30,12 @@ _worker_params: tuple[str, ...] = ()  # (in the worker) the NAME=VALUE texts it 
 
 
 def _init_worker(params: tuple[str, ...] = ()) -> None:
-    from analysis.parallel import single_thread
+    # one BLAS thread, and the worker ends itself if the server dies without closing the pool
+    from analysis.parallel import start_local_worker
 
     global _worker_params
     _worker_params = params
-    single_thread()
+    start_local_worker()
 
 
 def _model_params() -> Any:

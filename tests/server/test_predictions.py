@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -17,6 +20,7 @@ from server.main import create_app
 from server.predictions import VARIANT_NAMES, Predictor
 from server.simulator import Simulator
 from tests.server.conftest import FakeClock, TestClient, auth, make_settings
+from tests.server.serving import children
 
 URL = "/api/levels/U1/predictions?variant=full&n=3"
 
@@ -179,3 +183,32 @@ def test_server_does_not_import_analysis() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_the_prediction_worker_ends_when_the_server_is_killed() -> None:
+    # a server killed by a signal never closes its pool; the worker must not run on as an orphan
+    script = (
+        "import time\n"
+        "from server.predictions import Predictor\n"
+        "p = Predictor()\n"
+        "assert p.params_hash(wait=120)\n"
+        "print('ready', flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    server = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    workers: list[int] = []
+    try:
+        assert server.stdout is not None and server.stdout.readline().strip() == "ready"
+        workers = [pid for pid in children(server.pid) if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+        assert len(workers) == 1, workers
+        server.send_signal(signal.SIGTERM)
+        server.wait(10)
+        deadline = time.monotonic() + 15
+        while Path(f"/proc/{workers[0]}").exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not Path(f"/proc/{workers[0]}").exists(), "the prediction worker outlived its killed server"
+    finally:
+        server.kill()
+        for pid in workers:
+            if Path(f"/proc/{pid}").exists():
+                os.kill(pid, signal.SIGKILL)
