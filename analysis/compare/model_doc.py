@@ -220,7 +220,10 @@ def check_replayed(
             raise TableError(
                 f"{path}: run 0 on {task.level.id!r} plays differently with this code and the shipped parameters "
                 f"(attempt {k}: {kept[k] if k < len(kept) else 'none'} in the file, {now[k] if k < len(now) else 'none'} "
-                "now): its runs are of another model; run the report without --reuse"
+                "now): its runs are of another model, or of another numeric stack (this one: "
+                f"{numeric_stack()}; the file's is named in the report that made it, and "
+                "NPY_DISABLE_CPU_FEATURES and OPENBLAS_CORETYPE select numpy's SIMD loops and OpenBLAS's kernels); "
+                "run the report without --reuse"
             )
 
 
@@ -318,7 +321,8 @@ def _markdown(
         "The published runs are read from `../shared/vt-data/original/models` and scored by the same code.",
         "",
         f"Computed with {numeric_stack()}. The runs are reproducible from the seed with this stack; on another "
-        "CPU, OpenBLAS's kernels can send a run another way at a near tie (`analysis/model/numerics.py`).",
+        "CPU, numpy's SIMD loops and OpenBLAS's kernels can send a run another way at a near tie, and "
+        "`NPY_DISABLE_CPU_FEATURES` and `OPENBLAS_CORETYPE` select the ones named here (`analysis/model/numerics.py`).",
         "",
     ]
     lines += parameters_section()
