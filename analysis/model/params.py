@@ -218,7 +218,11 @@ class ModelParams:
     failure_reach:    how far (world units) what a real outcome taught corrects the imagined value of
                       nearby placements of the same tool (a Gaussian fall-off of this length). Not
                       fitted; 10 against 25 (same runs) changed nothing but the repeats (6.3 %), so
-                      refining around a real near miss is not what the model lacks.
+                      refining around a real near miss is not what the model lacks. Again with the
+                      shipped parameters (2026-12-25; 40 runs per original level, seed 3): reach 25,
+                      10 and 0.01 (no correction) gave accuracy r 0.85, 0.81, 0.86, attempts r 0.79,
+                      0.77, 0.77 and repeats 1.3, 0.8, 3.4 % (people 12.2 %): differences within the
+                      spread of 40-run figures (accuracy r 0.81 at 250 runs, seed 1).
     fallback_recall:  probability that an attempt whose T proposals all fall short of the act
                       threshold may act on a proposal of an earlier attempt instead, when the memory
                       now knows it to be worth more (``GPMemory.known_values``: the imagined value
